@@ -193,8 +193,19 @@ def dynamic_sequence(
     yield grid, "initial"
     for i in range(1, periods):
         if i % 2 == 1:
-            d = str(rng.choice(list(SHIFTS)))
-            grid = translate(grid, d, rng, density, protected, solvable, max_tries)
+            # A shift can cut every path whatever row enters; then try another direction.
+            for d in rng.permutation(list(SHIFTS)):
+                try:
+                    new = translate(grid, str(d), rng, density, protected, solvable, max_tries)
+                    break
+                except UnsolvableError:
+                    continue
+            else:
+                raise UnsolvableError(
+                    f"period {i}: every shift direction cuts the path from {tuple(protected[0])} "
+                    f"to {tuple(protected[1])}; lower the density"
+                )
+            grid = new
             yield grid, f"translate {d}"
         else:
             grid = toggle(grid, rng, fraction, protected, solvable, max_tries)

@@ -1,0 +1,81 @@
+"""RRT baseline (LaValle 1998; the paper's reference [13]) in the continuous plane.
+
+Cell ``(r, c)`` occupies the unit square ``[r, r + 1) x [c, c + 1)``; trees
+grow from the start cell's centre to the goal cell's centre. A segment is
+free only if every cell it touches (corner touches included) is free, so a
+found path never grazes an obstacle. One iteration grows a batch of
+independent trees and keeps the shortest; that path is rasterised into an
+8-connected cell walk valid under the grid's corner rule, and its length is
+``path_length`` of that cell walk, so it compares fairly with the others.
+
+RRT keeps nothing between iterations (each batch is fresh random sampling),
+so after a change it simply plans on the new grid: its "learnt state" is
+empty by design, as in the paper's Fig. 9 where RRT's curve is random.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planning import _rrt_kernels as K
+from planning.api import Planner
+
+
+class RRTPlanner(Planner):
+    """Goal-biased RRT; one iteration is a batch of trees, the best path kept.
+
+    Parameters
+    ----------
+    seed : int or numpy.random.Generator
+    n_trees : int, default 5
+        Trees grown per iteration.
+    step : float, default 2.0
+        Largest extension in cells. Short steps suit cluttered 25 % maps,
+        where long conservative segments are almost always blocked.
+    goal_bias : float, default 0.1
+        Probability of sampling the goal.
+    max_nodes : int or None
+        Node cap per tree; default ``min(20000, 3 * free cells)``.
+    """
+
+    name = "rrt"
+
+    def __init__(
+        self,
+        seed: int | np.random.Generator | None = 0,
+        n_trees: int = 5,
+        step: float = 2.0,
+        goal_bias: float = 0.1,
+        max_nodes: int | None = None,
+    ):
+        super().__init__(seed)
+        if n_trees < 1:
+            raise ValueError(f"n_trees must be at least 1, got {n_trees}")
+        if not step > 0:
+            raise ValueError(f"step must be positive (cells), got {step}")
+        if not 0.0 <= goal_bias < 1.0:
+            raise ValueError(f"goal_bias must be in [0, 1), got {goal_bias}")
+        if max_nodes is not None and max_nodes < 2:
+            raise ValueError(f"max_nodes must be at least 2, got {max_nodes}")
+        self.n_trees = int(n_trees)
+        self.step = float(step)
+        self.goal_bias = float(goal_bias)
+        self.max_nodes = max_nodes
+        #: Trees of the last iteration that reached the goal.
+        self.reached = 0
+
+    def _reset(self) -> None:
+        self.reached = 0
+
+    def _iterate(self) -> np.ndarray | None:
+        g = self.grid
+        cap = self.max_nodes or int(min(20000, max(16, 3 * int((~g.occupied).sum()))))
+        seed = int(self.rng.integers(0, 2**31 - 1))
+        path, length, self.reached = K.rrt_batch(
+            g.occupied, g.allowed,
+            self.start[0] + 0.5, self.start[1] + 0.5, self.goal[0] + 0.5, self.goal[1] + 0.5,
+            self.n_trees, cap, self.step, self.goal_bias, seed,
+        )
+        if len(path) == 0:
+            return None
+        return path

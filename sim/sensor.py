@@ -1,0 +1,459 @@
+"""Ray-cast sensor: rasterizes the PyBullet scene into the planner's occupancy Grid.
+
+This module is the one place that maps cells to metres and back
+(:class:`GridFrame`). Convention: the grid's lower-left corner is the world
+point ``origin = (x0, y0)``; a cell is ``(row, col)`` with
+
+    row = floor((y - y0) / cell),   col = floor((x - x0) / cell)
+
+so rows grow with y (north) and columns with x (east), and the centre of
+cell ``(row, col)`` is ``(x0 + (col + 0.5) * cell, y0 + (row + 0.5) * cell)``.
+Plot grids with ``origin="lower"``.
+
+How a scan works. Each cell holds ``k x k`` sample points at offsets
+``(i + 0.5) / k`` of the cell (sample pitch ``h = cell / k``). Through each
+sample a vertical ray is cast with ``rayTestBatch`` from above every body
+down to the bottom of the flight band; a hit means something occupies the
+column inside the band (every body of a world stands on the ground or, for
+missiles, is centred in the band, so a hit above the band still blocks the
+band). A cell is *raw* occupied when any of its samples is hit. Because the
+samples split the cell into strips of ``h``, any part of an obstacle that
+covers a square wider than ``h`` (a third of a cell for k = 3) inside a cell
+contains a sample, so such a cell is never reported free.
+
+Inflation by ``r = vehicle radius + margin`` is exact with respect to the
+sampled hits: a cell is occupied when its closed square comes within ``r``
+of a hit sample. For obstacles wider than ``h`` this marks every cell the
+obstacle touches at all once ``r >= h / sqrt(2)``.
+
+Only cells whose centre lies within the sensor range of the vehicle are
+observed; the others keep their last observed state (free until first
+seen). A dropped ray (``dropout``) keeps its sample's previous value.
+Samples outside every obstacle's bounding box are known free without a ray
+(Bullet's own broadphase answer), which keeps scans cheap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from pybullet_utils.bullet_client import BulletClient
+
+from planning.grid import Grid
+from sim.scene import OBSTACLE_GROUP, Scene
+from worlds.spec import SensorSpec, WorldSpec
+
+#: pybullet refuses batches larger than this many rays.
+MAX_BATCH = 16384
+
+
+@dataclass(frozen=True)
+class GridFrame:
+    """Where the grid lies in the world.
+
+    Parameters
+    ----------
+    origin : (x0, y0)
+        World coordinates of the lower-left corner of cell (0, 0), metres.
+    cell : float
+        Cell width, metres.
+    shape : (rows, cols)
+        Cells along y and x.
+    """
+
+    origin: tuple[float, float]
+    cell: float
+    shape: tuple[int, int]
+
+    @classmethod
+    def from_spec(cls, spec: WorldSpec) -> "GridFrame":
+        """The frame of a world: its origin, cell size and (rows, cols)."""
+        return cls((float(spec.origin[0]), float(spec.origin[1])), float(spec.cell_size), spec.shape)
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """(x_min, x_max, y_min, y_max) metres; matplotlib's ``extent`` order."""
+        x0, y0 = self.origin
+        return (x0, x0 + self.shape[1] * self.cell, y0, y0 + self.shape[0] * self.cell)
+
+    def cell_to_world(self, cells: Sequence[int] | np.ndarray) -> np.ndarray:
+        """Centres of cells in metres.
+
+        Parameters
+        ----------
+        cells : array_like of int, shape (2,) or (n, 2)
+            ``(row, col)`` pairs.
+
+        Returns
+        -------
+        ndarray of float, shape (2,) or (n, 2)
+            ``(x, y)`` of each cell centre, metres.
+        """
+        c = np.asarray(cells)
+        if c.shape[-1:] != (2,) or c.ndim > 2:
+            raise ValueError(f"cells must have shape (2,) or (n, 2) of (row, col), got shape {c.shape}")
+        x = self.origin[0] + (c[..., 1] + 0.5) * self.cell
+        y = self.origin[1] + (c[..., 0] + 0.5) * self.cell
+        return np.stack([x, y], axis=-1).astype(float)
+
+    def world_to_cell(self, xy: Sequence[float] | np.ndarray, clip: bool = False) -> tuple[int, int] | np.ndarray:
+        """The cell holding each point.
+
+        Parameters
+        ----------
+        xy : array_like of float, shape (2,), (3,) or (n, 2), (n, 3)
+            Points in metres; a z column is ignored.
+        clip : bool, default False
+            Clamp points outside the grid to the nearest border cell instead
+            of raising.
+
+        Returns
+        -------
+        tuple of int or ndarray of int, shape (n, 2)
+            ``(row, col)`` for a single point, else an (n, 2) array. A point
+            on the far edge (``x = x_max``) belongs to the last cell.
+
+        Raises
+        ------
+        ValueError
+            If a point lies outside the grid and ``clip`` is False.
+        """
+        a = np.asarray(xy, dtype=float)
+        single = a.ndim == 1
+        a = np.atleast_2d(a)
+        if a.ndim != 2 or a.shape[1] not in (2, 3):
+            raise ValueError(f"points must have shape (2,), (3,) or (n, 2|3), got {np.shape(xy)}")
+        rows, cols = self.shape
+        fc = (a[:, 0] - self.origin[0]) / self.cell
+        fr = (a[:, 1] - self.origin[1]) / self.cell
+        eps = 1e-9
+        if not clip:
+            bad = (fc < -eps) | (fr < -eps) | (fc > cols + eps) | (fr > rows + eps) | ~np.isfinite(fc + fr)
+            if bad.any():
+                p = a[np.flatnonzero(bad)[0], :2]
+                x0, x1, y0, y1 = self.extent
+                raise ValueError(
+                    f"point ({p[0]:g}, {p[1]:g}) m is outside the grid x in [{x0:g}, {x1:g}], "
+                    f"y in [{y0:g}, {y1:g}]; pass clip=True to clamp it"
+                )
+        r = np.clip(np.floor(fr), 0, rows - 1).astype(np.int64)
+        c = np.clip(np.floor(fc), 0, cols - 1).astype(np.int64)
+        out = np.stack([r, c], axis=1)
+        return (int(out[0, 0]), int(out[0, 1])) if single else out
+
+    def contains(self, xy: Sequence[float]) -> bool:
+        """Whether the point (x, y) metres lies on the grid."""
+        x0, x1, y0, y1 = self.extent
+        return bool(x0 <= xy[0] <= x1 and y0 <= xy[1] <= y1)
+
+
+def cell_to_world(frame: GridFrame, cells: Sequence[int] | np.ndarray) -> np.ndarray:
+    """Cell centres in metres; see :meth:`GridFrame.cell_to_world`."""
+    return frame.cell_to_world(cells)
+
+
+def world_to_cell(frame: GridFrame, xy: Sequence[float] | np.ndarray, clip: bool = False) -> tuple[int, int] | np.ndarray:
+    """Cells of points; see :meth:`GridFrame.world_to_cell`."""
+    return frame.world_to_cell(xy, clip)
+
+
+class Sensor:
+    """A downward ray-cast occupancy sensor.
+
+    Parameters
+    ----------
+    scene : Scene or BulletClient
+        The world to sense. With a bare client, ``spec`` is required, every
+        body whose bounding box reaches the band counts and rays hit
+        anything (pass ``exclude`` to skip the vehicle).
+    spec : WorldSpec, optional
+        Defaults to ``scene.spec``.
+    sensor : SensorSpec, optional
+        Range, samples and margin; defaults to ``spec.sensor``.
+    inflation : float, optional
+        Metres to grow obstacles by; default vehicle radius + sensor margin.
+    dropout : float, optional
+        Fraction of rays lost per scan; default ``sensor.dropout``.
+    rng : int or numpy.random.Generator, optional
+        Source of the dropout; default the world's mission seed.
+    corner_cutting : bool, default False
+        Rule of the Grids returned.
+    exclude : sequence of int, optional
+        Body ids to ignore in culling (with a bare client).
+
+    Attributes
+    ----------
+    frame : GridFrame
+    samples : int
+        k, sub-cell rays per side.
+    fine : ndarray of bool, shape (rows * k, cols * k)
+        Last known hit of every sample (row-major like the grid).
+    raw : ndarray of bool, shape (rows, cols)
+        Uninflated occupancy: any sample of the cell hit.
+    occupied : ndarray of bool, shape (rows, cols)
+        Inflated occupancy, the planner's view.
+    observed : ndarray of bool, shape (rows, cols)
+        Cells seen at least once.
+    last_observed : ndarray of bool, shape (rows, cols)
+        Cells seen by the last scan.
+    rays_cast : int
+        Rays sent to pybullet by the last scan.
+    """
+
+    def __init__(
+        self,
+        scene: Scene | BulletClient,
+        spec: WorldSpec | None = None,
+        *,
+        sensor: SensorSpec | None = None,
+        inflation: float | None = None,
+        dropout: float | None = None,
+        rng: int | np.random.Generator | None = None,
+        corner_cutting: bool = False,
+        exclude: Sequence[int] = (),
+    ):
+        if isinstance(scene, Scene):
+            self.scene: Scene | None = scene
+            self.client = scene.client
+            spec = spec if spec is not None else scene.spec
+            self._mask = OBSTACLE_GROUP
+        else:
+            if spec is None:
+                raise ValueError("a Sensor on a bare BulletClient needs the WorldSpec: Sensor(client, spec)")
+            self.scene = None
+            self.client = scene
+            self._mask = -1
+        self.spec = spec
+        self.settings = sensor if sensor is not None else spec.sensor
+        self.frame = GridFrame.from_spec(spec)
+        self.samples = k = int(self.settings.samples)
+        if k < 1:
+            raise ValueError(f"samples must be >= 1 ray per cell side, got {k}")
+        self.range = float(self.settings.range)
+        self.inflation = float(spec.inflation if inflation is None else inflation)
+        if self.inflation < 0:
+            raise ValueError(f"inflation must not be negative, got {self.inflation} m")
+        self.dropout = float(self.settings.dropout if dropout is None else dropout)
+        if not 0.0 <= self.dropout < 1.0:
+            raise ValueError(f"dropout must be a fraction in [0, 1), got {self.dropout}")
+        self.rng = np.random.default_rng(spec.mission.seed if rng is None else rng)
+        self.corner_cutting = bool(corner_cutting)
+        self._exclude = set(int(b) for b in exclude)
+
+        rows, cols = self.frame.shape
+        self.h = self.frame.cell / k
+        x0, y0 = self.frame.origin
+        # Ray end points of every sample, built once; a scan picks rows of them.
+        self._xs = x0 + (np.arange(cols * k) + 0.5) * self.h
+        self._ys = y0 + (np.arange(rows * k) + 0.5) * self.h
+        self._z_top = float(spec.top)
+        self._z_bottom = float(spec.altitude[0])
+        self._cx = x0 + (np.arange(cols) + 0.5) * self.frame.cell
+        self._cy = y0 + (np.arange(rows) + 0.5) * self.frame.cell
+        # Inflation levels: a sample m steps outside a cell's samples lies
+        # (m - 0.5) h from the cell's edge (m = 0: inside the cell).
+        self._levels = self._inflation_levels()
+        self._pad_cells = max(1, math.ceil(self._levels[-1][0] / k)) if self._levels else 1
+        self.reset()
+
+    # -- state ------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget everything seen: all cells free and unobserved."""
+        rows, cols = self.frame.shape
+        k = self.samples
+        self.fine = np.zeros((rows * k, cols * k), dtype=bool)
+        self.raw = np.zeros((rows, cols), dtype=bool)
+        self.occupied = np.zeros((rows, cols), dtype=bool)
+        self.observed = np.zeros((rows, cols), dtype=bool)
+        self.last_observed = np.zeros((rows, cols), dtype=bool)
+        self.rays_cast = 0
+
+    @property
+    def grid(self) -> Grid:
+        """The current inflated occupancy as a planning Grid."""
+        return Grid(self.occupied, corner_cutting=self.corner_cutting)
+
+    @property
+    def raw_grid(self) -> Grid:
+        """The current uninflated occupancy as a planning Grid."""
+        return Grid(self.raw, corner_cutting=self.corner_cutting)
+
+    def cell_to_world(self, cells: Sequence[int] | np.ndarray) -> np.ndarray:
+        """Cell centres in metres; see :meth:`GridFrame.cell_to_world`."""
+        return self.frame.cell_to_world(cells)
+
+    def world_to_cell(self, xy: Sequence[float] | np.ndarray, clip: bool = False) -> tuple[int, int] | np.ndarray:
+        """Cells of points; see :meth:`GridFrame.world_to_cell`."""
+        return self.frame.world_to_cell(xy, clip)
+
+    # -- scanning ---------------------------------------------------------
+    def scan(self, position: Sequence[float]) -> Grid:
+        """Observe the cells within range of the vehicle and return the updated Grid.
+
+        Parameters
+        ----------
+        position : (x, y) or (x, y, z)
+            The vehicle, metres (z is ignored: the sensor sees the whole band).
+
+        Returns
+        -------
+        Grid
+            Inflated occupancy of the whole map; unobserved cells keep their
+            last state.
+        """
+        px, py = float(position[0]), float(position[1])
+        if not (math.isfinite(px) and math.isfinite(py)):
+            raise ValueError(f"vehicle position must be finite, got {tuple(position)}")
+        rows, cols = self.frame.shape
+        c0 = int(np.searchsorted(self._cx, px - self.range, side="left"))
+        c1 = int(np.searchsorted(self._cx, px + self.range, side="right"))
+        r0 = int(np.searchsorted(self._cy, py - self.range, side="left"))
+        r1 = int(np.searchsorted(self._cy, py + self.range, side="right"))
+        mask = np.zeros((rows, cols), dtype=bool)
+        if c1 > c0 and r1 > r0:
+            dx = self._cx[c0:c1] - px
+            dy = self._cy[r0:r1] - py
+            mask[r0:r1, c0:c1] = dy[:, None] ** 2 + dx[None, :] ** 2 <= self.range ** 2
+        if not mask.any():
+            r0 = r1 = c0 = c1 = 0
+        return self._observe(mask, (r0, r1, c0, c1))
+
+    def scan_full(self) -> Grid:
+        """Observe every cell of the map and return the Grid."""
+        rows, cols = self.frame.shape
+        return self._observe(np.ones((rows, cols), dtype=bool), (0, rows, 0, cols))
+
+    def _observe(self, mask: np.ndarray, window: tuple[int, int, int, int]) -> Grid:
+        r0, r1, c0, c1 = window
+        self.last_observed = mask
+        self.rays_cast = 0
+        if r1 > r0 and c1 > c0:
+            k = self.samples
+            win = mask[r0:r1, c0:c1]
+            seen = np.repeat(np.repeat(win, k, axis=0), k, axis=1)
+            if self.dropout > 0:
+                seen &= self.rng.random(seen.shape) >= self.dropout
+            cand = seen & self._culled((r0 * k, r1 * k, c0 * k, c1 * k))
+            hits = np.zeros_like(seen)
+            ii, jj = np.nonzero(cand)
+            if len(ii):
+                hits[ii, jj] = self._cast(self._xs[c0 * k + jj], self._ys[r0 * k + ii])
+            fine = self.fine[r0 * k:r1 * k, c0 * k:c1 * k]
+            fine[seen] = hits[seen]
+            self.observed |= mask
+            self._rasterize(window)
+        return Grid(self.occupied, corner_cutting=self.corner_cutting)
+
+    def _culled(self, fwin: tuple[int, int, int, int]) -> np.ndarray:
+        """Samples of the fine window inside some obstacle's bounding box."""
+        i0, i1, j0, j1 = fwin
+        out = np.zeros((i1 - i0, j1 - j0), dtype=bool)
+        c = self.client
+        x0, y0 = self.frame.origin
+        h = self.h
+        for body in self._bodies():
+            lo, hi = c.getAABB(body)
+            if hi[2] < self._z_bottom or lo[2] > self._z_top:
+                continue
+            # Sample j sits at x0 + (j + 0.5) h: those inside [lo, hi].
+            ja = max(j0, math.ceil((lo[0] - x0) / h - 0.5))
+            jb = min(j1, math.floor((hi[0] - x0) / h - 0.5) + 1)
+            ia = max(i0, math.ceil((lo[1] - y0) / h - 0.5))
+            ib = min(i1, math.floor((hi[1] - y0) / h - 0.5) + 1)
+            if ja < jb and ia < ib:
+                out[ia - i0:ib - i0, ja - j0:jb - j0] = True
+        return out
+
+    def _bodies(self) -> list[int]:
+        if self.scene is not None:
+            return [o.body_id for o, up in zip(self.scene.obstacles, self.scene.active) if up]
+        c = self.client
+        return [c.getBodyUniqueId(i) for i in range(c.getNumBodies())
+                if c.getBodyUniqueId(i) not in self._exclude]
+
+    def _cast(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(n,) bool: whether the vertical ray at each (x, y) meets a body above z_min."""
+        n = len(x)
+        self.rays_cast += n
+        frm = np.empty((n, 3))
+        frm[:, 0], frm[:, 1], frm[:, 2] = x, y, self._z_top
+        to = frm.copy()
+        to[:, 2] = self._z_bottom
+        # pybullet silently returns nothing for numpy arrays: it needs lists.
+        frm_l, to_l = frm.tolist(), to.tolist()
+        out = np.empty(n, dtype=bool)
+        for a in range(0, n, MAX_BATCH):
+            res = self.client.rayTestBatch(frm_l[a:a + MAX_BATCH], to_l[a:a + MAX_BATCH], numThreads=0,
+                                           collisionFilterMask=self._mask)
+            out[a:a + len(res)] = np.fromiter((r[0] >= 0 for r in res), dtype=bool, count=len(res))
+        return out
+
+    # -- rasterization ----------------------------------------------------
+    def _inflation_levels(self) -> list[tuple[int, list[int]]]:
+        """For each x level m, the y levels n with d(m)^2 + d(n)^2 <= r^2.
+
+        d(0) = 0 and d(m) = (m - 0.5) h: the distance from a sample m steps
+        outside a cell's own samples to the cell's edge.
+        """
+        r = self.inflation
+        if r <= 0:
+            return []
+
+        def d(m: int) -> float:
+            return 0.0 if m == 0 else (m - 0.5) * self.h
+
+        tol = 1e-9 * max(1.0, r)
+        m_max = 0
+        while d(m_max + 1) <= r + tol:
+            m_max += 1
+        out = []
+        for m in range(m_max + 1):
+            ns = [n for n in range(m_max + 1) if d(m) ** 2 + d(n) ** 2 <= r * r + tol]
+            if ns:
+                out.append((m, ns))
+        return out
+
+    def _rasterize(self, window: tuple[int, int, int, int]) -> None:
+        """Recompute raw and inflated cells that samples in ``window`` can affect."""
+        rows, cols = self.frame.shape
+        k = self.samples
+        r0, r1, c0, c1 = window
+        self.raw[r0:r1, c0:c1] = self.fine[r0 * k:r1 * k, c0 * k:c1 * k].reshape(r1 - r0, k, c1 - c0, k).any(axis=(1, 3))
+        if not self._levels:
+            self.occupied[r0:r1, c0:c1] = self.raw[r0:r1, c0:c1]
+            return
+        p = self._pad_cells
+        # Cells to update (u*) and the larger input they depend on (i*).
+        ur0, ur1, uc0, uc1 = max(0, r0 - p), min(rows, r1 + p), max(0, c0 - p), min(cols, c1 + p)
+        ir0, ir1, ic0, ic1 = max(0, ur0 - p), min(rows, ur1 + p), max(0, uc0 - p), min(cols, uc1 + p)
+        f = self.fine[ir0 * k:ir1 * k, ic0 * k:ic1 * k]
+        m_max = max(m for m, _ in self._levels)
+        occ = np.zeros((ir1 - ir0, ic1 - ic0), dtype=bool)
+        x_levels = _levels(f, k, m_max, axis=1)
+        for m, ns in self._levels:
+            y_levels = _levels(x_levels[m], k, max(ns), axis=0)
+            for n in ns:
+                occ |= y_levels[n]
+        self.occupied[ur0:ur1, uc0:uc1] = occ[ur0 - ir0:ur1 - ir0, uc0 - ic0:uc1 - ic0]
+
+
+def _levels(f: np.ndarray, k: int, m_max: int, axis: int) -> list[np.ndarray]:
+    """Reduce samples to cells along one axis, by distance level.
+
+    ``out[0][..., J]`` is True when a sample of cell J is hit;
+    ``out[m][..., J]`` (m >= 1) when a sample m steps beyond cell J's own
+    samples (either side) is hit. Samples beyond the array count as free.
+    """
+    a = np.moveaxis(f, axis, -1)
+    n = a.shape[-1] // k
+    pad = np.zeros(a.shape[:-1] + (a.shape[-1] + 2 * m_max,), dtype=bool)
+    pad[..., m_max:m_max + a.shape[-1]] = a
+    out = [a.reshape(a.shape[:-1] + (n, k)).any(axis=-1)]
+    for m in range(1, m_max + 1):
+        right = pad[..., m_max + k + m - 1::k][..., :n]
+        left = pad[..., m_max - m::k][..., :n]
+        out.append(right | left)
+    return [np.moveaxis(o, -1, axis) for o in out]

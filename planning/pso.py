@@ -1,0 +1,180 @@
+"""PSO baseline initialised from the Dijkstra path (the paper's reference [11]).
+
+A particle is ``n_via`` via-points in the continuous plane (row, col in
+cells). Decoding (numba, :mod:`planning._pso_kernels`) snaps each via-point
+to the nearest free cell that can reach the goal, joins consecutive points
+by the straight line between cell centres where every touched cell is free
+and by an A* repair where not, and cuts loops; so every particle decodes to
+a valid 8-connected cell path. Fitness is its length plus ``penalty`` cells
+per repaired (infeasible) segment.
+
+As the paper says, the swarm starts from the Dijkstra path: each particle's
+via-points are evenly spaced along it, jittered by ``init_noise`` cells (with
+``init_noise=0`` every particle decodes to the optimum at once, which would
+make the convergence curve trivial). One iteration is one velocity and
+position update of the whole swarm (inertia ``w``, cognitive ``c1``, social
+``c2``). After a change the swarm (positions, velocities, personal bests) is
+kept and re-evaluated on the new grid, and the worst ``reseed_fraction`` of
+it is re-seeded from the Dijkstra path of the new grid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from planning import _pso_kernels as K
+from planning.api import Planner
+from planning.grid import Grid
+from planning.search import cost_to_go, dijkstra
+
+
+class PSOPlanner(Planner):
+    """Particle swarm over via-points, seeded from Dijkstra.
+
+    Parameters
+    ----------
+    seed : int or numpy.random.Generator
+    n_particles : int, default 20
+    n_via : int or None
+        Via-points per particle; default ``clip(round(max(rows, cols) / 8), 2, 10)``.
+    w, c1, c2 : float, default 0.7, 1.5, 1.5
+        Inertia, cognitive and social weights.
+    vmax : float or None
+        Velocity clamp per coordinate in cells; default ``max(1, max(rows, cols) / 10)``.
+    init_noise : float, default 1.5
+        Standard deviation in cells of the jitter around the Dijkstra via-points.
+    penalty : float, default 1.0
+        Fitness penalty in cells per segment that needed an A* repair.
+    reseed_fraction : float, default 0.25
+        Share of the swarm re-seeded from Dijkstra after a change.
+    """
+
+    name = "pso"
+
+    def __init__(
+        self,
+        seed: int | np.random.Generator | None = 0,
+        n_particles: int = 20,
+        n_via: int | None = None,
+        w: float = 0.7,
+        c1: float = 1.5,
+        c2: float = 1.5,
+        vmax: float | None = None,
+        init_noise: float = 1.5,
+        penalty: float = 1.0,
+        reseed_fraction: float = 0.25,
+    ):
+        super().__init__(seed)
+        if n_particles < 1:
+            raise ValueError(f"n_particles must be at least 1, got {n_particles}")
+        if n_via is not None and n_via < 1:
+            raise ValueError(f"n_via must be at least 1, got {n_via}")
+        if init_noise < 0 or penalty < 0:
+            raise ValueError(f"init_noise and penalty must be >= 0 (cells), got {init_noise}, {penalty}")
+        if not 0.0 <= reseed_fraction <= 1.0:
+            raise ValueError(f"reseed_fraction must be in [0, 1], got {reseed_fraction}")
+        if vmax is not None and not vmax > 0:
+            raise ValueError(f"vmax must be positive (cells), got {vmax}")
+        self.n_particles = int(n_particles)
+        self.n_via_param = n_via
+        self.w, self.c1, self.c2 = float(w), float(c1), float(c2)
+        self.vmax_param = vmax
+        self.init_noise = float(init_noise)
+        self.penalty = float(penalty)
+        self.reseed_fraction = float(reseed_fraction)
+        self.pos = self.vel = self.pbest = None
+        self.pbest_fit = None
+        self.gbest: np.ndarray | None = None
+        self.gbest_fit = float("inf")
+
+    # -- helpers -------------------------------------------------------------
+    def _prepare_grid(self) -> None:
+        """Snap table and Dijkstra path of the current grid."""
+        g: Grid = self.grid
+        reach = np.isfinite(cost_to_go(g, self.goal))
+        # Nearest (Euclidean) goal-reachable cell for every cell.
+        _, idx = ndimage.distance_transform_edt(~reach, return_indices=True)
+        self._snap = np.ascontiguousarray(np.stack(idx, axis=-1).astype(np.int64))
+        self._dijkstra = dijkstra(g, self.start, self.goal)[0]
+
+    def _seed_particles(self, n: int) -> np.ndarray:
+        """(n, K, 2) via-points evenly along the Dijkstra path, jittered."""
+        path = self._dijkstra
+        if path is None:
+            path = np.array([self.start, self.goal], dtype=np.int64)
+        at = np.linspace(0, len(path) - 1, self.n_via + 2)[1:-1].round().astype(int)
+        base = path[at].astype(float) + 0.5
+        pts = base[None, :, :] + self.rng.normal(0.0, self.init_noise, (n, self.n_via, 2))
+        return self._clip(pts)
+
+    def _clip(self, pts: np.ndarray) -> np.ndarray:
+        hi = np.array(self.grid.shape, dtype=float) - 1e-6
+        return np.clip(pts, 0.0, hi)
+
+    def _evaluate(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g = self.grid
+        return K.evaluate_swarm(
+            g.occupied, g.allowed, self._snap, np.ascontiguousarray(pos),
+            self.start[0], self.start[1], self.goal[0], self.goal[1], self.penalty,
+        )
+
+    def _decode(self, via: np.ndarray) -> np.ndarray | None:
+        g = self.grid
+        path, length = K.decode_one(
+            g.occupied, g.allowed, self._snap, np.ascontiguousarray(via),
+            self.start[0], self.start[1], self.goal[0], self.goal[1],
+        )
+        return path if np.isfinite(length) else None
+
+    def _update_gbest(self) -> None:
+        i = int(np.argmin(self.pbest_fit))
+        self.gbest, self.gbest_fit = self.pbest[i].copy(), float(self.pbest_fit[i])
+
+    # -- protocol hooks ----------------------------------------------------------
+    def _reset(self) -> None:
+        size = max(self.grid.shape)
+        self.n_via = self.n_via_param or int(np.clip(round(size / 8), 2, 10))
+        self.vmax = self.vmax_param or max(1.0, size / 10)
+        self._prepare_grid()
+        self.pos = self._seed_particles(self.n_particles)
+        self.vel = self.rng.normal(0.0, 0.5, self.pos.shape)
+        self.pbest = self.pos.copy()
+        self.pbest_fit, _ = self._evaluate(self.pbest)
+        self._update_gbest()
+
+    def _changed(self, old_grid: Grid) -> None:
+        self._prepare_grid()
+        # Personal bests were scored on the old grid: score them again.
+        self.pbest_fit, _ = self._evaluate(self.pbest)
+        n = int(round(self.reseed_fraction * self.n_particles))
+        if n:
+            worst = np.argsort(self.pbest_fit, kind="stable")[::-1][:n]
+            fresh = self._seed_particles(n)
+            self.pos[worst] = fresh
+            self.pbest[worst] = fresh
+            self.vel[worst] = self.rng.normal(0.0, 0.5, fresh.shape)
+            self.pbest_fit[worst], _ = self._evaluate(fresh)
+        self._update_gbest()
+
+    def _iterate(self) -> np.ndarray | None:
+        if self.start == self.goal:
+            return np.array([self.start], dtype=np.int64)
+        r1 = self.rng.random(self.pos.shape)
+        r2 = self.rng.random(self.pos.shape)
+        self.vel = (
+            self.w * self.vel
+            + self.c1 * r1 * (self.pbest - self.pos)
+            + self.c2 * r2 * (self.gbest[None] - self.pos)
+        )
+        np.clip(self.vel, -self.vmax, self.vmax, out=self.vel)
+        self.pos = self._clip(self.pos + self.vel)
+        fit, length = self._evaluate(self.pos)
+        better = fit < self.pbest_fit
+        self.pbest[better] = self.pos[better]
+        self.pbest_fit[better] = fit[better]
+        self._update_gbest()
+        i = int(np.argmin(length))
+        if not np.isfinite(length[i]):
+            return None
+        return self._decode(self.pos[i])

@@ -69,6 +69,8 @@ class RRTPlanner(Planner):
 
     def _iterate(self) -> np.ndarray | None:
         g = self.grid
+        if self.start == self.goal:
+            return np.array([self.start], dtype=np.int64)
         cap = self.max_nodes or int(min(20000, max(16, 3 * int((~g.occupied).sum()))))
         seed = int(self.rng.integers(0, 2**31 - 1))
         path, length, self.reached = K.rrt_batch(

@@ -30,7 +30,10 @@ Only cells whose centre lies within the sensor range of the vehicle are
 observed; the others keep their last observed state (free until first
 seen). A dropped ray (``dropout``) keeps its sample's previous value.
 Samples outside every obstacle's bounding box are known free without a ray
-(Bullet's own broadphase answer), which keeps scans cheap.
+(Bullet's own broadphase answer); for the axis-aligned boxes of buildings
+and movers the bounding box is the box itself, so samples more than
+:data:`EDGE` inside one are known hits (``exact_boxes``). Rays are cast for
+all other samples: near box edges and over missiles and radars.
 """
 
 from __future__ import annotations
@@ -48,6 +51,9 @@ from worlds.spec import SensorSpec, WorldSpec
 
 #: pybullet refuses batches larger than this many rays.
 MAX_BATCH = 16384
+#: Samples deeper than this inside a box body's bounding box are hits
+#: without a ray (metres; more than Bullet's 0.04 m collision margin).
+EDGE = 0.05
 
 
 @dataclass(frozen=True)
@@ -183,6 +189,11 @@ class Sensor:
         Rule of the Grids returned.
     exclude : sequence of int, optional
         Body ids to ignore in culling (with a bare client).
+    exact_boxes : bool, default True
+        Take the inside of box bodies (buildings, movers) from Bullet's
+        broadphase instead of casting a ray there; rays still go near
+        their edges and everywhere else. False casts a ray at every sample
+        that lies in some bounding box.
 
     Attributes
     ----------
@@ -214,6 +225,7 @@ class Sensor:
         rng: int | np.random.Generator | None = None,
         corner_cutting: bool = False,
         exclude: Sequence[int] = (),
+        exact_boxes: bool = True,
     ):
         if isinstance(scene, Scene):
             self.scene: Scene | None = scene
@@ -242,6 +254,7 @@ class Sensor:
         self.rng = np.random.default_rng(spec.mission.seed if rng is None else rng)
         self.corner_cutting = bool(corner_cutting)
         self._exclude = set(int(b) for b in exclude)
+        self.exact_boxes = bool(exact_boxes)
 
         rows, cols = self.frame.shape
         self.h = self.frame.cell / k
@@ -336,9 +349,9 @@ class Sensor:
             seen = np.repeat(np.repeat(win, k, axis=0), k, axis=1)
             if self.dropout > 0:
                 seen &= self.rng.random(seen.shape) >= self.dropout
-            cand = seen & self._culled((r0 * k, r1 * k, c0 * k, c1 * k))
-            hits = np.zeros_like(seen)
-            ii, jj = np.nonzero(cand)
+            near, inside = self._culled((r0 * k, r1 * k, c0 * k, c1 * k))
+            hits = seen & inside
+            ii, jj = np.nonzero(seen & near & ~inside)
             if len(ii):
                 hits[ii, jj] = self._cast(self._xs[c0 * k + jj], self._ys[r0 * k + ii])
             fine = self.fine[r0 * k:r1 * k, c0 * k:c1 * k]
@@ -347,31 +360,47 @@ class Sensor:
             self._rasterize(window)
         return Grid(self.occupied, corner_cutting=self.corner_cutting)
 
-    def _culled(self, fwin: tuple[int, int, int, int]) -> np.ndarray:
-        """Samples of the fine window inside some obstacle's bounding box."""
+    def _culled(self, fwin: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """Bullet's broadphase answer for the samples of a fine window.
+
+        Returns ``(near, inside)``: samples inside some obstacle's bounding
+        box (they need a ray), and samples deeper than :data:`EDGE` inside
+        the bounding box of an axis-aligned box body, which equals the box,
+        so the ray's answer is known to be a hit (with ``exact_boxes``).
+        """
         i0, i1, j0, j1 = fwin
-        out = np.zeros((i1 - i0, j1 - j0), dtype=bool)
+        near = np.zeros((i1 - i0, j1 - j0), dtype=bool)
+        inside = np.zeros_like(near)
         c = self.client
         x0, y0 = self.frame.origin
         h = self.h
-        for body in self._bodies():
-            lo, hi = c.getAABB(body)
-            if hi[2] < self._z_bottom or lo[2] > self._z_top:
-                continue
-            # Sample j sits at x0 + (j + 0.5) h: those inside [lo, hi].
-            ja = max(j0, math.ceil((lo[0] - x0) / h - 0.5))
-            jb = min(j1, math.floor((hi[0] - x0) / h - 0.5) + 1)
-            ia = max(i0, math.ceil((lo[1] - y0) / h - 0.5))
-            ib = min(i1, math.floor((hi[1] - y0) / h - 0.5) + 1)
-            if ja < jb and ia < ib:
-                out[ia - i0:ib - i0, ja - j0:jb - j0] = True
-        return out
 
-    def _bodies(self) -> list[int]:
+        def span(lo: float, hi: float, origin: float, a: int, b: int) -> tuple[int, int]:
+            # Sample j sits at origin + (j + 0.5) h: the indices inside [lo, hi].
+            return (max(a, math.ceil((lo - origin) / h - 0.5)), min(b, math.floor((hi - origin) / h - 0.5) + 1))
+
+        for body, is_box in self._bodies():
+            lo, hi = c.getAABB(body)
+            if hi[2] <= self._z_bottom or lo[2] >= self._z_top:
+                continue
+            ja, jb = span(lo[0], hi[0], x0, j0, j1)
+            ia, ib = span(lo[1], hi[1], y0, i0, i1)
+            if ja < jb and ia < ib:
+                near[ia - i0:ib - i0, ja - j0:jb - j0] = True
+                if is_box and self.exact_boxes:
+                    ja, jb = span(lo[0] + EDGE, hi[0] - EDGE, x0, j0, j1)
+                    ia, ib = span(lo[1] + EDGE, hi[1] - EDGE, y0, i0, i1)
+                    if ja < jb and ia < ib:
+                        inside[ia - i0:ib - i0, ja - j0:jb - j0] = True
+        return near, inside
+
+    def _bodies(self) -> list[tuple[int, bool]]:
+        """(body id, is an axis-aligned box) of every obstacle that exists now."""
         if self.scene is not None:
-            return [o.body_id for o, up in zip(self.scene.obstacles, self.scene.active) if up]
+            return [(o.body_id, o.kind in ("box", "mover"))
+                    for o, up in zip(self.scene.obstacles, self.scene.active) if up]
         c = self.client
-        return [c.getBodyUniqueId(i) for i in range(c.getNumBodies())
+        return [(c.getBodyUniqueId(i), False) for i in range(c.getNumBodies())
                 if c.getBodyUniqueId(i) not in self._exclude]
 
     def _cast(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -288,7 +288,8 @@ def step_figures(t: np.ndarray, y: np.ndarray, final: float = 1.0) -> dict[str, 
         ``overshoot_pct``, ``settling_time_s`` (2 % band), ``rise_time_s``
         (10-90 %), ``peak``, ``peak_time_s``.
     """
-    info = ct.step_info(np.asarray(y, dtype=float), timepts=np.asarray(t, dtype=float), final_output=final)
+    # Positional time and the legacy keyword work on every python-control 0.10.x.
+    info = ct.step_info(np.asarray(y, dtype=float), np.asarray(t, dtype=float), yfinal=final)
     return {
         "overshoot_pct": float(info["Overshoot"]),
         "settling_time_s": float(info["SettlingTime"]),
@@ -327,8 +328,8 @@ def analyse(gains: Gains, mass: float = 1.0, drag: float = 0.3, duration: float 
         gm, pm, _sm, _wpc, wgc, _wms = ct.stability_margins(loop)
     n = int(round(duration / gains.dt)) + 1
     t = np.arange(n) * gains.dt
-    y = np.asarray(ct.step_response(closed, timepts=t).outputs).reshape(-1)
-    u = np.asarray(ct.step_response(closed_u, timepts=t).outputs).reshape(-1)
+    y = np.asarray(ct.step_response(closed, t).outputs).reshape(-1)
+    u = np.asarray(ct.step_response(closed_u, t).outputs).reshape(-1)
     fig = step_figures(t, y, 1.0)
     gm = float(gm)
     return LoopReport(

@@ -62,7 +62,7 @@ def test_controller_state_space_matches_pid_class(ki):
     # the state space when its previous-measurement state starts at y[0].
     x0 = np.zeros(K.nstates)
     x0[-1] = y[0]
-    resp = ct.forced_response(K, timepts=np.arange(n) * gains.dt, inputs=np.vstack([r, y]), initial_state=x0)
+    resp = ct.forced_response(K, np.arange(n) * gains.dt, np.vstack([r, y]), x0)
     u_ss = np.asarray(resp.outputs).reshape(-1)
     u_pid = np.array([float(pid.update(np.array([r[k]]), np.array([y[k]]))[0]) for k in range(n)])
     assert np.allclose(u_pid, u_ss, atol=1e-9)

@@ -13,7 +13,8 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(PY) -m sim.run --world battlefield
+	@echo "The flight loop is not built yet: running the grid demo (results/demo.png)."
+	$(PY) -m benchmarks.demo
 
 demo: $(STAMP)
 	$(PY) -m benchmarks.demo
@@ -26,6 +27,7 @@ test-all: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.iteration_time
+	$(PY) -m benchmarks.diffusion_sweep
 	$(PY) -m benchmarks.paper
 	$(PY) -m benchmarks.vehicle
 	$(PY) -m benchmarks.sensor

@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         for s in a.sizes:
             st = np.median([static_gap(s, c, seed, a.iterations) for seed in range(a.seeds)])
             dy = np.median([dynamic_gap(s, c, seed, a.periods) for seed in range(a.seeds)])
-            cells += [f"{st + 0.0:.2f}", f"{dy + 0.0:.2f}"]
+            cells += [f"{round(st, 2) + 0.0:.2f}", f"{round(dy, 2) + 0.0:.2f}"]
         line = f"| {c:g} | " + " | ".join(cells) + " |"
         lines.append(line)
         print(line, flush=True)

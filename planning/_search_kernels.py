@@ -19,26 +19,18 @@ COST = np.array([1.0, SQRT2, 1.0, SQRT2, 1.0, SQRT2, 1.0, SQRT2])
 INF = np.inf
 
 
-# -- a binary min-heap on (key1, key2) with int payloads, lazy deletion ------
+# -- a binary min-heap on (key1, key2) with int payloads ------------------
+# The arrays are sized by the caller; these never grow them.
 @njit(cache=True, inline="always")
 def _less(a1, a2, b1, b2):
     return a1 < b1 or (a1 == b1 and a2 < b2)
 
 
-@njit(cache=True)
-def heap_push(k1, k2, val, size, key1, key2, v):
-    """Push; arrays grow by doubling. Returns (k1, k2, val) (maybe new arrays)."""
-    n = size[0]
-    if n == k1.shape[0]:
-        nk1 = np.empty(2 * n, np.float64)
-        nk2 = np.empty(2 * n, np.float64)
-        nv = np.empty(2 * n, np.int64)
-        nk1[:n] = k1
-        nk2[:n] = k2
-        nv[:n] = val
-        k1, k2, val = nk1, nk2, nv
-    i = n
-    size[0] = n + 1
+@njit(cache=True, inline="always")
+def _fpush(k1, k2, val, size, key1, key2, v):
+    """Push onto a heap whose arrays are large enough (no growth check)."""
+    i = size[0]
+    size[0] = i + 1
     while i > 0:
         p = (i - 1) >> 1
         if _less(key1, key2, k1[p], k2[p]):
@@ -51,17 +43,16 @@ def heap_push(k1, k2, val, size, key1, key2, v):
     k1[i] = key1
     k2[i] = key2
     val[i] = v
-    return k1, k2, val
 
 
-@njit(cache=True)
-def heap_pop(k1, k2, val, size):
-    """Remove the top; returns its (key1, key2, value)."""
-    t1, t2, tv = k1[0], k2[0], val[0]
+@njit(cache=True, inline="always")
+def _fpop(k1, k2, val, size):
+    """Pop the top value of a heap (keys dropped)."""
+    tv = val[0]
     n = size[0] - 1
     size[0] = n
     if n == 0:
-        return t1, t2, tv
+        return tv
     l1, l2, lv = k1[n], k2[n], val[n]
     i = 0
     while True:
@@ -80,7 +71,7 @@ def heap_pop(k1, k2, val, size):
     k1[i] = l1
     k2[i] = l2
     val[i] = lv
-    return t1, t2, tv
+    return tv
 
 
 @njit(cache=True, inline="always")
@@ -105,7 +96,7 @@ def astar_kernel(allowed, start, goal, use_heuristic):
     g = np.full(n, INF)
     parent = np.full(n, -1, np.int64)
     closed = np.zeros(n, np.bool_)
-    cap = 256
+    cap = 8 * n + 1  # every relaxation pushes at most once: the heap never grows
     k1 = np.empty(cap)
     k2 = np.empty(cap)
     val = np.empty(cap, np.int64)
@@ -113,9 +104,9 @@ def astar_kernel(allowed, start, goal, use_heuristic):
     gr, gc = goal // cols, goal % cols
     g[start] = 0.0
     h0 = _octile(start // cols, start % cols, gr, gc) if use_heuristic else 0.0
-    k1, k2, val = heap_push(k1, k2, val, size, h0, 0.0, start)
+    _fpush(k1, k2, val, size, h0, 0.0, start)
     while size[0] > 0:
-        _, _, u = heap_pop(k1, k2, val, size)
+        u = _fpop(k1, k2, val, size)
         if closed[u]:
             continue
         closed[u] = True
@@ -135,7 +126,7 @@ def astar_kernel(allowed, start, goal, use_heuristic):
                 parent[v] = u
                 h = _octile(vr, vc, gr, gc) if use_heuristic else 0.0
                 # Tie-break on larger g (key2 = -g): goes deeper first, fewer expansions.
-                k1, k2, val = heap_push(k1, k2, val, size, nd + h, -nd, v)
+                _fpush(k1, k2, val, size, nd + h, -nd, v)
     if not closed[goal]:
         return np.empty((0, 2), np.int64), INF
     m = 1
@@ -164,15 +155,15 @@ def cost_to_go_kernel(allowed, occupied, goal):
     n = rows * cols
     g = np.full(n, INF)
     closed = np.zeros(n, np.bool_)
-    cap = 256
+    cap = 8 * n + 1
     k1 = np.empty(cap)
     k2 = np.empty(cap)
     val = np.empty(cap, np.int64)
     size = np.zeros(1, np.int64)
     g[goal] = 0.0
-    k1, k2, val = heap_push(k1, k2, val, size, 0.0, 0.0, goal)
+    _fpush(k1, k2, val, size, 0.0, 0.0, goal)
     while size[0] > 0:
-        _, _, u = heap_pop(k1, k2, val, size)
+        u = _fpop(k1, k2, val, size)
         if closed[u]:
             continue
         closed[u] = True
@@ -184,7 +175,7 @@ def cost_to_go_kernel(allowed, occupied, goal):
             nd = g[u] + COST[k]
             if nd < g[v]:
                 g[v] = nd
-                k1, k2, val = heap_push(k1, k2, val, size, nd, 0.0, v)
+                _fpush(k1, k2, val, size, nd, 0.0, v)
     out = g.reshape(rows, cols)
     for r in range(rows):
         for c in range(cols):
@@ -202,13 +193,18 @@ def _edge(allowed, occupied, ur, uc, k):
     return COST[k]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dsl_key(g, rhs, u, cols, sr, sc, km):
+    # Keys are snapped to units of 1e-9 cells: sums of sqrt(2) taken in another
+    # order differ in the last bits, and a tie lost to rounding would end the
+    # loop too early.
     m = min(g[u], rhs[u])
-    return m + _octile(u // cols, u % cols, sr, sc) + km, m
+    if m == INF:
+        return INF, INF
+    return math.floor((m + _octile(u // cols, u % cols, sr, sc) + km) * 1e9 + 0.5), math.floor(m * 1e9 + 0.5)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dsl_update_vertex(g, rhs, inq, qk1, qk2, u, cols, sr, sc, km, k1, k2, val, size):
     # Lazy heap: the entry whose key equals (qk1, qk2)[u] while inq[u] is live.
     if g[u] != rhs[u]:
@@ -217,32 +213,34 @@ def _dsl_update_vertex(g, rhs, inq, qk1, qk2, u, cols, sr, sc, km, k1, k2, val, 
             inq[u] = True
             qk1[u] = a
             qk2[u] = b
-            k1, k2, val = heap_push(k1, k2, val, size, a, b, u)
+            _fpush(k1, k2, val, size, a, b, u)
     else:
         inq[u] = False
-    return k1, k2, val
-
-
-@njit(cache=True)
-def _dsl_clean_top(inq, qk1, qk2, k1, k2, val, size):
-    """Drop stale entries from the top so k1[0], k2[0] is the true TopKey."""
-    while size[0] > 0:
-        u = val[0]
-        if inq[u] and qk1[u] == k1[0] and qk2[u] == k2[0]:
-            return
-        heap_pop(k1, k2, val, size)
 
 
 @njit(cache=True)
 def dsl_compute(allowed, occupied, g, rhs, inq, qk1, qk2, k1, k2, val, size, start, km):
-    """ComputeShortestPath of the optimised D* Lite. Returns the heap arrays and expansions."""
+    """ComputeShortestPath of the optimised D* Lite.
+
+    Returns (expanded, done). The heap never grows here: when fewer than 16
+    free slots are left it returns ``done = False`` and the caller grows the
+    arrays and calls again (the state is consistent between expansions).
+    """
     rows, cols = occupied.shape
     sr, sc = start // cols, start % cols
+    cap = k1.shape[0]
     expanded = 0
     while True:
-        _dsl_clean_top(inq, qk1, qk2, k1, k2, val, size)
+        # Drop stale entries so the top is the true TopKey.
+        while size[0] > 0:
+            v = val[0]
+            if inq[v] and qk1[v] == k1[0] and qk2[v] == k2[0]:
+                break
+            _fpop(k1, k2, val, size)
         if size[0] == 0:
             break
+        if size[0] + 16 > cap:
+            return expanded, False
         s1, s2 = _dsl_key(g, rhs, start, cols, sr, sc, km)
         t1, t2 = k1[0], k2[0]
         if not (_less(t1, t2, s1, s2) or rhs[start] > g[start]):
@@ -254,12 +252,12 @@ def dsl_compute(allowed, occupied, g, rhs, inq, qk1, qk2, k1, k2, val, size, sta
         if _less(t1, t2, n1, n2):
             qk1[u] = n1
             qk2[u] = n2
-            heap_pop(k1, k2, val, size)
-            k1, k2, val = heap_push(k1, k2, val, size, n1, n2, u)
+            _fpop(k1, k2, val, size)
+            _fpush(k1, k2, val, size, n1, n2, u)
         elif g[u] > rhs[u]:
             g[u] = rhs[u]
             inq[u] = False
-            heap_pop(k1, k2, val, size)
+            _fpop(k1, k2, val, size)
             for k in range(8):
                 # Predecessors of u: cells p with an allowed move into u (symmetric table).
                 if not allowed[ur, uc, k]:
@@ -269,7 +267,7 @@ def dsl_compute(allowed, occupied, g, rhs, inq, qk1, qk2, k1, k2, val, size, sta
                 c = _edge(allowed, occupied, pr, pc, (k + 4) % 8)
                 if rhs[p] > c + g[u]:
                     rhs[p] = c + g[u]
-                    k1, k2, val = _dsl_update_vertex(g, rhs, inq, qk1, qk2, p, cols, sr, sc, km, k1, k2, val, size)
+                    _dsl_update_vertex(g, rhs, inq, qk1, qk2, p, cols, sr, sc, km, k1, k2, val, size)
         else:
             g_old = g[u]
             g[u] = INF
@@ -286,8 +284,8 @@ def dsl_compute(allowed, occupied, g, rhs, inq, qk1, qk2, k1, k2, val, size, sta
                     recompute = True
                 if recompute and rhs[p] != 0.0:  # rhs is 0 only at the goal
                     rhs[p] = _min_succ(allowed, occupied, g, p, cols)
-                k1, k2, val = _dsl_update_vertex(g, rhs, inq, qk1, qk2, p, cols, sr, sc, km, k1, k2, val, size)
-    return k1, k2, val, expanded
+                _dsl_update_vertex(g, rhs, inq, qk1, qk2, p, cols, sr, sc, km, k1, k2, val, size)
+    return expanded, True
 
 
 @njit(cache=True)
@@ -311,7 +309,7 @@ def dsl_repair(allowed, occupied, g, rhs, inq, qk1, qk2, k1, k2, val, size, star
     ``changed`` is an (m,) array of flat indices of cells whose occupancy
     flipped. An edge's cost depends on its two end cells and, for a
     diagonal, the two corner cells, so every affected source lies in the
-    3 x 3 block around a changed cell.
+    3 x 3 block around a changed cell. The heap must have 9 m free slots.
     """
     rows, cols = occupied.shape
     sr, sc = start // cols, start % cols
@@ -325,8 +323,7 @@ def dsl_repair(allowed, occupied, g, rhs, inq, qk1, qk2, k1, k2, val, size, star
                 u = r * cols + c
                 if u != goal:
                     rhs[u] = _min_succ(allowed, occupied, g, u, cols)
-                k1, k2, val = _dsl_update_vertex(g, rhs, inq, qk1, qk2, u, cols, sr, sc, km, k1, k2, val, size)
-    return k1, k2, val
+                _dsl_update_vertex(g, rhs, inq, qk1, qk2, u, cols, sr, sc, km, k1, k2, val, size)
 
 
 @njit(cache=True)

@@ -78,9 +78,9 @@ class DStarLite:
         self._inq = np.zeros(n, dtype=bool)
         self._qk1 = np.zeros(n)
         self._qk2 = np.zeros(n)
-        self._k1 = np.empty(1024)
-        self._k2 = np.empty(1024)
-        self._val = np.empty(1024, dtype=np.int64)
+        self._k1 = np.empty(4 * n + 16)
+        self._k2 = np.empty(4 * n + 16)
+        self._val = np.empty(4 * n + 16, dtype=np.int64)
         self._size = np.zeros(1, dtype=np.int64)
         self._km = 0.0
         self._last = self.start
@@ -89,11 +89,23 @@ class DStarLite:
         self._inq[gi] = True
         self._qk1[gi] = octile(self.start, self.goal)
         self._qk2[gi] = 0.0
-        self._k1, self._k2, self._val = K.heap_push(
-            self._k1, self._k2, self._val, self._size, self._qk1[gi], 0.0, gi
-        )
+        self._qk1[gi] = np.floor(self._qk1[gi] * 1e9 + 0.5)  # keys are in units of 1e-9 cells
+        self._k1[0], self._k2[0], self._val[0] = self._qk1[gi], 0.0, gi
+        self._size[0] = 1
         self.expanded = 0
         self._dirty = True
+
+    def _reserve(self, extra: int) -> None:
+        """Grow the heap arrays so that ``extra`` more entries fit."""
+        need = int(self._size[0]) + extra
+        if need <= len(self._k1):
+            return
+        cap = max(need, 2 * len(self._k1))
+        for name in ("_k1", "_k2", "_val"):
+            old = getattr(self, name)
+            new = np.empty(cap, dtype=old.dtype)
+            new[: len(old)] = old
+            setattr(self, name, new)
 
     def update(self, grid: Grid | None = None, start: Iterable[int] | None = None) -> None:
         """Take a changed grid and/or a new start; the next :meth:`plan` repairs."""
@@ -114,7 +126,8 @@ class DStarLite:
             self.grid = grid
             if len(changed):
                 s = _flat(grid, self.start)
-                self._k1, self._k2, self._val = K.dsl_repair(
+                self._reserve(9 * len(changed) + 16)
+                K.dsl_repair(
                     grid.allowed, grid.occupied, self._g, self._rhs, self._inq, self._qk1, self._qk2,
                     self._k1, self._k2, self._val, self._size, s, self._km, _flat(grid, self.goal), changed,
                 )
@@ -124,10 +137,16 @@ class DStarLite:
         """Repair (or compute) and return the optimal path and its length (cells)."""
         s = _flat(self.grid, self.start)
         if self._dirty:
-            self._k1, self._k2, self._val, self.expanded = K.dsl_compute(
-                self.grid.allowed, self.grid.occupied, self._g, self._rhs, self._inq, self._qk1, self._qk2,
-                self._k1, self._k2, self._val, self._size, s, self._km,
-            )
+            self.expanded = 0
+            while True:
+                n, done = K.dsl_compute(
+                    self.grid.allowed, self.grid.occupied, self._g, self._rhs, self._inq, self._qk1, self._qk2,
+                    self._k1, self._k2, self._val, self._size, s, self._km,
+                )
+                self.expanded += n
+                if done:
+                    break
+                self._reserve(len(self._k1))  # double, then resume
             self._dirty = False
         else:
             self.expanded = 0

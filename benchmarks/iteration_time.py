@@ -1,0 +1,152 @@
+"""Time per iteration of ACO, PDACO and A*: ``python -m benchmarks.iteration_time``.
+
+Square random maps at 25 % obstacles, start (0, 0), goal at the far corner,
+50 ants. Prints (and writes results/iteration_time.md):
+
+1. milliseconds per iteration (median over repeats, after the numba
+   warm-up), with the paper's Table 1 beside ours (their machine and MATLAB);
+2. a D* Lite repair after 5 changed cells on 100 x 100;
+3. PDACO's and ACO's gap to the A* optimum after 100 iterations, median
+   over seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from planning.api import make_planner
+from planning.changes import random_grid
+from planning.grid import Grid
+from planning.search import DStarLite, astar
+
+SIZES = (10, 20, 50, 100)
+#: Table 1 of the paper (ms per iteration).
+PAPER_MS = {
+    "pdaco": (3.2, 24.3, 655.2, 9192.7),
+    "aco": (2.6, 18.2, 601.3, 8237.6),
+    "astar": (None, None, None, None),
+}
+
+
+def problem(size: int, seed: int) -> tuple[Grid, tuple[int, int], tuple[int, int]]:
+    start, goal = (0, 0), (size - 1, size - 1)
+    rng = np.random.default_rng(seed)
+    return random_grid(size, size, 0.25, rng, protected=[start, goal], solvable=True), start, goal
+
+
+def ms_per_iteration(name: str, size: int, repeats: int, seed: int = 0) -> float:
+    """Median milliseconds of one iteration, after 5 warm-up iterations."""
+    grid, start, goal = problem(size, seed)
+    p = make_planner(name, seed=seed)
+    p.reset(grid, start, goal)
+    for _ in range(5):
+        p.iterate()
+    times = np.empty(repeats)
+    for i in range(repeats):
+        t0 = time.perf_counter()
+        p.iterate()
+        times[i] = time.perf_counter() - t0
+    return 1e3 * float(np.median(times))
+
+
+def dstar_repair_ms(near_start: bool, size: int = 100, changed: int = 5, repeats: int = 30, seed: int = 0) -> tuple[float, float, float]:
+    """Median ms of a D* Lite repair after ``changed`` path cells flip, of a full A*, and median expansions.
+
+    ``near_start``: the cells lie on the first 20 cells of the path, where a
+    vehicle's sensor finds changes (D* Lite searches from the goal, so these
+    repairs are small); otherwise anywhere on the path (a change near the
+    goal invalidates much of the search).
+    """
+    grid, start, goal = problem(size, seed)
+    rng = np.random.default_rng(seed + 1)
+    repair, full, expanded = np.empty(repeats), np.empty(repeats), np.empty(repeats)
+    for i in range(repeats):
+        d = DStarLite(grid, start, goal)
+        path, _ = d.plan()
+        occ = grid.occupied.copy()
+        hi = 20 if near_start else len(path) - 2
+        blocked = 0
+        for j in rng.permutation(np.arange(2, hi)):
+            # Block path cells one by one, skipping any that would cut every path.
+            occ[tuple(path[j])] = True
+            if astar(Grid(occ), start, goal)[0] is None:
+                occ[tuple(path[j])] = False
+                continue
+            blocked += 1
+            if blocked == changed:
+                break
+        new = Grid(occ)
+        t0 = time.perf_counter()
+        d.update(new)
+        d.plan()
+        repair[i] = time.perf_counter() - t0
+        expanded[i] = d.expanded
+        t0 = time.perf_counter()
+        astar(new, start, goal)
+        full[i] = time.perf_counter() - t0
+    return 1e3 * float(np.median(repair)), 1e3 * float(np.median(full)), float(np.median(expanded))
+
+
+def gap_after(name: str, size: int, seeds: int, iterations: int) -> float:
+    """Median over seeds of the gap (%) to the A* optimum after ``iterations``."""
+    gaps = []
+    for seed in range(seeds):
+        grid, start, goal = problem(size, seed)
+        p = make_planner(name, seed=seed)
+        p.reset(grid, start, goal)
+        for _ in range(iterations):
+            p.iterate()
+        gaps.append(100.0 * (p.best_length / astar(grid, start, goal)[1] - 1.0))
+    return round(float(np.median(gaps)), 2) + 0.0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="Milliseconds per iteration of ACO, PDACO and A* (Table 1 sizes).")
+    ap.add_argument("--repeats", type=int, default=50, help="timed iterations per cell of the table")
+    ap.add_argument("--seeds", type=int, default=20, help="seeds for the gap table")
+    ap.add_argument("--iterations", type=int, default=100, help="iterations before the gap is read")
+    ap.add_argument("--out", type=Path, default=Path("results"))
+    a = ap.parse_args(argv)
+    if a.repeats < 1 or a.seeds < 1 or a.iterations < 1:
+        print("error: --repeats, --seeds and --iterations must be at least 1", file=sys.stderr)
+        return 2
+    out = []
+
+    def emit(line: str = "") -> None:
+        out.append(line)
+        print(line, flush=True)
+
+    emit("## Milliseconds per iteration (median; 25 % obstacles; 50 ants)")
+    emit()
+    emit("| method | " + " | ".join(f"{s}x{s} ours | {s}x{s} paper" for s in SIZES) + " |")
+    emit("|---|" + "---|---|" * len(SIZES))
+    for name in ("pdaco", "aco", "astar"):
+        cells = []
+        for size, paper in zip(SIZES, PAPER_MS[name]):
+            cells += [f"{ms_per_iteration(name, size, a.repeats):.3f}", "-" if paper is None else f"{paper:g}"]
+        emit(f"| {name} | " + " | ".join(cells) + " |")
+    emit()
+    emit("| D* Lite, 100x100, 5 path cells blocked | repair ms | full A* ms | expansions |")
+    emit("|---|---|---|---|")
+    for near, label in ((True, "within 20 path cells of the vehicle"), (False, "anywhere on the path")):
+        rep, full, exp = dstar_repair_ms(near)
+        emit(f"| {label} | {rep:.3f} | {full:.3f} | {exp:.0f} |")
+    emit()
+    emit(f"## Gap to the A* optimum after {a.iterations} iterations (%, median over {a.seeds} seeds)")
+    emit()
+    emit("| method | " + " | ".join(f"{s}x{s}" for s in SIZES) + " |")
+    emit("|---|" + "---|" * len(SIZES))
+    for name in ("pdaco", "aco"):
+        emit(f"| {name} | " + " | ".join(f"{gap_after(name, s, a.seeds, a.iterations):.2f}" for s in SIZES) + " |")
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "iteration_time.md").write_text("\n".join(out) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,107 @@
+"""Threat kinematics: pure functions of time, no pybullet."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from sim import threats
+from worlds.spec import MissileSpec, PathSpec, RadarSpec, loads
+
+SQUARE = PathSpec(((0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)), speed=2.0, mode="loop")
+LINE = PathSpec(((0.0, 0.0), (6.0, 0.0), (6.0, 4.0)), speed=1.0, mode="pingpong")
+
+
+def test_loop_visits_waypoints_and_closes():
+    p = threats.path_position
+    np.testing.assert_allclose(p(SQUARE, 0.0), [0, 0])
+    np.testing.assert_allclose(p(SQUARE, 5.0), [10, 0])
+    np.testing.assert_allclose(p(SQUARE, 7.5), [10, 5])
+    np.testing.assert_allclose(p(SQUARE, 17.5), [0, 5])  # the closing leg back to the first point
+    np.testing.assert_allclose(p(SQUARE, 20.0), [0, 0], atol=1e-12)
+    np.testing.assert_allclose(p(SQUARE, 23.0), p(SQUARE, 3.0))
+
+
+def test_pingpong_turns_at_both_ends():
+    p = threats.path_position
+    np.testing.assert_allclose(p(LINE, 10.0), [6, 4])
+    np.testing.assert_allclose(p(LINE, 12.0), [6, 2])
+    np.testing.assert_allclose(p(LINE, 17.0), [3, 0])
+    np.testing.assert_allclose(p(LINE, 20.0), [0, 0], atol=1e-12)
+    np.testing.assert_allclose(p(LINE, 21.0), [1, 0])
+
+
+def test_negative_time_holds_first_point_and_arrays_match_scalars():
+    np.testing.assert_allclose(threats.path_position(SQUARE, -3.0), [0, 0])
+    ts = np.linspace(0, 50, 101)
+    arr = threats.path_position(LINE, ts)
+    assert arr.shape == (101, 2)
+    for t, row in zip(ts[::10], arr[::10]):
+        np.testing.assert_allclose(threats.path_position(LINE, t), row)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    pts=st.lists(st.tuples(st.floats(0, 50), st.floats(0, 50)), min_size=2, max_size=6),
+    speed=st.floats(0.1, 5.0),
+    mode=st.sampled_from(["loop", "pingpong"]),
+    t=st.floats(0, 500),
+)
+def test_constant_speed_bound(pts, speed, mode, t):
+    """Never faster than the speed; exactly the speed away from corners."""
+    arr = np.array(pts)
+    if np.sum(np.hypot(*np.diff(arr, axis=0).T)) < 1e-3:
+        return
+    path = PathSpec(tuple(pts), speed, mode)
+    dt = 1e-3
+    a, b = threats.path_position(path, t), threats.path_position(path, t + dt)
+    assert np.linalg.norm(b - a) <= speed * dt * (1 + 1e-6) + 1e-9
+    lo, hi = arr.min(axis=0), arr.max(axis=0)
+    assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
+
+
+def test_radar_window_is_half_open():
+    r = RadarSpec("r", (0.0, 0.0), 1.0, appear=2.0, disappear=5.0)
+    assert not threats.radar_active(r, 1.999)
+    assert threats.radar_active(r, 2.0) and threats.radar_active(r, 4.999)
+    assert not threats.radar_active(r, 5.0)
+    assert threats.radar_active(RadarSpec("s", (0.0, 0.0), 1.0), 1e9)
+
+
+def test_missile_altitude_and_states():
+    w = loads("""
+[world]
+extent = [20.0, 20.0]
+cell_size = 1.0
+altitude = [2.0, 6.0]
+start = [1.0, 1.0]
+goal = [19.0, 19.0]
+[[missile]]
+name = "m"
+radius = 1.0
+speed = 2.0
+path = [[5.0, 10.0], [15.0, 10.0]]
+mode = "pingpong"
+[[mover]]
+name = "v"
+size = [2.0, 4.0]
+height = 8.0
+speed = 1.0
+path = [[10.0, 3.0], [10.0, 17.0]]
+[[radar]]
+name = "r"
+position = [10.0, 10.0]
+radius = 2.0
+appear = 3.0
+disappear = 6.0
+""")
+    np.testing.assert_allclose(threats.missile_position(w.missiles[0], 2.5), [10, 10, 4])
+    np.testing.assert_allclose(threats.mover_position(w.movers[0], 1.0), [10, 4, 4])
+    states = {s.name: s for s in threats.threat_states(w, 4.0)}
+    assert states["m"].kind == "missile" and states["v"].kind == "mover" and states["r"].active
+    assert not threats.threat_states(w, 7.0)[-1].active
+    assert threats.radar_events(w) == [(3.0, "r", True), (6.0, "r", False)]
+    np.testing.assert_array_equal(threats.active_radars(w, 3.5), [True])

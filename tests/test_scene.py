@@ -99,6 +99,7 @@ def test_clearances_match_geometry(scene):
     d = scene.clearances(veh, max_distance=50.0)
     assert d[3] == pytest.approx(math.hypot(15.0, 3.0) - 2.0 - 0.25, abs=1e-2)
     # Far obstacles read inf under a small max_distance; the nearest is named.
+    scene.update(0.0)
     d = scene.clearances(veh, max_distance=3.0)
     assert np.isfinite(d[0]) and not np.isfinite(d[3])
     dist, name = scene.min_clearance(veh, max_distance=3.0)

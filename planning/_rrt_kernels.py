@@ -214,20 +214,20 @@ def _insert(head, nxt, box, bcols, bsize, i, y, x):
 
 
 @njit(cache=True)
-def rrt_batch(occupied, allowed, sy, sx, gy, gx, n_trees, max_nodes, step, goal_bias, seed):
+def rrt_batch(occupied, allowed, sy, sx, gy, gx, n_trees, max_nodes, max_samples, step, goal_bias, seed):
     """Grow ``n_trees`` independent RRTs from (sy, sx) to (gy, gx); keep the shortest cell path.
 
     Each tree samples uniformly in the plane (the goal with probability
     ``goal_bias``), steers from the nearest node by at most ``step`` cells,
     keeps the new node if the segment is free, and stops when a node within
-    ``step`` of the goal sees it, or after ``max_nodes`` nodes (or
-    ``8 * max_nodes`` samples). Nearest-neighbour queries use square buckets
+    ``step`` of the goal sees it, or after ``max_nodes`` nodes or
+    ``max_samples`` samples. Nearest-neighbour queries use square buckets
     (exact, not approximate). Returns (path (k, 2) int64, length in cells,
     trees that reached the goal); an empty path and inf if none did.
     """
     np.random.seed(seed)
     rows, cols = occupied.shape
-    bsize = max(2.0, 2.0 * step)
+    bsize = max(1.0, step)
     brows = int(rows / bsize) + 1
     bcols = int(cols / bsize) + 1
     head = np.empty(brows * bcols, np.int64)
@@ -249,7 +249,7 @@ def rrt_batch(occupied, allowed, sy, sx, gy, gx, n_trees, max_nodes, step, goal_
         count = 1
         goal_node = -1
         samples = 0
-        while count < max_nodes and samples < 8 * max_nodes:
+        while count < max_nodes and samples < max_samples:
             samples += 1
             if np.random.random() < goal_bias:
                 qy, qx = gy, gx

@@ -145,7 +145,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 sensor.scan(at)
                 out = plot_scan(sensor, scene, at, Path(args.out),
                                 f"{spec.name} at t = {args.time:g} s: one {spec.sensor.range:g} m scan "
-                                f"({k}x{k} rays/cell, inflation {sensor.inflation:g} m); dark = raw hit, "
+                                f"({k}x{k} rays/cell, inflation {sensor.inflation:g} m)\ndark = raw hit, "
                                 f"light = inflation, grey = unobserved")
                 print(f"picture: {out}")
     except (WorldError, ValueError, OSError) as e:

@@ -36,7 +36,7 @@ class RRTPlanner(Planner):
         Probability of sampling the goal.
     max_nodes : int or None
         Node cap per tree; default ``min(20000, 3 * free cells)``. A tree
-        also gives up after ``2 * max_nodes`` samples, which bounds the time
+        also gives up after ``1.5 * max_nodes`` samples, which bounds the time
         a tree stuck in clutter can burn.
     """
 
@@ -78,7 +78,7 @@ class RRTPlanner(Planner):
         path, length, self.reached = K.rrt_batch(
             g.occupied, g.allowed,
             self.start[0] + 0.5, self.start[1] + 0.5, self.goal[0] + 0.5, self.goal[1] + 0.5,
-            self.n_trees, cap, 2 * cap, self.step, self.goal_bias, seed,
+            self.n_trees, cap, (3 * cap) // 2, self.step, self.goal_bias, seed,
         )
         if len(path) == 0:
             return None

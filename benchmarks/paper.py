@@ -272,8 +272,9 @@ def fig7(static: list[dict], cfg: Config, path: Path) -> None:
         f0 = np.isfinite(r0["best"])
         ax1.plot(it[f0], r0["best"][f0], color=COLOURS[m], label=LABELS[m], lw=2)
     opt0 = next(r["opt"] for r in static if r["seed"] == 0)
-    ax1.axhline(opt0, color="grey", ls="--", lw=1.5, label=f"A* optimum {opt0:.2f}")
-    ax0.axhline(0.0, color="grey", ls="--", lw=1.5, label="A* optimum")
+    # Behind the methods (zorder 1): PSO often sits exactly on the optimum.
+    ax1.axhline(opt0, color="grey", ls="--", lw=1.5, label=f"A* optimum {opt0:.2f}", zorder=1)
+    ax0.axhline(0.0, color="grey", ls="--", lw=1.5, label="A* optimum", zorder=1)
     ax0.set(xlabel="iteration", ylabel="gap of best length to A* optimum (%)",
             title=f"median and IQR over {cfg.seeds} seeds (one map per seed)")
     ax1.set(xlabel="iteration", ylabel="best path length (cells)", title="seed 0")
@@ -319,7 +320,7 @@ def fig9(dynamic: list[dict], cfg: Config, path: Path) -> None:
         opts0 = next(r["opts"] for r in dynamic if r["n"] == n and r["seed"] == 0)
         ax0.step(np.r_[it[::T], it[-1] + 1], np.r_[opts0, opts0[-1]], where="post", color="grey",
                  ls="--", lw=1.5, label="A* optimum of the period")
-        ax1.axhline(0.0, color="grey", ls="--", lw=1.5, label="A* optimum")
+        ax1.axhline(0.0, color="grey", ls="--", lw=1.5, label="A* optimum", zorder=1)
         for k in range(1, P):
             for ax in row:
                 ax.axvline(k * T + 0.5, color="grey", lw=0.6, alpha=0.6)

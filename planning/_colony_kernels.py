@@ -113,10 +113,19 @@ def colony_pass(allowed, eta_b, tau, alpha, start, goal, max_steps, discard, bas
 
 
 @njit(cache=True)
-def global_update(tau, rho, q, paths, counts, lengths, cols):
+def global_update(tau, rho, q, tau_min, paths, counts, lengths, cols):
     """Eqs. 2-3: evaporate every edge by (1 - rho), then each ant that
-    reached the goal deposits Q / L_m on every edge it walked."""
-    tau *= 1.0 - rho
+    reached the goal deposits Q / L_m on every edge it walked.
+
+    Evaporation stops at ``tau_min``: over thousands of iterations
+    (1 - rho)**t underflows to exactly 0, and an edge with no pheromone can
+    never be chosen again (eq. 1), which exact arithmetic would not do.
+    """
+    flat = tau.reshape(-1)
+    keep = 1.0 - rho
+    for i in range(flat.shape[0]):
+        v = flat[i] * keep
+        flat[i] = v if v > tau_min else tau_min
     for m in range(counts.shape[0]):
         if not np.isfinite(lengths[m]) or lengths[m] <= 0.0:
             continue

@@ -76,6 +76,10 @@ class ColonyConfig:
         T of eq. 5: iterations in a change period.
     sigma : float or None
         A fixed diffusion factor instead of eq. 5 (for ablations).
+    tau_min : float
+        Floor of evaporation. Not in the paper: it only stops
+        ``(1 - rho)**t`` from underflowing to exactly zero over long
+        dynamic runs, which would make an edge unchoosable forever.
     """
 
     n_ants: int = 50
@@ -90,6 +94,7 @@ class ColonyConfig:
     c: float = 0.5
     period: int = 30
     sigma: float | None = None
+    tau_min: float = 1e-200
 
     def __post_init__(self) -> None:
         if self.n_ants < 1:
@@ -108,6 +113,8 @@ class ColonyConfig:
             raise ValueError(f"the diffusion constant c must be non-negative, got {self.c}")
         if self.period < 1:
             raise ValueError(f"period (T) must be at least 1, got {self.period}")
+        if not 0.0 < self.tau_min < self.tau0:
+            raise ValueError(f"tau_min must be in (0, tau0), got {self.tau_min}")
         if self.sigma is not None and not 0.0 <= self.sigma < 1.0:
             raise ValueError(f"sigma must be in [0, 1), got {self.sigma}")
 
@@ -191,7 +198,7 @@ class Colony:
             self._max_steps, cfg.dead_end == "discard", np.uint64(base_seed), self._stamp,
             self._visit, self._paths, self.counts, self.lengths,
         )
-        K.global_update(self.tau, cfg.rho, cfg.q, self._paths, self.counts, self.lengths, cols)
+        K.global_update(self.tau, cfg.rho, cfg.q, cfg.tau_min, self._paths, self.counts, self.lengths, cols)
         best = int(np.argmin(self.lengths))
         if not np.isfinite(self.lengths[best]):
             self.sigma = 0.0

@@ -52,7 +52,7 @@ def test_global_update_is_eqs_2_and_3():
     paths = np.array([[0, 1, 3], [0, 3, 0]], dtype=np.int64)  # ant 0: E then S; ant 1: SE
     counts = np.array([3, 2])
     lengths = np.array([2.0, np.sqrt(2)])
-    K.global_update(tau, 0.3, 1.0, paths, counts, lengths, 2)
+    K.global_update(tau, 0.3, 1.0, 1e-200, paths, counts, lengths, 2)
     expected = np.full((2, 2, 8), 0.7)
     expected[0, 0, 2] += 0.5
     expected[0, 1, 4] += 0.5
@@ -62,8 +62,27 @@ def test_global_update_is_eqs_2_and_3():
 
 def test_failed_ants_deposit_nothing():
     tau = np.ones((2, 2, 8))
-    K.global_update(tau, 0.5, 1.0, np.zeros((1, 4), np.int64), np.array([2]), np.array([np.inf]), 2)
+    K.global_update(tau, 0.5, 1.0, 1e-200, np.zeros((1, 4), np.int64), np.array([2]), np.array([np.inf]), 2)
     assert np.allclose(tau, 0.5)
+
+
+def test_evaporation_never_underflows_to_zero(grid20):
+    # 3000 iterations of (1 - 0.3) would be 1e-465: exactly 0.0 in floating point.
+    tau = np.ones((2, 2, 8))
+    for _ in range(3000):
+        K.global_update(tau, 0.3, 1.0, 1e-200, np.zeros((1, 2), np.int64), np.array([1]), np.array([np.inf]), 2)
+    assert (tau == 1e-200).all()
+    # A colony that ran that long still leaves its start when its trail is cut there.
+    p = make_planner("aco", seed=0, n_ants=5)
+    p.reset(grid20, (0, 0), (19, 19))
+    for _ in range(3000):
+        p.iterate()
+    occ = grid20.occupied.copy()
+    occ[tuple(p.best[1])] = True
+    cut = Grid(occ)
+    if astar(cut, (0, 0), (19, 19))[0] is not None:
+        p.iterate(cut)
+        assert p.best is not None and is_valid_path(cut, p.best, (0, 0), (19, 19))
 
 
 def test_heuristic_is_inverse_distance_finite_at_goal():

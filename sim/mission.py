@@ -1,0 +1,412 @@
+"""The closed loop: sense -> plan -> follow -> log.
+
+Every sensing period the ray-cast sensor scans the world around the vehicle;
+cells that moved in since the last scan are grown by how far their threat
+can travel before the next look (sim/prediction.py); the planner is handed
+the new grid and the vehicle's cell as start (``iterate(grid, start)``, so
+PDACO keeps its pheromone) and runs its iterations for the period; the best
+cell path is pruned by line of sight into waypoints, which the follower
+flies through the PID at the control rate while PyBullet steps at 240 Hz.
+
+A replan happens every period; its reason is "blocked" when a newly occupied
+cell lies on the remaining path, "no path" while none exists (the vehicle
+then holds a hover and keeps trying) and "period" otherwise. The mission
+ends on arrival, on a collision, or at its time limit with a reason.
+
+Simulated time stops while the planner thinks; the wall time it takes is
+logged per replan, so planning cost is measured, not hidden.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from scipy import ndimage
+
+from controllers.follower import WaypointFollower
+from controllers.tuning import design_gains
+from planning.api import Planner, make_planner
+from planning.grid import Grid
+from planning.smoothing import prune
+from sim.prediction import MotionInflator
+from sim.scene import Scene
+from sim.sensor import Sensor
+from sim.threats import threat_states
+from sim.vehicle import Vehicle
+from worlds.spec import WorldSpec
+
+#: Planners whose one iteration is already the optimum: one per period.
+DETERMINISTIC = {"astar", "dijkstra", "dstar-lite"}
+PHYSICS_HZ = 240
+CONTROL_HZ = 48
+#: Controller design (see benchmarks/vehicle.py and controllers/tuning.py).
+BANDWIDTH, DAMPING, ACCEL_LIMIT = 2.0, 0.8, 6.0
+
+
+@dataclass
+class Replan:
+    """One replan: when (s), why, iterations run, wall seconds, path length (cells, inf if none)."""
+
+    t: float
+    reason: str
+    iterations: int
+    seconds: float
+    length: float
+    waypoints: int
+
+
+@dataclass
+class MissionResult:
+    """The outcome and summary of one flight.
+
+    Attributes
+    ----------
+    arrived : bool
+    reason : str
+        Why the mission ended, in words.
+    flight_time : float
+        Simulated seconds flown.
+    distance : float
+        Metres flown.
+    replans : int
+    min_clearance : float
+        Least signed distance (m) from the vehicle to any box or active
+        threat volume over the whole flight, from PyBullet.
+    min_clearance_to : str
+        The obstacle it was measured to.
+    planning_seconds : float
+        Wall seconds spent planning.
+    wall_seconds : float
+        Wall seconds of the whole flight.
+    max_period_planning : float
+        The longest single replan, wall seconds.
+    """
+
+    world: str
+    planner: str
+    seed: int
+    arrived: bool
+    reason: str
+    flight_time: float
+    distance: float
+    replans: int
+    min_clearance: float
+    min_clearance_to: str
+    planning_seconds: float
+    wall_seconds: float
+    max_period_planning: float
+    frames: int = 0
+
+    @property
+    def planning_share(self) -> float:
+        return self.planning_seconds / self.wall_seconds if self.wall_seconds > 0 else 0.0
+
+    def summary(self) -> str:
+        """A few lines for people."""
+        head = "ARRIVED" if self.arrived else "FAILED"
+        return "\n".join(
+            [
+                f"{head} ({self.world}, {self.planner}, seed {self.seed}): {self.reason}",
+                f"  flight time {self.flight_time:.1f} s, distance {self.distance:.1f} m, {self.replans} replans",
+                f"  least clearance {self.min_clearance:.2f} m (to {self.min_clearance_to or '-'})",
+                f"  wall {self.wall_seconds:.1f} s ({self.flight_time / max(self.wall_seconds, 1e-9):.1f}x real time), "
+                f"planning {100 * self.planning_share:.0f} % of it, longest replan {1e3 * self.max_period_planning:.0f} ms",
+            ]
+        )
+
+
+@dataclass
+class FlightLog:
+    """Everything logged, at the control rate (``k`` samples).
+
+    Attributes
+    ----------
+    t : (k,) s
+    position, velocity, setpoint : (k, 3) m, m/s, m
+    clearance : (k, n_obstacles) m, inf for far or inactive ones
+    replans : list of Replan
+    """
+
+    names: tuple[str, ...]
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    setpoint: np.ndarray
+    clearance: np.ndarray
+    replans: list[Replan] = field(default_factory=list)
+
+    def to_json(self, result: MissionResult) -> dict[str, Any]:
+        def arr(a: np.ndarray, nd: int = 3) -> list:
+            a = np.round(a.astype(float), nd)
+            return np.where(np.isfinite(a), a, -1.0).tolist()  # JSON has no inf: far = -1
+
+        return {
+            "result": asdict(result),
+            "obstacles": list(self.names),
+            "clearance_note": "metres from the vehicle to each obstacle per sample; -1 = farther than 10 m or inactive",
+            "t": arr(self.t),
+            "position": arr(self.position),
+            "velocity": arr(self.velocity),
+            "setpoint": arr(self.setpoint),
+            "clearance": arr(self.clearance),
+            "replans": [asdict(r) | {"length": r.length if math.isfinite(r.length) else None} for r in self.replans],
+        }
+
+
+class Mission:
+    """One flight through a world.
+
+    Parameters
+    ----------
+    spec : WorldSpec
+    planner : str, optional
+        Planner name; default the world's. The world's planner parameters
+        apply only to the world's own planner.
+    seed : int, optional
+        Seed of the planner and the sensor's ray dropout; default the world's.
+    dropout : float, optional
+        Fraction of sensor rays lost per scan; default the world's.
+    iterations : int, optional
+        Planner iterations per sensing period; default the world's (1 for
+        the deterministic searches).
+    recorder : object with ``frame(...)``/``close()``, optional
+        See sim/render.py.
+    fps : int
+        Frames per simulated second for the recorder.
+    """
+
+    def __init__(
+        self,
+        spec: WorldSpec,
+        planner: str | None = None,
+        seed: int | None = None,
+        dropout: float | None = None,
+        iterations: int | None = None,
+        recorder: Any = None,
+        fps: int = 24,
+    ):
+        self.spec = spec
+        self.seed = int(spec.mission.seed if seed is None else seed)
+        name = (planner or spec.planner.name).lower()
+        params = dict(spec.planner.params) if name == spec.planner.name else {}
+        self.planner_name = name
+        self.planner: Planner = make_planner(name, seed=self.seed, **params)
+        if iterations is None:
+            iterations = 1 if name in DETERMINISTIC else spec.planner.iterations_per_period
+        if iterations < 1:
+            raise ValueError(f"iterations per period must be at least 1, got {iterations}")
+        self.iterations = int(iterations)
+        self.scene = Scene(spec)
+        self.client = self.scene.client
+        v = spec.vehicle
+        self.altitude = v.altitude if v.altitude > 0 else 0.5 * (spec.altitude[0] + spec.altitude[1])
+        self.vehicle = Vehicle(
+            self.client, (spec.start[0], spec.start[1], self.altitude), radius=v.radius, mass=v.mass,
+            physics_hz=PHYSICS_HZ, control_hz=CONTROL_HZ,
+        )
+        self.sensor = Sensor(self.scene, dropout=dropout, rng=self.seed)
+        self.frame = self.sensor.frame
+        period = spec.sensor.period
+        self.inflator = MotionInflator(spec.cell_size, horizon=2.0 * period, max_speed=v.max_speed)
+        gains = design_gains(BANDWIDTH, DAMPING, v.mass, self.vehicle.drag, CONTROL_HZ)
+        self.pid = gains.make_pid(min(ACCEL_LIMIT, v.max_accel * 1.5))
+        self.follower = WaypointFollower(1.0 / CONTROL_HZ, speed=v.cruise_speed, accel=min(2.5, v.max_accel))
+        self.recorder = recorder
+        self.fps = int(fps)
+        self.goal_xy = np.array(spec.goal, dtype=float)
+        self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
+        self.grid: Grid | None = None
+        self.path_cells: np.ndarray | None = None
+        self.waypoints: np.ndarray | None = None
+        self._planned = False
+
+    # -- planning -----------------------------------------------------------
+    def _start_cell(self, occ: np.ndarray, xy: np.ndarray) -> tuple[int, int]:
+        """The vehicle's cell, or the nearest free cell if the prediction covers it."""
+        cell = tuple(int(x) for x in self.frame.world_to_cell(xy, clip=True))
+        if not occ[cell]:
+            return cell
+        if occ.all():
+            return cell
+        _, idx = ndimage.distance_transform_edt(occ, return_indices=True)
+        return int(idx[0][cell]), int(idx[1][cell])
+
+    def _remaining_blocked(self, occ: np.ndarray) -> bool:
+        if self.path_cells is None or len(self.path_cells) == 0:
+            return False
+        return bool(occ[self.path_cells[:, 0], self.path_cells[:, 1]].any())
+
+    def _sense_and_plan(self, t: float, position: np.ndarray) -> Replan:
+        self.sensor.scan(position)
+        extra = self.inflator.update(self.sensor.raw, self.sensor.last_observed, t)
+        occ = self.sensor.occupied | extra
+        blocked = self._remaining_blocked(occ)
+        start = self._start_cell(occ, position[:2])
+        occ[start] = False  # escaping a predicted volume beats standing in it
+        self.grid = Grid(occ)
+        t0 = time.perf_counter()
+        length, n = float("inf"), 0
+        if not occ[self.goal_cell]:
+            if not self._planned:
+                self.planner.reset(self.grid, start, self.goal_cell)
+                self._planned = True
+                self.planner.iterate()
+            else:
+                self.planner.iterate(self.grid, start)
+            for _ in range(self.iterations - 1):
+                self.planner.iterate()
+            n = self.iterations
+            length = self.planner.best_length
+        seconds = time.perf_counter() - t0
+        if math.isfinite(length):
+            reason = "blocked" if blocked else "period"
+            self.path_cells = self.planner.best
+            cells = prune(self.grid, self.path_cells)
+            xy = self.frame.cell_to_world(cells)
+            wp = np.column_stack([xy, np.full(len(xy), self.altitude)])
+            wp[-1, :2] = self.goal_xy  # the goal point itself, not its cell centre
+            if len(wp) == 1:
+                wp = np.vstack([np.append(position[:2], self.altitude), wp])
+            self.waypoints = wp
+            self.follower.set_path(wp, position)
+        else:
+            reason = "no path"
+            self.path_cells = None
+            self.waypoints = None
+            self.follower.hold(position)
+        wp_n = 0 if self.waypoints is None else len(self.waypoints)
+        return Replan(round(t, 4), reason, n, seconds, length, wp_n)
+
+    # -- the loop -----------------------------------------------------------
+    def run(self, max_time: float | None = None, progress: Callable[[float, float], None] | None = None) -> tuple[MissionResult, FlightLog]:
+        """Fly until arrival, collision or the time limit (s).
+
+        ``progress(t, limit)`` is called about once per simulated second.
+        """
+        limit = float(self.spec.mission.time_limit if max_time is None else max_time)
+        if not limit > 0:
+            raise ValueError(f"max_time must be positive seconds, got {limit}")
+        dt = 1.0 / CONTROL_HZ
+        substeps = PHYSICS_HZ // CONTROL_HZ
+        dt_phys = 1.0 / PHYSICS_HZ
+        n_steps = int(math.ceil(limit / dt))
+        n_obs = len(self.scene.obstacles)
+        log = FlightLog(
+            self.scene.names, np.zeros(n_steps), np.zeros((n_steps, 3)), np.zeros((n_steps, 3)),
+            np.zeros((n_steps, 3)), np.full((n_steps, n_obs), np.inf, dtype=np.float32),
+        )
+        drag_over_m = self.vehicle.drag / self.vehicle.mass
+        ff = np.zeros(3)
+        period = self.spec.sensor.period
+        steps_per_scan = max(1, int(round(period / dt)))
+        frame_every = 1.0 / self.fps
+        next_frame = 0.0
+        tol = self.spec.mission.goal_tolerance
+        distance = 0.0
+        min_clear, min_to = float("inf"), ""
+        arrived, reason = False, ""
+        frames = 0
+        wall0 = time.perf_counter()
+        pos, vel = self.vehicle.read_state()
+        self.pid.reset(pos.copy())
+        self.follower.hold(pos.copy())
+        last = pos.copy()
+        k = 0
+        t = 0.0
+        next_progress = 1.0
+        for k in range(n_steps):
+            t = k * dt
+            pos, vel = self.vehicle.read_state()
+            if k % steps_per_scan == 0:
+                log.replans.append(self._sense_and_plan(t, pos.copy()))
+            sp = self.follower.update(pos, vel)
+            np.multiply(sp.velocity, drag_over_m, out=ff)
+            ff += sp.acceleration
+            u = self.pid.update(sp.position, pos, sp.velocity, ff)
+            self.vehicle.command(u)
+            self.vehicle.update_attitude()
+            for s in range(substeps):
+                self.scene.update(t + (s + 1) * dt_phys)
+                self.vehicle.apply_forces()
+                self.client.stepSimulation()
+            pos, vel = self.vehicle.read_state()
+            clear = self.scene.clearances(self.vehicle.body)
+            log.t[k] = t + dt
+            log.position[k] = pos
+            log.velocity[k] = vel
+            log.setpoint[k] = sp.position
+            log.clearance[k] = clear
+            distance += float(np.linalg.norm(pos - last))
+            last[:] = pos
+            if len(clear):
+                i = int(np.argmin(clear))
+                if clear[i] < min_clear:
+                    min_clear, min_to = float(clear[i]), self.scene.names[i]
+            if self.recorder is not None and t + dt >= next_frame - 1e-9:
+                self._record(t + dt, pos, vel, log.replans)
+                frames += 1
+                next_frame += frame_every
+            if progress is not None and t + dt >= next_progress:
+                progress(t + dt, limit)
+                next_progress += 1.0
+            if min_clear <= 0.0:
+                reason = f"collision with {min_to} at t = {t + dt:.2f} s"
+                break
+            if np.hypot(*(pos[:2] - self.goal_xy)) <= tol:
+                arrived = True
+                reason = f"reached the goal within {tol:g} m"
+                break
+        else:
+            why = log.replans[-1].reason if log.replans else ""
+            reason = f"time limit of {limit:g} s reached" + (" with no path to the goal" if why == "no path" else "")
+        n = k + 1
+        for name in ("t", "position", "velocity", "setpoint", "clearance"):
+            setattr(log, name, getattr(log, name)[:n])
+        wall = time.perf_counter() - wall0
+        plan_s = sum(r.seconds for r in log.replans)
+        result = MissionResult(
+            world=self.spec.name, planner=self.planner_name, seed=self.seed, arrived=arrived, reason=reason,
+            flight_time=float(log.t[-1]), distance=distance, replans=len(log.replans), min_clearance=min_clear,
+            min_clearance_to=min_to, planning_seconds=plan_s, wall_seconds=wall,
+            max_period_planning=max((r.seconds for r in log.replans), default=0.0), frames=frames,
+        )
+        return result, log
+
+    def _record(self, t: float, pos: np.ndarray, vel: np.ndarray, replans: list[Replan]) -> None:
+        rows = self.frame.shape[0]
+        threats = []
+        for s in threat_states(self.spec, t):
+            rc = self.frame.world_to_cell(s.position[:2], clip=True)
+            threats.append((float(rc[0]), float(rc[1]), s.radius / self.spec.cell_size, s.active))
+        self.recorder.frame(
+            t=t, position=pos, velocity=vel, grid=self.grid, pheromone=getattr(self.planner, "pheromone", None),
+            path=self.path_cells, flown=None, threats=threats, goal=self.goal_cell,
+            status=f"t {t:5.1f} s  replans {len(replans)}  {replans[-1].reason if replans else ''}", rows=rows,
+        )
+
+    def close(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()
+        self.scene.close()
+
+    def __enter__(self) -> "Mission":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def save_log(path: str | Path, result: MissionResult, log: FlightLog) -> Path:
+    """Write the log as JSON; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(log.to_json(result)))
+    tmp.replace(path)  # never a half-written log
+    return path

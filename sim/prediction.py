@@ -1,0 +1,111 @@
+"""Clearance from moving threats, estimated from consecutive scans.
+
+The planner sees where threats were at the last scan, but a missile keeps
+moving until the next one. The sensor, not the world file, says how fast:
+a cell occupied now but free at the previous scan (both observed) belongs to
+something that moved in, or appeared. For every 8-connected group of such
+cells, the front advance is the largest distance (cells) of the group from
+the previous scan's occupancy; divided by the time between scans it gives a
+speed, capped at ``max_speed``. The group is then grown by the distance that
+speed covers over ``horizon`` seconds (the time until the next scan plus the
+time the vehicle needs to react), so the planner keeps clear of where the
+threat can be before it next looks.
+
+A radar that pops up is "new" for one scan and gets grown by at most
+``max_speed * horizon``; a static obstacle never is.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+def disk(radius: int) -> np.ndarray:
+    """(2r+1, 2r+1) bool disk structuring element of ``radius`` cells."""
+    r = np.arange(-radius, radius + 1)
+    return r[:, None] ** 2 + r[None, :] ** 2 <= radius * radius + 1e-9
+
+
+class MotionInflator:
+    """Grows cells that moved in since the last scan.
+
+    Parameters
+    ----------
+    cell_size : float
+        Metres per cell.
+    horizon : float
+        Seconds to look ahead (at least the sensing period).
+    max_speed : float
+        Cap on an estimated threat speed, m/s.
+
+    Attributes
+    ----------
+    speeds : list of float
+        Estimated speeds (m/s) of the moving groups of the last update.
+    """
+
+    def __init__(self, cell_size: float, horizon: float, max_speed: float = 5.0):
+        if cell_size <= 0 or horizon < 0 or max_speed < 0:
+            raise ValueError(
+                f"need cell_size > 0, horizon >= 0, max_speed >= 0; got {cell_size}, {horizon}, {max_speed}"
+            )
+        self.cell_size = float(cell_size)
+        self.horizon = float(horizon)
+        self.max_speed = float(max_speed)
+        self._prev: np.ndarray | None = None
+        self._prev_seen: np.ndarray | None = None
+        self._prev_t = 0.0
+        self.speeds: list[float] = []
+
+    def reset(self) -> None:
+        self._prev = None
+        self.speeds = []
+
+    def update(self, raw: np.ndarray, seen: np.ndarray, t: float) -> np.ndarray:
+        """Take a scan and return the extra cells to block.
+
+        Parameters
+        ----------
+        raw : ndarray of bool, shape (rows, cols)
+            Uninflated occupancy of this scan.
+        seen : ndarray of bool, shape (rows, cols)
+            Cells this scan observed.
+        t : float
+            Time of the scan, seconds.
+
+        Returns
+        -------
+        ndarray of bool, shape (rows, cols)
+            Cells to add to the planner's occupancy (all False at the first scan).
+        """
+        extra = np.zeros(raw.shape, dtype=bool)
+        self.speeds = []
+        if self._prev is not None and t > self._prev_t:
+            dt = t - self._prev_t
+            new = raw & ~self._prev & seen & self._prev_seen
+            if new.any():
+                labels, n = ndimage.label(new, structure=_EIGHT)
+                # Distance of every cell from the previous occupancy, in cells.
+                dist = ndimage.distance_transform_edt(~self._prev) if self._prev.any() else None
+                fronts = (
+                    ndimage.maximum(dist, labels, np.arange(1, n + 1))
+                    if dist is not None
+                    else np.full(n, np.inf)
+                )
+                fronts = np.atleast_1d(fronts)
+                for i, front in enumerate(fronts, start=1):
+                    speed = min(float(front) * self.cell_size / dt, self.max_speed)
+                    self.speeds.append(speed)
+                    grow = math.ceil(speed * self.horizon / self.cell_size)
+                    if grow > 0:
+                        group = labels == i
+                        extra |= ndimage.binary_dilation(group, structure=disk(grow))
+        self._prev = raw.copy()
+        self._prev_seen = seen.copy()
+        self._prev_t = float(t)
+        return extra

@@ -33,6 +33,7 @@ from controllers.follower import WaypointFollower
 from controllers.tuning import design_gains
 from planning.api import Planner, make_planner
 from planning.grid import Grid
+from planning.search import astar, cost_to_go
 from planning.smoothing import prune
 from sim.prediction import MotionInflator
 from sim.scene import Scene
@@ -47,6 +48,8 @@ PHYSICS_HZ = 240
 CONTROL_HZ = 48
 #: Controller design (see benchmarks/vehicle.py and controllers/tuning.py).
 BANDWIDTH, DAMPING, ACCEL_LIMIT = 2.0, 0.8, 6.0
+#: How far (m) the vehicle looks for a safer place to wait when no path exists.
+EVADE_RADIUS = 10.0
 
 
 @dataclass
@@ -219,6 +222,7 @@ class Mission:
         self.follower = WaypointFollower(1.0 / CONTROL_HZ, speed=v.cruise_speed, accel=min(2.5, v.max_accel))
         self.recorder = recorder
         self.fps = int(fps)
+        _warm_up(name, params)
         self.goal_xy = np.array(spec.goal, dtype=float)
         self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
         self.grid: Grid | None = None
@@ -236,6 +240,21 @@ class Mission:
             return cell
         _, idx = ndimage.distance_transform_edt(occ, return_indices=True)
         return int(idx[0][cell]), int(idx[1][cell])
+
+    def _evasion(self, start: tuple[int, int]) -> np.ndarray | None:
+        """With no path to the goal: the way to the reachable cell nearby that is
+        farthest from every obstacle (hovering in a missile's way is worse)."""
+        occ = self.grid.occupied
+        reach = cost_to_go(self.grid, start)
+        near = np.isfinite(reach) & (reach <= EVADE_RADIUS / self.spec.cell_size)
+        if not near.any():
+            return None
+        room = ndimage.distance_transform_edt(~occ)
+        score = np.where(near, room, -1.0)
+        target = np.unravel_index(int(np.argmax(score)), occ.shape)
+        if room[target] <= room[start]:
+            return None  # already the safest place in reach: hold
+        return astar(self.grid, start, target)[0]
 
     def _remaining_blocked(self, occ: np.ndarray) -> bool:
         if self.path_cells is None or len(self.path_cells) == 0:
@@ -277,9 +296,14 @@ class Mission:
             self.follower.set_path(wp, position)
         else:
             reason = "no path"
-            self.path_cells = None
-            self.waypoints = None
-            self.follower.hold(position)
+            self.path_cells = self._evasion(start)
+            if self.path_cells is None:
+                self.waypoints = None
+                self.follower.hold(position)
+            else:
+                xy = self.frame.cell_to_world(prune(self.grid, self.path_cells))
+                self.waypoints = np.column_stack([xy, np.full(len(xy), self.altitude)])
+                self.follower.set_path(self.waypoints, position)
         wp_n = 0 if self.waypoints is None else len(self.waypoints)
         return Replan(round(t, 4), reason, n, seconds, length, wp_n)
 
@@ -400,6 +424,19 @@ class Mission:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _warm_up(name: str, params: dict) -> None:
+    """Load (or compile) the numba kernels of the flight on a 6 x 6 grid, so
+    that the first replan's time is the planner's, not the JIT's."""
+    grid = Grid(np.zeros((6, 6), dtype=bool))
+    p = make_planner(name, seed=0, **params)
+    p.reset(grid, (0, 0), (5, 5))
+    p.iterate()
+    p.iterate(grid.with_occupied(np.eye(6, k=3, dtype=bool)), (1, 0))
+    prune(grid, np.array([[0, 0], [1, 1], [2, 2]]))
+    cost_to_go(grid, (0, 0))
+    astar(grid, (0, 0), (5, 5))
 
 
 def save_log(path: str | Path, result: MissionResult, log: FlightLog) -> Path:

@@ -1,0 +1,101 @@
+"""Closed-loop flights: arrival within the time limit, never touching anything.
+
+Clearance comes from the flight log, computed by PyBullet's closest-point
+queries between the vehicle's sphere and every box and active threat volume.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim import run
+from sim.mission import Mission
+from worlds import available, load
+
+DATA = Path(__file__).parent / "data" / "worlds"
+
+
+def fly(world: str, planner: str | None = None, seed: int | None = None, **kw):
+    with Mission(load(world), planner=planner, seed=seed, **kw) as m:
+        return m.run()
+
+
+def assert_safe_arrival(result, log):
+    assert result.arrived, result.reason
+    assert result.flight_time <= load(result.world).mission.time_limit
+    assert np.isfinite(log.clearance).any()
+    assert float(log.clearance.min()) > 0.0, f"touched {log.names[int(np.argmin(log.clearance.min(axis=0)))]}"
+    assert result.min_clearance > 0.0
+
+
+def test_battlefield_flight_with_pdaco_arrives_without_collision():
+    result, log = fly("battlefield")
+    assert_safe_arrival(result, log)
+    assert result.planner == "pdaco" and result.replans > 10
+    # It really replanned around what popped up and moved.
+    assert {r.reason for r in log.replans} >= {"period", "blocked"}
+
+
+def test_battlefield_with_dropped_rays_is_still_collision_free():
+    result, log = fly("battlefield", dropout=0.1)
+    assert_safe_arrival(result, log)
+
+
+def test_same_seed_same_flight():
+    a, la = fly("static", seed=4)
+    b, lb = fly("static", seed=4)
+    assert np.array_equal(la.position, lb.position)
+    assert a.replans == b.replans
+
+
+def test_walled_off_goal_fails_with_a_reason(tmp_path, capsys):
+    log = tmp_path / "walled.json"
+    code = run.main(["--world", str(DATA / "walled.toml"), "--no-video", "--quiet", "--log", str(log)])
+    assert code == 1
+    out = capsys.readouterr().out
+    assert "FAILED" in out and "no path to the goal" in out
+    data = json.loads(log.read_text())
+    assert data["result"]["arrived"] is False
+    assert data["replans"] and all(r["reason"] == "no path" for r in data["replans"])
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--world", "atlantis"], "no shipped world"),
+        (["--planner", "teleport"], "unknown planner"),
+        (["--max-time", "-3"], "max-time"),
+        (["--size", "big"], "--size"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(argv, message, capsys):
+    assert run.main(argv + ["--no-video", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+
+
+def test_log_has_what_the_issue_asks(tmp_path):
+    log = tmp_path / "static.json"
+    assert run.main(["--world", "static", "--no-video", "--quiet", "--log", str(log)]) == 0
+    data = json.loads(log.read_text())
+    k = len(data["t"])
+    assert k > 100
+    for key in ("position", "velocity", "setpoint"):
+        assert np.asarray(data[key]).shape == (k, 3)
+    assert np.asarray(data["clearance"]).shape == (k, len(data["obstacles"]))
+    r = data["replans"][0]
+    assert {"t", "reason", "iterations", "seconds", "length"} <= set(r)
+    assert data["result"]["arrived"] is True
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("world", available())
+@pytest.mark.parametrize("planner", ["pdaco", "astar"])
+@pytest.mark.parametrize("seed", range(5))
+def test_every_world_every_seed(world, planner, seed):
+    result, log = fly(world, planner=planner, seed=seed)
+    assert_safe_arrival(result, log)

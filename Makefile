@@ -13,8 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	@echo "The flight loop is not built yet: running the grid demo (results/demo.png)."
-	$(PY) -m benchmarks.demo
+	$(PY) -m sim.run --world battlefield
 
 demo: $(STAMP)
 	$(PY) -m benchmarks.demo

@@ -27,6 +27,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
 from scipy import ndimage
 
 from controllers.follower import WaypointFollower
@@ -36,6 +38,7 @@ from planning.grid import Grid
 from planning.search import astar, cost_to_go
 from planning.smoothing import prune
 from sim.prediction import MotionInflator
+from sim.render import MapPanel, Recorder, attach_egl
 from sim.scene import Scene
 from sim.sensor import Sensor
 from sim.threats import threat_states
@@ -178,10 +181,16 @@ class Mission:
     iterations : int, optional
         Planner iterations per sensing period; default the world's (1 for
         the deterministic searches).
-    recorder : object with ``frame(...)``/``close()``, optional
-        See sim/render.py.
+    record : path, optional
+        Write an MP4 of the flight there (sim/render.py).
     fps : int
-        Frames per simulated second for the recorder.
+        Frames per simulated second of the video.
+    size : (width, height)
+        Pixels of the 3-D view; the map panel (height x height) sits beside it.
+    camera : "chase" or "overview"
+    egl : bool or None
+        None: use EGL where it loads, else TinyRenderer (with a warning);
+        True: require EGL; False: TinyRenderer.
     """
 
     def __init__(
@@ -191,8 +200,11 @@ class Mission:
         seed: int | None = None,
         dropout: float | None = None,
         iterations: int | None = None,
-        recorder: Any = None,
+        record: str | Path | None = None,
         fps: int = 24,
+        size: tuple[int, int] = (640, 480),
+        camera: str = "chase",
+        egl: bool | None = None,
     ):
         self.spec = spec
         self.seed = int(spec.mission.seed if seed is None else seed)
@@ -205,8 +217,15 @@ class Mission:
         if iterations < 1:
             raise ValueError(f"iterations per period must be at least 1, got {iterations}")
         self.iterations = int(iterations)
-        self.scene = Scene(spec)
-        self.client = self.scene.client
+        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        self._egl = False
+        if record is not None:
+            # The EGL plugin draws only bodies created after it loads.
+            self._egl = attach_egl(self.client) if egl is not False else False
+            if egl is True and not self._egl:
+                self.client.disconnect()
+                raise RuntimeError("EGL rendering was required but the eglRenderer plugin could not be loaded")
+        self.scene = Scene(spec, self.client)
         v = spec.vehicle
         self.altitude = v.altitude if v.altitude > 0 else 0.5 * (spec.altitude[0] + spec.altitude[1])
         self.vehicle = Vehicle(
@@ -220,8 +239,10 @@ class Mission:
         gains = design_gains(BANDWIDTH, DAMPING, v.mass, self.vehicle.drag, CONTROL_HZ)
         self.pid = gains.make_pid(min(ACCEL_LIMIT, v.max_accel * 1.5))
         self.follower = WaypointFollower(1.0 / CONTROL_HZ, speed=v.cruise_speed, accel=min(2.5, v.max_accel))
-        self.recorder = recorder
         self.fps = int(fps)
+        self.recorder: Recorder | None = None
+        if record is not None:
+            self.recorder = Recorder(self.client, record, fps=self.fps, size=size, camera=camera, egl=self._egl)
         _warm_up(name, params)
         self.goal_xy = np.array(spec.goal, dtype=float)
         self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
@@ -373,7 +394,7 @@ class Mission:
                 if clear[i] < min_clear:
                     min_clear, min_to = float(clear[i]), self.scene.names[i]
             if self.recorder is not None and t + dt >= next_frame - 1e-9:
-                self._record(t + dt, pos, vel, log.replans)
+                self._record(t + dt, pos, vel, log.replans, log.position[: k + 1 : 4])
                 frames += 1
                 next_frame += frame_every
             if progress is not None and t + dt >= next_progress:
@@ -402,22 +423,47 @@ class Mission:
         )
         return result, log
 
-    def _record(self, t: float, pos: np.ndarray, vel: np.ndarray, replans: list[Replan]) -> None:
-        rows = self.frame.shape[0]
+    def _record(self, t: float, pos: np.ndarray, vel: np.ndarray, replans: list[Replan], flown: np.ndarray) -> None:
+        """One video frame. The panel puts row 0 at the top; our rows grow
+        north, so every row index is mirrored to draw north up."""
+        frame, rows = self.frame, self.frame.shape[0]
+        top = rows - 1.0
+
+        def north_up(rc: np.ndarray) -> np.ndarray:
+            out = np.asarray(rc, dtype=float).copy()
+            out[..., 0] = top - out[..., 0]
+            return out
+
         threats = []
         for s in threat_states(self.spec, t):
-            rc = self.frame.world_to_cell(s.position[:2], clip=True)
-            threats.append((float(rc[0]), float(rc[1]), s.radius / self.spec.cell_size, s.active))
-        self.recorder.frame(
-            t=t, position=pos, velocity=vel, grid=self.grid, pheromone=getattr(self.planner, "pheromone", None),
-            path=self.path_cells, flown=None, threats=threats, goal=self.goal_cell,
-            status=f"t {t:5.1f} s  replans {len(replans)}  {replans[-1].reason if replans else ''}", rows=rows,
+            r, c = frame.world_to_fractional(s.position[:2])
+            threats.append((top - float(r), float(c), s.radius / self.spec.cell_size, s.active))
+        tau = getattr(self.planner, "pheromone", None)
+        panel = MapPanel(
+            occupancy=self.grid.occupied[::-1],
+            pheromone=None if tau is None else tau.sum(axis=2)[::-1],
+            path=None if self.path_cells is None else north_up(self.path_cells),
+            flown=north_up(frame.world_to_fractional(flown[:, :2])) if len(flown) > 1 else None,
+            threats=threats,
+            vehicle=tuple(north_up(frame.world_to_fractional(pos[:2]))),
+            goal=(top - self.goal_cell[0], float(self.goal_cell[1])),
+            time=t,
+            replans=len(replans),
+            status=f"{self.planner_name}: {replans[-1].reason}" if replans else self.planner_name,
         )
+        x0, x1, y0, y1 = frame.extent
+        centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0)
+        self.recorder.frame(pos, vel, panel, world_center=centre, world_extent=max(x1 - x0, y1 - y0))
 
     def close(self) -> None:
-        if self.recorder is not None:
-            self.recorder.close()
-        self.scene.close()
+        """Finish the video (playable even after a crash) and disconnect."""
+        try:
+            if self.recorder is not None:
+                self.recorder.close()
+        finally:
+            self.scene.close()
+            if self.client.isConnected():
+                self.client.disconnect()
 
     def __enter__(self) -> "Mission":
         return self

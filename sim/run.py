@@ -76,13 +76,11 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--size must look like 640x480, got {a.size!r}") from None
         video = None if a.no_video else (a.record or Path("videos") / f"{spec.name}.mp4")
         log_path = a.log or (video.with_suffix(".json") if video else Path("videos") / f"{spec.name}.json")
-        mission = Mission(spec, planner=a.planner, seed=a.seed, dropout=a.dropout, fps=a.fps)
         if video is not None:
-            from sim.render import Recorder
-
             video.parent.mkdir(parents=True, exist_ok=True)
-            mission.recorder = Recorder(mission.client, video, fps=a.fps, size=(w, h), camera=a.camera)
-    except (WorldError, ValueError, OSError) as err:
+        mission = Mission(spec, planner=a.planner, seed=a.seed, dropout=a.dropout, record=video, fps=a.fps,
+                          size=(w, h), camera=a.camera)
+    except (WorldError, ValueError, OSError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     bar = None if a.quiet else Progress(f"{spec.name}/{mission.planner_name}")

@@ -150,6 +150,25 @@ class GridFrame:
         out = np.stack([r, c], axis=1)
         return (int(out[0, 0]), int(out[0, 1])) if single else out
 
+    def world_to_fractional(self, xy: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Points in fractional cell coordinates, cell centres at whole numbers.
+
+        Parameters
+        ----------
+        xy : array_like, shape (2,) or (n, 2)
+            Metres.
+
+        Returns
+        -------
+        ndarray of float, shape (2,) or (n, 2)
+            ``(row, col)``: the centre of cell (r, c) maps to (r, c). For
+            drawing positions on a map of cells; no bounds check.
+        """
+        p = np.asarray(xy, dtype=float)
+        row = (p[..., 1] - self.origin[1]) / self.cell - 0.5
+        col = (p[..., 0] - self.origin[0]) / self.cell - 0.5
+        return np.stack([row, col], axis=-1)
+
     def contains(self, xy: Sequence[float]) -> bool:
         """Whether the point (x, y) metres lies on the grid."""
         x0, x1, y0, y1 = self.extent

@@ -99,3 +99,20 @@ def test_log_has_what_the_issue_asks(tmp_path):
 def test_every_world_every_seed(world, planner, seed):
     result, log = fly(world, planner=planner, seed=seed)
     assert_safe_arrival(result, log)
+
+
+def test_flight_video_opens_with_expected_frames_and_is_not_blank(tmp_path):
+    import imageio.v3 as iio
+
+    video = tmp_path / "static.mp4"
+    code = run.main(["--world", "static", "--max-time", "2.5", "--record", str(video), "--quiet"])
+    assert code == 1  # 2.5 s is too short to arrive: a failed mission, but a complete video
+    frames = np.stack(list(iio.imiter(video)))
+    fps = 24
+    assert abs(len(frames) - 2.5 * fps) <= 1
+    assert frames.shape[1:] == (480, 640 + 480, 3)
+    view, panel = frames[-1][:, :640], frames[-1][:, 640:]
+    assert view.std() > 10 and panel.std() > 10
+    # The replanning is visible: the map panel changes over the flight.
+    assert np.abs(frames[-1][:, 640:].astype(int) - frames[0][:, 640:].astype(int)).mean() > 0.5
+    assert (tmp_path / "static.json").exists()

@@ -164,9 +164,9 @@ class Colony:
         self._eta_b = heuristic(grid.shape, goal) ** config.beta
         self._max_steps = config.max_steps or 2 * n
         # Preallocated: a visit stamp per ant and cell saves clearing tabu lists.
-        self._visit = np.zeros((config.n_ants, n), dtype=np.int64)
+        self._visit = np.zeros((config.n_ants, n), dtype=np.int32)
         self._stamp = 0
-        self._paths = np.zeros((config.n_ants, n), dtype=np.int64)
+        self._paths = np.zeros((config.n_ants, n), dtype=np.int32)
         self.counts = np.zeros(config.n_ants, dtype=np.int64)
         self.lengths = np.full(config.n_ants, np.inf)
         self.sigma = 0.0

@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test test-all bench demo clean
+.PHONY: run test test-slow test-all bench demo clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -21,6 +21,9 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
 
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow
+
 test-all: $(STAMP)
 	$(PY) -m pytest -q
 
@@ -30,6 +33,7 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.paper
 	$(PY) -m benchmarks.vehicle
 	$(PY) -m benchmarks.sensor
+	$(PY) -m benchmarks.flight
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

@@ -1,0 +1,685 @@
+"""Monte Carlo sweeps: scenarios x planners x seeds, locally or on a Dask cluster.
+
+::
+
+    python -m benchmarks.sweep --scenarios grid:20x20:0.25 --planners pdaco aco --seeds 100
+    python -m benchmarks.sweep --file benchmarks/sweeps/paper20.toml
+    python -m benchmarks.sweep --file benchmarks/sweeps/flights.toml --scheduler tcp://host:8786
+
+Every run is a pure function of a :class:`~benchmarks.sweep_runs.RunSpec`
+(``benchmarks/sweep_runs.py``: scenario forms, row columns). Runs go to an
+executor through the ``concurrent.futures`` interface -- ``submit`` and
+``as_completed`` -- so one code path serves
+
+- ``local`` (default): a process pool, ``spawn`` context, numba on one
+  thread per worker, ``--jobs`` workers (default: all cores);
+- ``dask``: a ``dask.distributed`` cluster through ``Client.get_executor()``;
+  ``--scheduler ADDRESS`` joins a running one, without it a LocalCluster of
+  ``--jobs`` single-threaded workers is started;
+- ``inline``: in this process, one run after another (debugging, tests).
+
+Each finished row is appended to ``--out`` (CSV, default
+``results/sweep.csv``) and flushed to disk at once, so an interrupted sweep
+loses no finished run; started again it skips every run already there (key:
+scenario, planner, seed, iterations). A run that raises is a row with its
+error and the sweep goes on. At the end a summary per scenario and planner
+(success rate, mean and 95 % t-interval of the gap to the A* optimum and of
+the planning time) is printed and written beside the CSV as
+``<stem>_summary.md``, and box plots as ``<stem>.png``.
+
+Sweep file (TOML; every key optional, the command line overrides it)::
+
+    scenarios = ["grid:20x20:0.25", "dynamic:20x20:0.25:8"]
+    planners = ["pdaco", "aco"]        # or a table of variants:
+    # [planners.pdaco-c1]
+    # name = "pdaco"
+    # params = { c = 1.0 }
+    seeds = 100                        # 0..99; or "10-19", or [1, 5, 7]
+    iterations = 100
+    out = "results/sweep.csv"
+    executor = "local"                 # local | dask | inline
+    jobs = 2
+    scheduler = "tcp://host:8786"
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import multiprocessing
+import os
+import signal
+import sys
+import time
+import tomllib
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from contextlib import ExitStack
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from benchmarks._progress import Progress
+from benchmarks.sweep_runs import (
+    COLUMNS,
+    KEY_COLUMNS,
+    TIMING_COLUMNS,
+    RunSpec,
+    parse_scenario,
+    run,
+    run_single_threaded,
+    world_iterations,
+)
+from planning.api import PLANNERS
+
+EXECUTORS = ("local", "dask", "inline")
+FILE_KEYS = ("scenarios", "planners", "seeds", "iterations", "out", "executor", "jobs", "scheduler")
+DEFAULT_OUT = "results/sweep.csv"
+#: Level of the summary's intervals (Student t over seeds: a function of the rows, no resampling seed).
+CONFIDENCE = 0.95
+
+
+class SweepError(ValueError):
+    """Bad sweep input (scenario, planner, seeds, sweep file, results file)."""
+
+
+# -- what to run -------------------------------------------------------------
+@dataclass(frozen=True)
+class PlannerChoice:
+    """A planner of the sweep: its label in the results, registry name and parameters."""
+
+    label: str
+    name: str
+    params: tuple[tuple[str, Any], ...] = ()
+
+
+@dataclass
+class SweepConfig:
+    """A sweep before it is expanded into runs (see the module docstring)."""
+
+    scenarios: list[str] = field(default_factory=list)
+    planners: list[PlannerChoice] = field(default_factory=list)
+    seeds: tuple[int, ...] = ()
+    iterations: int = 100
+    out: str = DEFAULT_OUT
+    executor: str = "local"
+    jobs: int | None = None
+    scheduler: str | None = None
+
+
+def parse_seeds(value: int | str | Sequence[int]) -> tuple[int, ...]:
+    """Seeds from ``N`` (0..N-1), ``"A-B"`` (A..B inclusive), ``"a,b,c"`` or a list.
+
+    Raises
+    ------
+    SweepError
+        For anything else, or no seed, or a negative one.
+    """
+    what = f"seeds {value!r}: use N (0..N-1), A-B (inclusive) or a list of integers"
+    if isinstance(value, bool):
+        raise SweepError(what)
+    if isinstance(value, int):
+        seeds: list[int] = list(range(value))
+    elif isinstance(value, str):
+        text = value.strip()
+        try:
+            if text.isdigit():
+                seeds = list(range(int(text)))
+            elif "-" in text and "," not in text:
+                a, b = (int(x) for x in text.split("-"))
+                if b < a:
+                    raise SweepError(f"seeds {value!r}: the range A-B needs A <= B")
+                seeds = list(range(a, b + 1))
+            else:
+                seeds = [int(x) for x in text.split(",")]
+        except ValueError:
+            raise SweepError(what) from None
+    elif isinstance(value, (list, tuple)) and all(isinstance(x, int) and not isinstance(x, bool) for x in value):
+        seeds = list(value)
+    else:
+        raise SweepError(what)
+    if not seeds:
+        raise SweepError(f"seeds {value!r}: no seed to run")
+    if min(seeds) < 0:
+        raise SweepError(f"seeds {value!r}: seeds must not be negative")
+    return tuple(dict.fromkeys(seeds))  # drop repeats, keep order
+
+
+def parse_planner(label: str, name: str | None = None, params: dict | None = None) -> PlannerChoice:
+    """Check a planner name against :data:`planning.api.PLANNERS`."""
+    key = (name or label).lower().replace("_", "-")
+    if key not in PLANNERS:
+        raise SweepError(f"unknown planner {name or label!r}; choose one of {', '.join(sorted(PLANNERS))}")
+    return PlannerChoice(label=label, name=key, params=tuple(sorted((params or {}).items())))
+
+
+def _split(values: Iterable[str]) -> list[str]:
+    """Both ``a b`` and ``a,b`` on the command line."""
+    return [v.strip() for s in values for v in s.split(",") if v.strip()]
+
+
+def load_file(path: str | Path) -> dict[str, Any]:
+    """Read and check a sweep file; returns the keys it sets, parsed.
+
+    Raises
+    ------
+    SweepError
+        For a missing or malformed file, an unknown key or a value of the wrong type.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as err:
+        raise SweepError(f"cannot read sweep file {path}: {err.strerror}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise SweepError(f"sweep file {path} is not valid TOML: {err}") from None
+    where = f"sweep file {path}"
+    unknown = sorted(set(data) - set(FILE_KEYS))
+    if unknown:
+        raise SweepError(f"{where}: unknown key {unknown[0]!r}; known keys: {', '.join(FILE_KEYS)}")
+    out: dict[str, Any] = {}
+
+    def need(key: str, ok: bool, kind: str) -> None:
+        if not ok:
+            raise SweepError(f"{where}: {key} must be {kind}, got {data[key]!r}")
+
+    if "scenarios" in data:
+        v = data["scenarios"]
+        need("scenarios", isinstance(v, list) and bool(v) and all(isinstance(s, str) for s in v),
+             "a non-empty list of scenario strings")
+        out["scenarios"] = list(v)
+    if "planners" in data:
+        v = data["planners"]
+        if isinstance(v, list):
+            need("planners", bool(v) and all(isinstance(s, str) for s in v), "a non-empty list of names")
+            out["planners"] = [parse_planner(s) for s in v]
+        elif isinstance(v, dict) and v:
+            choices = []
+            for label, body in v.items():
+                if not isinstance(body, dict):
+                    raise SweepError(f"{where}: planners.{label} must be a table with name and/or params")
+                bad = sorted(set(body) - {"name", "params"})
+                if bad:
+                    raise SweepError(f"{where}: planners.{label}: unknown key {bad[0]!r}; known keys: name, params")
+                if not isinstance(body.get("name", label), str) or not isinstance(body.get("params", {}), dict):
+                    raise SweepError(f"{where}: planners.{label}: name must be a string and params a table")
+                choices.append(parse_planner(label, body.get("name"), body.get("params")))
+            out["planners"] = choices
+        else:
+            need("planners", False, "a list of names or a table of variants")
+    if "seeds" in data:
+        out["seeds"] = parse_seeds(data["seeds"])
+    if "iterations" in data:
+        v = data["iterations"]
+        need("iterations", isinstance(v, int) and not isinstance(v, bool) and v >= 1, "a positive integer")
+        out["iterations"] = v
+    if "jobs" in data:
+        v = data["jobs"]
+        need("jobs", isinstance(v, int) and not isinstance(v, bool) and v >= 1, "a positive integer")
+        out["jobs"] = v
+    for key in ("out", "scheduler"):
+        if key in data:
+            need(key, isinstance(data[key], str) and bool(data[key]), "a non-empty string")
+            out[key] = data[key]
+    if "executor" in data:
+        need("executor", data["executor"] in EXECUTORS, " or ".join(EXECUTORS))
+        out["executor"] = data["executor"]
+    return out
+
+
+def expand(cfg: SweepConfig) -> list[RunSpec]:
+    """The sweep's runs, scenario-major, in a fixed order.
+
+    World scenarios run the world's iterations per sensing period (one for
+    the deterministic searches), whatever ``cfg.iterations`` says, so that
+    the key records what ran.
+    """
+    if not cfg.scenarios:
+        raise SweepError("no scenario: give --scenarios or scenarios in the sweep file")
+    if not cfg.planners:
+        raise SweepError("no planner: give --planners or planners in the sweep file")
+    if not cfg.seeds:
+        raise SweepError("no seed: give --seeds or seeds in the sweep file")
+    if cfg.iterations < 1:
+        raise SweepError(f"iterations must be at least 1, got {cfg.iterations}")
+    labels = [p.label for p in cfg.planners]
+    if len(set(labels)) != len(labels):
+        raise SweepError(f"planner labels must be unique, got {labels}")
+    specs = []
+    for text in dict.fromkeys(cfg.scenarios):
+        try:
+            sc = parse_scenario(text)
+        except ValueError as err:
+            raise SweepError(str(err)) from None
+        for p in cfg.planners:
+            if sc.kind == "world":
+                try:
+                    its = world_iterations(sc.world, p.name)
+                except (OSError, ValueError) as err:  # WorldError is a ValueError
+                    raise SweepError(f"scenario {text!r}: {err}") from None
+            else:
+                its = cfg.iterations
+            for s in cfg.seeds:
+                specs.append(RunSpec(sc.text, p.label, int(s), its, name=p.name, params=p.params))
+    return specs
+
+
+# -- the results file -----------------------------------------------------------
+def _cell(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(v)  # round-trips: reruns and executors compare equal
+    return str(v).replace("\r", " ").replace("\n", " ")  # one line per row: see ResultsFile
+
+
+class ResultsFile:
+    """An append-only CSV of rows, one line each, fsynced row by row.
+
+    Opening it repairs a last line cut by a kill (everything after the last
+    newline is dropped) and checks the header.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.exists() and self.path.stat().st_size:
+            with open(self.path, "rb+") as f:
+                data = f.read()
+                if not data.endswith(b"\n"):
+                    f.truncate(data.rfind(b"\n") + 1)
+        rows = self.read()
+        self._file = open(self.path, "a", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=COLUMNS, restval="", extrasaction="ignore")
+        if self.path.stat().st_size == 0:
+            self._writer.writeheader()
+            self._sync()
+        self.done = {tuple(r[k] for k in KEY_COLUMNS) for r in rows}
+
+    def read(self) -> list[dict[str, str]]:
+        """Rows on disk (first of any repeated key), as strings."""
+        if not self.path.exists() or self.path.stat().st_size == 0:
+            return []
+        with open(self.path, newline="") as f:
+            reader = csv.DictReader(f)
+            if tuple(reader.fieldnames or ()) != COLUMNS:
+                raise SweepError(f"results file {self.path} has other columns than a sweep writes; "
+                                 "choose another --out or move it away")
+            out, seen = [], set()
+            for r in reader:
+                k = tuple(r[c] for c in KEY_COLUMNS)
+                if k not in seen:
+                    seen.add(k)
+                    out.append(r)
+            return out
+
+    def _sync(self) -> None:
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def append(self, row: dict[str, Any]) -> None:
+        """Write one row and put it on disk before returning."""
+        self._writer.writerow({k: _cell(row.get(k, "")) for k in COLUMNS})
+        self._sync()
+        self.done.add(tuple(_cell(row[k]) for k in KEY_COLUMNS))
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> "ResultsFile":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+# -- executors ----------------------------------------------------------------
+def _worker_init() -> None:
+    # Ctrl-C is the parent's to handle: it cancels what has not started and
+    # waits for the running runs, so their rows are still written.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # The workers already fill the cores; nested numba threads would only contend.
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    import numba
+
+    numba.set_num_threads(1)
+
+
+def open_executor(stack: ExitStack, kind: str, jobs: int | None, scheduler: str | None = None,
+                  client: Any = None) -> tuple[Executor | None, Callable[[RunSpec], dict]]:
+    """An executor (None for inline) and the function to submit to it.
+
+    ``client`` (a ``dask.distributed.Client``) is used as given and not
+    closed; otherwise a client of ``scheduler`` or of a new LocalCluster is
+    opened and closed with ``stack``.
+    """
+    if kind == "inline":
+        return None, run
+    if kind == "local":
+        n = jobs or os.cpu_count() or 1
+        # spawn, not fork: the parent's numba OpenMP runtime must not be forked.
+        pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_worker_init)
+        stack.callback(pool.shutdown, wait=True, cancel_futures=True)
+        return pool, run
+    if kind == "dask":
+        if client is None:
+            try:
+                from dask.distributed import Client, LocalCluster
+            except ImportError:
+                raise SweepError("the dask executor needs dask.distributed: pip install -e '.[dask]'") from None
+            if scheduler:
+                try:
+                    client = stack.enter_context(Client(scheduler, timeout="20s"))
+                except (OSError, TimeoutError) as err:
+                    raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
+            else:
+                cluster = stack.enter_context(LocalCluster(
+                    n_workers=jobs or os.cpu_count() or 1, threads_per_worker=1, dashboard_address=None))
+                client = stack.enter_context(Client(cluster))
+        # pure=False: a rerun must run again, not return a cached result.
+        ex = client.get_executor(pure=False)
+        stack.callback(ex.shutdown, wait=False)
+        return ex, run_single_threaded
+    raise SweepError(f"unknown executor {kind!r}; choose one of {', '.join(EXECUTORS)}")
+
+
+def run_sweep(specs: Sequence[RunSpec], out: str | Path, executor: str = "local", jobs: int | None = None,
+              scheduler: str | None = None, client: Any = None, progress: bool = True) -> list[dict[str, str]]:
+    """Run the specs not yet in ``out`` and return every row of the sweep from ``out``.
+
+    Parameters
+    ----------
+    specs : sequence of RunSpec
+    out : path
+        The results CSV, appended to as runs finish.
+    executor : {"local", "dask", "inline"}
+    jobs : int, optional
+        Worker processes (local) or LocalCluster workers (dask without a scheduler); default all cores.
+    scheduler : str, optional
+        Address of a Dask scheduler (dask).
+    client : dask.distributed.Client, optional
+        Use this client (dask); it is left open.
+    progress : bool
+        Show a bar on stderr with done, failed and remaining runs.
+
+    Returns
+    -------
+    list of dict
+        The rows of ``specs`` as written (strings), in the order of ``specs``.
+    """
+    with ResultsFile(out) as results:
+        todo = [s for s in specs if s.key not in results.done]
+        failed = 0
+        bar = Progress(len(todo), "sweep", stream=sys.stderr if progress else open(os.devnull, "w"))
+
+        def finished(row: dict) -> None:
+            nonlocal failed
+            results.append(row)
+            failed += bool(row["error"])
+            # Fixed widths: the bar redraws in place over the last line.
+            bar.label = f"sweep {failed:>4} failed {bar.total - bar.done - 1:>5} left"
+            bar.update()
+
+        try:
+            if todo:
+                with ExitStack() as stack:
+                    ex, fn = open_executor(stack, executor, jobs, scheduler, client)
+                    if ex is None:
+                        for s in todo:
+                            finished(fn(s))
+                    else:
+                        futures: list[Future] = [ex.submit(fn, s) for s in todo]
+                        seen: set[Future] = set()
+                        try:
+                            for fut in as_completed(futures):
+                                seen.add(fut)
+                                finished(fut.result())
+                        except KeyboardInterrupt:
+                            # Drop what has not started; keep the rows of the runs under
+                            # way (a second Ctrl-C stops waiting for them).
+                            for f in futures:
+                                f.cancel()
+                            running = [f for f in futures if f not in seen and not f.cancelled()]
+                            for fut in as_completed(running):
+                                if fut.exception() is None:
+                                    finished(fut.result())
+                            raise
+        finally:
+            bar.close()
+            if not progress:
+                bar.stream.close()
+        by_key = {tuple(r[k] for k in KEY_COLUMNS): r for r in results.read()}
+    return [by_key[s.key] for s in specs if s.key in by_key]
+
+
+# -- summary --------------------------------------------------------------------
+def _num(s: str) -> float:
+    try:
+        return float(s)
+    except ValueError:
+        return float("nan")
+
+
+def mean_interval(values: Sequence[float], confidence: float = CONFIDENCE) -> tuple[float, float, float]:
+    """Mean and two-sided t-interval of the finite values (nan where undefined)."""
+    x = np.asarray([v for v in values if math.isfinite(v)], dtype=float)
+    if len(x) == 0:
+        return (float("nan"),) * 3
+    m = float(x.mean())
+    if len(x) < 2:
+        return m, float("nan"), float("nan")
+    from scipy import stats
+
+    h = float(stats.t.ppf(0.5 + confidence / 2, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
+    return m, m - h, m + h
+
+
+def summarize(rows: Sequence[dict[str, str]]) -> list[dict[str, Any]]:
+    """Per (scenario, planner), in first-seen order: runs, failed, success rate,
+    gap to the optimum (%) and planning time (s) as (mean, low, high), ms per
+    iteration, least clearance (m, flights)."""
+    groups: dict[tuple[str, str], list[dict[str, str]]] = {}
+    for r in rows:
+        groups.setdefault((r["scenario"], r["planner"]), []).append(r)
+    out = []
+    for (sc, pl), rs in groups.items():
+        clear = [_num(r["min_clearance"]) for r in rs]
+        clear = [c for c in clear if math.isfinite(c)]
+        out.append({
+            "scenario": sc, "planner": pl, "runs": len(rs),
+            "failed": sum(bool(r["error"]) for r in rs),
+            "success": sum(r["success"] == "True" for r in rs) / len(rs),
+            "gap": mean_interval([_num(r["gap_pct"]) for r in rs]),
+            "seconds": mean_interval([_num(r["plan_seconds"]) for r in rs]),
+            "iteration_ms": mean_interval([_num(r["iteration_ms"]) for r in rs])[0],
+            "min_clearance": min(clear) if clear else float("nan"),
+        })
+    return out
+
+
+def _fmt(v: float, digits: int) -> str:
+    return "-" if not math.isfinite(v) else f"{v:.{digits}f}"
+
+
+def _fmt_ci(t: tuple[float, float, float], digits: int) -> str:
+    m, lo, hi = t
+    if not math.isfinite(m):
+        return "-"
+    if not math.isfinite(lo):
+        return _fmt(m, digits)
+    return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def summary_markdown(stats: Sequence[dict[str, Any]]) -> str:
+    """The summary as a Markdown table."""
+    head = ("| scenario | planner | runs | failed | success % | gap to A* % (mean [95 % CI]) "
+            "| planning s (mean [95 % CI]) | ms / iteration | least clearance m |")
+    rule = "|---|---|---:|---:|---:|---:|---:|---:|---:|"
+    lines = [head, rule]
+    for s in stats:
+        lines.append(
+            f"| {s['scenario']} | {s['planner']} | {s['runs']} | {s['failed']} | {100 * s['success']:.0f} "
+            f"| {_fmt_ci(s['gap'], 2)} | {_fmt_ci(s['seconds'], 4)} | {_fmt(s['iteration_ms'], 3)} "
+            f"| {_fmt(s['min_clearance'], 2)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_summary(rows: Sequence[dict[str, str]], path: str | Path, command: str = "") -> str:
+    """Write the summary Markdown (with how it was read) and return the table."""
+    table = summary_markdown(summarize(rows))
+    text = (
+        "# Sweep summary\n\n"
+        + (f"`{command}`\n\n" if command else "")
+        + "Gap: path (grid) or flown (world) length over the A* optimum, in percent, over the runs "
+        "that found a path (dynamic: summed over change periods; world: A* on the fully observed map "
+        "at t = 0, a reference a pruned flight can beat). Planning time: wall seconds of the "
+        "planner per run. Intervals: two-sided 95 % Student t over seeds. Success: a valid path "
+        "(grid), one in every period (dynamic), arrival (world). Failed: runs that raised.\n\n"
+        + table
+    )
+    Path(path).write_text(text)
+    return table
+
+
+def plot(rows: Sequence[dict[str, str]], path: str | Path) -> Path:
+    """Box plots per scenario and planner: gap to the optimum (%) and ms per iteration."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from benchmarks.paper import COLOURS, LABELS
+
+    stats = summarize(rows)
+    groups = [(s["scenario"], s["planner"]) for s in stats]
+    data = {g: [r for r in rows if (r["scenario"], r["planner"]) == g] for g in groups}
+    scenarios = list(dict.fromkeys(g[0] for g in groups))
+    planners = list(dict.fromkeys(g[1] for g in groups))
+    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colour = {p: COLOURS.get(p, palette[i % len(palette)]) for i, p in enumerate(planners)}
+    width = 0.8 / len(planners)
+    fig, axes = plt.subplots(1, 2, figsize=(max(8.0, 2.2 * len(scenarios) * 2), 4.2), constrained_layout=True)
+    panels = [("gap_pct", "gap to the A* optimum (%)", False), ("iteration_ms", "planning time per iteration (ms)", True)]
+    for ax, (col, ylabel, log) in zip(axes, panels):
+        for i, sc in enumerate(scenarios):
+            for j, pl in enumerate(planners):
+                if (sc, pl) not in data:
+                    continue
+                vals = [v for v in (_num(r[col]) for r in data[(sc, pl)]) if math.isfinite(v) and (v > 0 or not log)]
+                if not vals:
+                    continue
+                x = i + (j - (len(planners) - 1) / 2) * width
+                bp = ax.boxplot([vals], positions=[x], widths=width * 0.8, patch_artist=True, showfliers=True,
+                                flierprops={"markersize": 3, "markeredgecolor": colour[pl]},
+                                medianprops={"color": "black"})
+                bp["boxes"][0].set(facecolor=colour[pl], alpha=0.6)
+        ax.set_xticks(range(len(scenarios)), scenarios, rotation=15 if len(scenarios) > 2 else 0)
+        ax.set_xlim(-0.5, len(scenarios) - 0.5)
+        ax.set_ylabel(ylabel)
+        if log:
+            ax.set_yscale("log")
+        ax.grid(axis="y", alpha=0.3)
+    handles = [plt.Rectangle((0, 0), 1, 1, facecolor=colour[p], alpha=0.6) for p in planners]
+    axes[0].legend(handles, [LABELS.get(p, p) for p in planners], loc="upper left", fontsize=8)
+    n = max((s["runs"] for s in stats), default=0)
+    fig.suptitle(f"Sweep: {len(rows)} runs (up to {n} seeds per box; failed runs and runs without a path left out)",
+                 fontsize=10)
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+# -- command line ---------------------------------------------------------------
+class _Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line and exit 2 (the house rule)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise SweepError(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = _Parser(
+        prog="python -m benchmarks.sweep",
+        description="Monte Carlo sweep of planners over scenarios and seeds (local processes or Dask).",
+    )
+    ap.add_argument("--file", help="sweep file (TOML); the options below override it")
+    ap.add_argument("--scenarios", nargs="+", metavar="S",
+                    help="grid:RxC:DENSITY, dynamic:RxC:DENSITY[:PERIODS], world:NAME (space or comma separated)")
+    ap.add_argument("--planners", nargs="+", metavar="P", help=f"planner names: {', '.join(sorted(PLANNERS))}")
+    ap.add_argument("--seeds", help="N (0..N-1), A-B (inclusive) or a,b,c")
+    ap.add_argument("--iterations", type=int,
+                    help="iterations per run (grid) or per change period (dynamic); default 100; "
+                         "flights use their world's")
+    ap.add_argument("--out", help=f"results CSV (default {DEFAULT_OUT}); summary and plot go beside it")
+    ap.add_argument("--executor", choices=EXECUTORS, help="default local, or dask with --scheduler")
+    ap.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
+    ap.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.1:8786 (implies --executor dask)")
+    ap.add_argument("--no-plot", action="store_true", help="skip the plot")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    return ap
+
+
+def config_from_args(a: argparse.Namespace) -> SweepConfig:
+    """Merge the sweep file and the command line (the command line wins)."""
+    cfg = SweepConfig()
+    if a.file:
+        for k, v in load_file(a.file).items():
+            setattr(cfg, k, v)
+    if a.scenarios:
+        cfg.scenarios = _split(a.scenarios)
+    if a.planners:
+        cfg.planners = [parse_planner(p) for p in _split(a.planners)]
+    if a.seeds is not None:
+        cfg.seeds = parse_seeds(a.seeds)
+    if a.iterations is not None:
+        cfg.iterations = a.iterations
+    for k in ("out", "jobs", "scheduler", "executor"):
+        if getattr(a, k) is not None:
+            setattr(cfg, k, getattr(a, k))
+    if cfg.scheduler and a.executor is None:
+        cfg.executor = "dask"
+    if cfg.scheduler and cfg.executor != "dask":
+        raise SweepError(f"--scheduler needs the dask executor, not {cfg.executor!r}")
+    if cfg.jobs is not None and cfg.jobs < 1:
+        raise SweepError(f"--jobs must be at least 1, got {cfg.jobs}")
+    return cfg
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the sweep CLI; returns the exit code (2 for bad input, 130 when interrupted)."""
+    ap = _parser()
+    out_name = DEFAULT_OUT
+    try:
+        a = ap.parse_args(argv)
+        cfg = config_from_args(a)
+        specs = expand(cfg)
+        out_name = cfg.out
+        out = Path(cfg.out)
+        t0 = time.perf_counter()
+        rows = run_sweep(specs, out, cfg.executor, cfg.jobs, cfg.scheduler, progress=not a.quiet)
+    except SweepError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"interrupted: finished runs are in {out_name}; run the same command to resume", file=sys.stderr)
+        return 130
+    wall = time.perf_counter() - t0
+    stem = out.with_suffix("")
+    command = "python -m benchmarks.sweep " + " ".join(sys.argv[1:] if argv is None else argv)
+    table = write_summary(rows, f"{stem}_summary.md", command)
+    print(table, end="")
+    failed = sum(bool(r["error"]) for r in rows)
+    print(f"{len(rows)} runs ({failed} failed) in {out}; this call took {wall:.1f} s "
+          f"({cfg.executor}); summary {stem}_summary.md", end="")
+    if not a.no_plot and rows:
+        print(f", plot {plot(rows, f'{stem}.png')}")
+    else:
+        print()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

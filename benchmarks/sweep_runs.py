@@ -1,0 +1,309 @@
+"""The runs of a sweep: scenarios, the frozen :class:`RunSpec` and :func:`run`.
+
+A run is a pure function of its :class:`RunSpec`: the same spec gives the
+same row on any machine, process or thread count, except for the timing
+columns (:data:`TIMING_COLUMNS`). That is what lets ``benchmarks.sweep``
+hand runs to local processes or a Dask cluster alike, and skip finished
+runs when a sweep is started again.
+
+Scenario forms (the string is the scenario's name in the results)::
+
+    grid:RxC:DENSITY              static map, start (0, 0), goal (R-1, C-1)
+    dynamic:RxC:DENSITY[:PERIODS] PERIODS change periods (default 8) of
+                                  ``iterations`` iterations each; changes
+                                  alternate translation and random toggling
+    world:NAME                    a full closed-loop flight of worlds/NAME.toml
+
+Maps: obstacles independently at DENSITY, (0, 0) and (R-1, C-1) kept free,
+resampled until joined; seed s gives every planner the same map (for square
+grids the same as ``benchmarks.paper``).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from planning.api import PLANNERS, make_planner, solve
+from planning.changes import dynamic_sequence, random_grid
+from planning.grid import Grid
+from planning.search import astar
+
+#: Planners that plan the optimum in one iteration; a flight runs one per period.
+DETERMINISTIC = frozenset({"astar", "dijkstra", "dstar-lite"})
+#: Change periods of a dynamic scenario when the form does not say (the paper's Fig. 9).
+DEFAULT_PERIODS = 8
+#: Columns of a result row, in CSV order.
+COLUMNS: tuple[str, ...] = (
+    "scenario", "planner", "seed", "iterations", "kind", "unit", "success", "length", "optimum",
+    "gap_pct", "plan_seconds", "iteration_ms", "arrived", "reason", "min_clearance", "flight_time",
+    "replans", "wall_seconds", "error",
+)
+#: The columns that measure time on the machine that ran the row; the rest is deterministic.
+TIMING_COLUMNS: frozenset[str] = frozenset({"plan_seconds", "iteration_ms", "wall_seconds"})
+#: The columns that name a run: a sweep started again skips rows with these already written.
+KEY_COLUMNS: tuple[str, ...] = ("scenario", "planner", "seed", "iterations")
+
+_SIZE = re.compile(r"^(\d+)x(\d+)$")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed scenario string.
+
+    Attributes
+    ----------
+    text : str
+        The scenario as written (its name in the results).
+    kind : {"grid", "dynamic", "world"}
+    rows, cols : int
+        Grid size in cells (0 for worlds).
+    density : float
+        Obstacle probability per cell (grid and dynamic).
+    periods : int
+        Change periods (dynamic; 1 otherwise).
+    world : str
+        World name or TOML path (world).
+    """
+
+    text: str
+    kind: str
+    rows: int = 0
+    cols: int = 0
+    density: float = 0.0
+    periods: int = 1
+    world: str = ""
+
+
+def parse_scenario(text: str) -> Scenario:
+    """Parse a scenario string (module docstring) and check its numbers.
+
+    Raises
+    ------
+    ValueError
+        For an unknown form or out-of-range numbers, naming the forms.
+    """
+    forms = "grid:RxC:DENSITY, dynamic:RxC:DENSITY[:PERIODS] or world:NAME"
+    parts = str(text).strip().split(":")
+    kind = parts[0].lower()
+    if kind == "world":
+        if len(parts) < 2 or not ":".join(parts[1:]):
+            raise ValueError(f"scenario {text!r}: give a world, e.g. world:battlefield")
+        return Scenario(text=str(text).strip(), kind="world", world=":".join(parts[1:]))
+    if kind not in ("grid", "dynamic") or len(parts) not in ((3,) if kind == "grid" else (3, 4)):
+        raise ValueError(f"unknown scenario {text!r}; use {forms}")
+    m = _SIZE.match(parts[1].lower())
+    if not m:
+        raise ValueError(f"scenario {text!r}: size must be RxC in cells, e.g. 20x20, got {parts[1]!r}")
+    rows, cols = int(m.group(1)), int(m.group(2))
+    if rows < 2 or cols < 2:
+        raise ValueError(f"scenario {text!r}: a map needs at least 2 x 2 cells, got {rows} x {cols}")
+    try:
+        density = float(parts[2])
+    except ValueError:
+        raise ValueError(f"scenario {text!r}: density must be a number in [0, 1), got {parts[2]!r}") from None
+    if not 0.0 <= density < 1.0:
+        raise ValueError(f"scenario {text!r}: density must be in [0, 1), got {density}")
+    periods = 1
+    if kind == "dynamic":
+        periods = DEFAULT_PERIODS
+        if len(parts) == 4:
+            if not parts[3].isdigit() or int(parts[3]) < 1:
+                raise ValueError(f"scenario {text!r}: PERIODS must be a positive integer, got {parts[3]!r}")
+            periods = int(parts[3])
+    return Scenario(text=str(text).strip(), kind=kind, rows=rows, cols=cols, density=density, periods=periods)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one run depends on.
+
+    Attributes
+    ----------
+    scenario : str
+        A scenario string (see :func:`parse_scenario`).
+    planner : str
+        The planner's label in the results (a registry name, or a variant's label).
+    seed : int
+        Seed of the map, its changes and the planner.
+    iterations : int
+        Iterations: in all (grid), per change period (dynamic) or per sensing period (world).
+    name : str
+        Registry name of the planner (:data:`planning.api.PLANNERS`); default ``planner``.
+    params : tuple of (str, value) pairs
+        Planner parameters, sorted, as a tuple so the spec stays hashable.
+    """
+
+    scenario: str
+    planner: str
+    seed: int
+    iterations: int
+    name: str = ""
+    params: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def key(self) -> tuple[str, str, str, str]:
+        """The run's identity in the results, as the CSV spells it."""
+        return (self.scenario, self.planner, str(self.seed), str(self.iterations))
+
+    @property
+    def planner_name(self) -> str:
+        return self.name or self.planner
+
+
+def square_or_rect_rng(seed: int, rows: int, cols: int, salt: int) -> np.random.Generator:
+    """The seed's stream for a map (salt 7) or its changes (salt 9); square
+    maps use ``benchmarks.paper``'s streams, so both draw the same maps."""
+    return np.random.default_rng([seed, rows, salt] if rows == cols else [seed, rows, cols, salt])
+
+
+def scenario_map(sc: Scenario, seed: int) -> Grid:
+    """The seed's initial map of a grid or dynamic scenario."""
+    goal = (sc.rows - 1, sc.cols - 1)
+    return random_grid(
+        sc.rows, sc.cols, sc.density, square_or_rect_rng(seed, sc.rows, sc.cols, 7),
+        protected=[(0, 0), goal], solvable=True, max_tries=1000,
+    )
+
+
+def _gap(length: float, optimum: float) -> float:
+    """Percent above the optimum; nan without a finite path or optimum."""
+    if math.isfinite(length) and math.isfinite(optimum) and optimum > 0:
+        gap = 100.0 * (length / optimum - 1.0)
+        # The same path summed in another order differs in the last bits; an
+        # optimal path must read 0, not -2e-14.
+        return 0.0 if abs(gap) < 1e-9 else gap
+    return float("nan")
+
+
+def _row(spec: RunSpec, kind: str, unit: str) -> dict[str, Any]:
+    row: dict[str, Any] = {c: "" for c in COLUMNS}
+    row.update(scenario=spec.scenario, planner=spec.planner, seed=spec.seed, iterations=spec.iterations,
+               kind=kind, unit=unit, success=False)
+    return row
+
+
+def _run_grid(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
+    grid = scenario_map(sc, spec.seed)
+    goal = (sc.rows - 1, sc.cols - 1)
+    optimum = astar(grid, (0, 0), goal)[1]
+    res = solve(spec.planner_name, grid, (0, 0), goal, iterations=spec.iterations, seed=spec.seed,
+                **dict(spec.params))
+    secs = float(res.iteration_seconds.sum())
+    row.update(success=bool(res.success), length=float(res.length), optimum=float(optimum),
+               gap_pct=_gap(res.length, optimum), plan_seconds=secs,
+               iteration_ms=1e3 * secs / len(res.iteration_seconds))
+
+
+def _run_dynamic(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
+    # As benchmarks.paper's Fig. 9: the planner gets each new grid at the
+    # first iteration of its period and keeps what it learnt.
+    g0 = scenario_map(sc, spec.seed)
+    goal = (sc.rows - 1, sc.cols - 1)
+    rng = square_or_rect_rng(spec.seed, sc.rows, sc.cols, 9)
+    seq = [g for g, _ in dynamic_sequence(g0, sc.periods, rng, protected=[(0, 0), goal], solvable=True,
+                                          max_tries=1000)]
+    params = dict(spec.params)
+    if spec.planner_name == "pdaco":
+        params.setdefault("period", spec.iterations)  # eq. 5's T is the change period
+    planner = make_planner(spec.planner_name, seed=spec.seed, **params)
+    planner.reset(g0, (0, 0), goal)
+    total, optimum, secs, ok = 0.0, 0.0, 0.0, True
+    for g in seq:
+        for t in range(spec.iterations):
+            t0 = time.perf_counter()
+            planner.iterate(g if t == 0 else None)
+            secs += time.perf_counter() - t0
+        ok &= planner.best is not None
+        total += planner.best_length
+        optimum += astar(g, (0, 0), goal)[1]
+    # Lengths are sums over periods of the best path at each period's end,
+    # so the gap is the total excess over the sum of the periods' optima.
+    row.update(success=bool(ok), length=float(total), optimum=float(optimum), gap_pct=_gap(total, optimum),
+               plan_seconds=secs, iteration_ms=1e3 * secs / (spec.iterations * sc.periods))
+
+
+def flight_optimum(spec: Any) -> float:
+    """A* length (m) from start to goal on the fully observed map at t = 0.
+
+    A reference, not a bound: threats move and pop up later, and the flown
+    path is pruned by line of sight, so a flight can be shorter than it.
+    """
+    from sim.scene import Scene  # pybullet only when a flight is swept
+    from sim.sensor import Sensor
+
+    with Scene(spec) as scene:
+        sensor = Sensor(scene, dropout=0.0, rng=0)
+        grid = sensor.scan_full()
+        start = tuple(int(x) for x in sensor.world_to_cell(spec.start, clip=True))
+        goal = tuple(int(x) for x in sensor.world_to_cell(spec.goal, clip=True))
+        length = astar(grid, start, goal)[1]
+    return float(length) * float(spec.cell_size)
+
+
+def _run_world(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
+    import worlds
+    from sim.mission import Mission
+
+    world = worlds.load(sc.world)
+    optimum = flight_optimum(world)
+    if spec.params:
+        raise ValueError(f"{spec.planner}: planner parameters of flights come from the world file, "
+                         "not the sweep; make a world file variant instead")
+    with Mission(world, planner=spec.planner_name, seed=spec.seed, iterations=spec.iterations) as mission:
+        res, _ = mission.run()
+    row.update(success=bool(res.arrived), length=float(res.distance), optimum=optimum,
+               gap_pct=_gap(res.distance, optimum) if res.arrived else float("nan"),
+               plan_seconds=float(res.planning_seconds),
+               iteration_ms=1e3 * res.planning_seconds / max(1, res.replans * spec.iterations),
+               arrived=bool(res.arrived), reason=res.reason, min_clearance=float(res.min_clearance),
+               flight_time=float(res.flight_time), replans=int(res.replans))
+
+
+def world_iterations(world: str, planner: str) -> int:
+    """Iterations per sensing period a flight of ``planner`` runs in ``world``
+    (the world's setting; one for the deterministic searches)."""
+    import worlds
+
+    if planner in DETERMINISTIC:
+        return 1
+    return int(worlds.load(world).planner.iterations_per_period)
+
+
+def run(spec: RunSpec) -> dict[str, Any]:
+    """Run one spec and return its row (keys :data:`COLUMNS`).
+
+    Never raises for a failing run: the error's type and message go to the
+    ``error`` column, ``success`` is False, and the sweep carries on.
+    """
+    wall0 = time.perf_counter()
+    kind = spec.scenario.split(":", 1)[0].lower()
+    row = _row(spec, kind, "m" if kind == "world" else "cells")
+    try:
+        sc = parse_scenario(spec.scenario)
+        if spec.planner_name.lower().replace("_", "-") not in PLANNERS:
+            raise ValueError(f"unknown planner {spec.planner_name!r}; choose one of {', '.join(sorted(PLANNERS))}")
+        if spec.iterations < 1:
+            raise ValueError(f"iterations must be at least 1, got {spec.iterations}")
+        {"grid": _run_grid, "dynamic": _run_dynamic, "world": _run_world}[sc.kind](spec, sc, row)
+    # Any exception of one run (an unsolvable map, a bad parameter, a crash in
+    # the simulator) must become a failed row, not end the other runs.
+    except Exception as err:  # noqa: BLE001
+        row.update(success=False, error=f"{type(err).__name__}: {err}")
+    row["wall_seconds"] = time.perf_counter() - wall0
+    return row
+
+
+def run_single_threaded(spec: RunSpec) -> dict[str, Any]:
+    """:func:`run` with numba on one thread, for worker processes and cluster
+    workers that already fill the cores (nested numba threads only contend).
+    ``numba.set_num_threads`` is per thread, so it is set in the calling one."""
+    import numba
+
+    numba.set_num_threads(1)
+    return run(spec)

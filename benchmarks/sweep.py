@@ -152,7 +152,9 @@ def parse_planner(label: str, name: str | None = None, params: dict | None = Non
     key = (name or label).lower().replace("_", "-")
     if key not in PLANNERS:
         raise SweepError(f"unknown planner {name or label!r}; choose one of {', '.join(sorted(PLANNERS))}")
-    return PlannerChoice(label=label, name=key, params=tuple(sorted((params or {}).items())))
+    # Lists become tuples so that a RunSpec stays hashable.
+    items = ((k, tuple(v) if isinstance(v, list) else v) for k, v in (params or {}).items())
+    return PlannerChoice(label=label, name=key, params=tuple(sorted(items)))
 
 
 def _split(values: Iterable[str]) -> list[str]:
@@ -549,6 +551,7 @@ def plot(rows: Sequence[dict[str, str]], path: str | Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     from benchmarks.paper import COLOURS, LABELS
 
@@ -580,6 +583,10 @@ def plot(rows: Sequence[dict[str, str]], path: str | Path) -> Path:
         ax.set_ylabel(ylabel)
         if log:
             ax.set_yscale("log")
+            # Plain numbers (0.2, not 2 x 10^-1) on both major and minor ticks.
+            plain = matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}")
+            ax.yaxis.set_major_formatter(plain)
+            ax.yaxis.set_minor_formatter(plain)
         ax.grid(axis="y", alpha=0.3)
     handles = [plt.Rectangle((0, 0), 1, 1, facecolor=colour[p], alpha=0.6) for p in planners]
     axes[0].legend(handles, [LABELS.get(p, p) for p in planners], loc="upper left", fontsize=8)

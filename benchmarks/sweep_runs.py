@@ -21,6 +21,7 @@ grids the same as ``benchmarks.paper``).
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import time
@@ -188,10 +189,22 @@ def _row(spec: RunSpec, kind: str, unit: str) -> dict[str, Any]:
     return row
 
 
+@functools.lru_cache(maxsize=64)
+def _warm_up(name: str, params: tuple[tuple[str, Any], ...]) -> None:
+    """Load (or compile) a planner's numba kernels once per process on a
+    6 x 6 grid, so that a worker's first run times the planner, not the JIT."""
+    grid = Grid(np.zeros((6, 6), dtype=bool))
+    p = make_planner(name, seed=0, **dict(params))
+    p.reset(grid, (0, 0), (5, 5))
+    p.iterate()
+    p.iterate(grid.with_occupied(np.eye(6, k=3, dtype=bool)))
+
+
 def _run_grid(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     grid = scenario_map(sc, spec.seed)
     goal = (sc.rows - 1, sc.cols - 1)
     optimum = astar(grid, (0, 0), goal)[1]
+    _warm_up(spec.planner_name, spec.params)
     res = solve(spec.planner_name, grid, (0, 0), goal, iterations=spec.iterations, seed=spec.seed,
                 **dict(spec.params))
     secs = float(res.iteration_seconds.sum())
@@ -211,6 +224,7 @@ def _run_dynamic(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     params = dict(spec.params)
     if spec.planner_name == "pdaco":
         params.setdefault("period", spec.iterations)  # eq. 5's T is the change period
+    _warm_up(spec.planner_name, tuple(sorted(params.items())))
     planner = make_planner(spec.planner_name, seed=spec.seed, **params)
     planner.reset(g0, (0, 0), goal)
     total, optimum, secs, ok = 0.0, 0.0, 0.0, True

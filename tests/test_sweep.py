@@ -1,0 +1,210 @@
+"""benchmarks.sweep: executors agree, resuming after a kill, failed runs, bad input."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from benchmarks import sweep
+from benchmarks.sweep_runs import KEY_COLUMNS, TIMING_COLUMNS, RunSpec, parse_scenario, run
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _cfg(**kw) -> sweep.SweepConfig:
+    base = dict(
+        scenarios=["grid:12x12:0.25", "dynamic:10x10:0.2:2"],
+        planners=[sweep.parse_planner(p) for p in ("pdaco", "aco", "astar")],
+        seeds=(0, 1, 2),
+        iterations=8,
+    )
+    base.update(kw)
+    return sweep.SweepConfig(**base)
+
+
+def _deterministic(rows: list[dict[str, str]]) -> list[dict[str, str]]:
+    """Rows without their timing columns, sorted by key."""
+    out = [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
+    return sorted(out, key=lambda r: tuple(r[k] for k in KEY_COLUMNS))
+
+
+def _read(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_dask_cluster_gives_the_rows_of_local_processes(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    specs = sweep.expand(_cfg())
+    assert len(specs) == 2 * 3 * 3
+    local = sweep.run_sweep(specs, tmp_path / "local.csv", executor="local", jobs=2, progress=False)
+    # processes=False: the worker is a thread of this process, started in a
+    # second; dask still pickles nothing but goes through the same executor interface.
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        dask_rows = sweep.run_sweep(specs, tmp_path / "dask.csv", executor="dask", client=client, progress=False)
+    inline = sweep.run_sweep(specs, tmp_path / "inline.csv", executor="inline", progress=False)
+    assert len(local) == len(dask_rows) == len(specs)
+    assert all(r["error"] == "" and r["success"] == "True" for r in local)
+    assert _deterministic(dask_rows) == _deterministic(local) == _deterministic(inline)
+    # And the file is what run_sweep returned.
+    assert _deterministic(_read(tmp_path / "dask.csv")) == _deterministic(dask_rows)
+
+
+def test_a_killed_sweep_resumes_with_every_run_once(tmp_path):
+    out = tmp_path / "sweep.csv"
+    seeds = 20
+    cmd = [sys.executable, "-m", "benchmarks.sweep", "--scenarios", "grid:40x40:0.25", "--planners", "pdaco",
+           "--seeds", str(seeds), "--iterations", "600", "--jobs", "1", "--out", str(out), "--quiet", "--no-plot"]
+    # Its own session, so that the kill takes the worker process with it.
+    proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if out.exists() and len(out.read_text().splitlines()) >= 1 + 2:
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+        os.killpg(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait(timeout=30)
+    before = _read(out)
+    assert 2 <= len(before) < seeds
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr
+    rows = _read(out)
+    counts = Counter(tuple(r[k] for k in KEY_COLUMNS) for r in rows)
+    assert set(counts.values()) == {1}
+    assert sorted(int(k[2]) for k in counts) == list(range(seeds))
+    # The rows written before the kill were kept, not rerun.
+    assert rows[: len(before)] == before
+
+
+def test_a_cut_last_line_is_dropped_and_rerun(tmp_path):
+    out = tmp_path / "sweep.csv"
+    specs = sweep.expand(_cfg(scenarios=["grid:12x12:0.25"], planners=[sweep.parse_planner("aco")]))
+    sweep.run_sweep(specs, out, executor="inline", progress=False)
+    text = out.read_text()
+    out.write_text(text[: len(text) - 20])  # as a kill in the middle of a write would leave it
+    rows = sweep.run_sweep(specs, out, executor="inline", progress=False)
+    assert len(_read(out)) == len(rows) == len(specs)
+
+
+def test_a_run_that_raises_is_a_failed_row_and_the_sweep_goes_on(tmp_path, capsys):
+    f = tmp_path / "bad.toml"
+    f.write_text(
+        'scenarios = ["grid:10x10:0.2", "grid:10x10:0.97"]\n'
+        "seeds = 2\niterations = 5\n"
+        "[planners.aco]\n"
+        '[planners.broken]\nname = "pdaco"\nparams = { no_such_parameter = 1 }\n'
+    )
+    out = tmp_path / "r.csv"
+    assert sweep.main(["--file", str(f), "--executor", "inline", "--out", str(out), "--quiet"]) == 0
+    rows = {(r["scenario"], r["planner"], r["seed"]): r for r in _read(out)}
+    assert len(rows) == 2 * 2 * 2
+    ok = rows[("grid:10x10:0.2", "aco", "0")]
+    assert ok["success"] == "True" and ok["error"] == ""
+    assert rows[("grid:10x10:0.2", "broken", "1")]["error"].startswith("ValueError: pdaco:")
+    assert "no_such_parameter" in rows[("grid:10x10:0.2", "broken", "1")]["error"]
+    unsolvable = rows[("grid:10x10:0.97", "aco", "0")]
+    assert unsolvable["success"] == "False" and unsolvable["error"].startswith("UnsolvableError:")
+    assert (tmp_path / "r_summary.md").read_text().count("| grid:10x10:") == 4
+    assert (tmp_path / "r.png").stat().st_size > 0
+    assert "8 runs (6 failed)" in capsys.readouterr().out
+
+
+def test_a_failed_run_is_done_and_rows_are_pure():
+    spec = RunSpec("grid:10x10:0.2", "aco", 3, 5)
+    a, b = run(spec), run(spec)
+    assert {k: v for k, v in a.items() if k not in TIMING_COLUMNS} == {k: v for k, v in b.items()
+                                                                       if k not in TIMING_COLUMNS}
+    bad = run(RunSpec("grid:10x10:0.2", "aco", 3, 0))
+    assert bad["success"] is False and "iterations" in bad["error"]
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--scenarios", "maze:20x20:0.25", "--planners", "aco", "--seeds", "2"], "unknown scenario"),
+        (["--scenarios", "grid:20by20:0.25", "--planners", "aco", "--seeds", "2"], "RxC"),
+        (["--scenarios", "grid:20x20:1.5", "--planners", "aco", "--seeds", "2"], "density"),
+        (["--scenarios", "world:atlantis", "--planners", "aco", "--seeds", "2"], "atlantis"),
+        (["--scenarios", "grid:20x20:0.25", "--planners", "antz", "--seeds", "2"], "unknown planner"),
+        (["--scenarios", "grid:20x20:0.25", "--planners", "aco", "--seeds", "9-3"], "seeds"),
+        (["--scenarios", "grid:20x20:0.25", "--planners", "aco"], "no seed"),
+        (["--scenarios", "grid:20x20:0.25", "--planners", "aco", "--seeds", "2", "--executor", "mpi"], "executor"),
+        (["--scenarios", "grid:20x20:0.25", "--planners", "aco", "--seeds", "2", "--executor", "inline",
+          "--scheduler", "tcp://x:1"], "dask"),
+        (["--bogus"], "unrecognized"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, words):
+    assert sweep.main(argv + ["--out", str(tmp_path / "x.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: ") and words in err
+    assert not (tmp_path / "x.csv").exists()
+
+
+@pytest.mark.parametrize(
+    "body, words",
+    [
+        ('scenarios = ["grid:10x10:0.2"]\nplanners = ["aco"]\nseeds = 2\nspeed = 3\n', "unknown key 'speed'"),
+        ('scenarios = "grid:10x10:0.2"\n', "scenarios must be"),
+        ('iterations = 0\n', "iterations must be"),
+        ('[planners.x]\nname = "pdaco"\nparms = {}\n', "unknown key 'parms'"),
+        ('[planners.x]\nname = "nope"\n', "unknown planner"),
+        ("scenarios = [\n", "not valid TOML"),
+    ],
+)
+def test_bad_sweep_file_is_one_line_and_exit_2(tmp_path, capsys, body, words):
+    f = tmp_path / "s.toml"
+    f.write_text(body)
+    assert sweep.main(["--file", str(f), "--out", str(tmp_path / "x.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err
+
+
+def test_a_results_file_of_other_columns_is_refused(tmp_path, capsys):
+    out = tmp_path / "x.csv"
+    out.write_text("a,b\n1,2\n")
+    argv = ["--scenarios", "grid:10x10:0.2", "--planners", "aco", "--seeds", "1", "--out", str(out)]
+    assert sweep.main(argv + ["--executor", "inline"]) == 2
+    assert "other columns" in capsys.readouterr().err
+
+
+def test_seeds_and_scenarios_parse():
+    assert sweep.parse_seeds(3) == (0, 1, 2)
+    assert sweep.parse_seeds("3") == (0, 1, 2)
+    assert sweep.parse_seeds("5-7") == (5, 6, 7)
+    assert sweep.parse_seeds("4,1,4") == (4, 1)
+    assert sweep.parse_seeds([2, 9]) == (2, 9)
+    sc = parse_scenario("dynamic:20x30:0.25:4")
+    assert (sc.kind, sc.rows, sc.cols, sc.density, sc.periods) == ("dynamic", 20, 30, 0.25, 4)
+    assert parse_scenario("dynamic:20x20:0.25").periods == 8
+    assert parse_scenario("world:battlefield").world == "battlefield"
+
+
+def test_example_sweep_files_are_valid():
+    files = sorted((ROOT / "benchmarks" / "sweeps").glob("*.toml"))
+    assert files
+    for f in files:
+        cfg = sweep.SweepConfig(**sweep.load_file(f))
+        assert sweep.expand(cfg)
+
+
+@pytest.mark.slow
+def test_a_flight_goes_through_the_same_path(tmp_path):
+    specs = sweep.expand(_cfg(scenarios=["world:static"], planners=[sweep.parse_planner("astar")], seeds=(0,)))
+    assert specs[0].iterations == 1
+    (row,) = sweep.run_sweep(specs, tmp_path / "f.csv", executor="inline", progress=False)
+    assert row["error"] == "" and row["arrived"] == "True" and row["unit"] == "m"
+    assert float(row["min_clearance"]) > 0 and float(row["optimum"]) > 0

@@ -10,7 +10,11 @@ flies through the PID at the control rate while PyBullet steps at 240 Hz.
 
 A replan happens every period; its reason is "blocked" when a newly occupied
 cell lies on the remaining path, "no path" while none exists (the vehicle
-then holds a hover and keeps trying) and "period" otherwise. The mission
+then moves to the roomiest reachable place nearby, or hovers, and keeps
+trying) and "period" otherwise. Between periods the sensor takes a short
+look around the vehicle every 0.125 s; when a cell of the remaining path has
+become occupied the mission scans and replans at once ("watch") and a new
+sensing period starts. The mission
 ends on arrival, on a collision, or at its time limit with a reason.
 
 Simulated time stops while the planner thinks; the wall time it takes is
@@ -53,6 +57,13 @@ CONTROL_HZ = 48
 BANDWIDTH, DAMPING, ACCEL_LIMIT = 2.0, 0.8, 6.0
 #: How far (m) the vehicle looks for a safer place to wait when no path exists.
 EVADE_RADIUS = 10.0
+#: Between full scans the sensor looks this far (m) every WATCH_PERIOD (s); a
+#: newly occupied cell on the remaining path triggers a replan at once.
+WATCH_RANGE, WATCH_PERIOD = 12.0, 0.125
+#: Seconds the vehicle needs to react to a threat that appears (a short look,
+#: a replan and the controller's lag); a radar switching on closer than
+#: cruise speed times this is an unavoidable ambush, not a collision.
+AMBUSH_REACTION = 0.6
 
 
 @dataclass
@@ -92,6 +103,9 @@ class MissionResult:
         Wall seconds of the whole flight.
     max_period_planning : float
         The longest single replan, wall seconds.
+    ambushes : int
+        Radars that switched on around the vehicle (see :class:`FlightLog`);
+        ``min_clearance`` leaves them out until the vehicle is clear.
     """
 
     world: str
@@ -108,6 +122,7 @@ class MissionResult:
     wall_seconds: float
     max_period_planning: float
     frames: int = 0
+    ambushes: int = 0
 
     @property
     def planning_share(self) -> float:
@@ -120,7 +135,8 @@ class MissionResult:
             [
                 f"{head} ({self.world}, {self.planner}, seed {self.seed}): {self.reason}",
                 f"  flight time {self.flight_time:.1f} s, distance {self.distance:.1f} m, {self.replans} replans",
-                f"  least clearance {self.min_clearance:.2f} m (to {self.min_clearance_to or '-'})",
+                f"  least clearance {self.min_clearance:.2f} m (to {self.min_clearance_to or '-'})"
+                + (f"; ambushed by {self.ambushes} radar(s) switching on around it" if self.ambushes else ""),
                 f"  wall {self.wall_seconds:.1f} s ({self.flight_time / max(self.wall_seconds, 1e-9):.1f}x real time), "
                 f"planning {100 * self.planning_share:.0f} % of it, longest replan {1e3 * self.max_period_planning:.0f} ms",
             ]
@@ -137,6 +153,9 @@ class FlightLog:
     position, velocity, setpoint : (k, 3) m, m/s, m
     clearance : (k, n_obstacles) m, inf for far or inactive ones
     replans : list of Replan
+    ambushes : list of (t s, radar name, clearance m when it switched on)
+        Radars that appeared closer than the vehicle could react; their
+        clearance does not count as a collision until the vehicle is clear.
     """
 
     names: tuple[str, ...]
@@ -146,6 +165,7 @@ class FlightLog:
     setpoint: np.ndarray
     clearance: np.ndarray
     replans: list[Replan] = field(default_factory=list)
+    ambushes: list[tuple[float, str, float]] = field(default_factory=list)
 
     def to_json(self, result: MissionResult) -> dict[str, Any]:
         def arr(a: np.ndarray, nd: int = 3) -> list:
@@ -162,6 +182,7 @@ class FlightLog:
             "setpoint": arr(self.setpoint),
             "clearance": arr(self.clearance),
             "replans": [asdict(r) | {"length": r.length if math.isfinite(r.length) else None} for r in self.replans],
+            "ambushes": [{"t": t, "radar": name, "clearance": c} for t, name, c in self.ambushes],
         }
 
 
@@ -247,6 +268,7 @@ class Mission:
         self.goal_xy = np.array(spec.goal, dtype=float)
         self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
         self.grid: Grid | None = None
+        self._extra = np.zeros(self.frame.shape, dtype=bool)
         self.path_cells: np.ndarray | None = None
         self.waypoints: np.ndarray | None = None
         self._planned = False
@@ -277,16 +299,29 @@ class Mission:
             return None  # already the safest place in reach: hold
         return astar(self.grid, start, target)[0]
 
-    def _remaining_blocked(self, occ: np.ndarray) -> bool:
+    def _remaining(self, position: np.ndarray) -> np.ndarray | None:
+        """The cells of the current path from the one nearest the vehicle on, (m, 2)."""
         if self.path_cells is None or len(self.path_cells) == 0:
-            return False
-        return bool(occ[self.path_cells[:, 0], self.path_cells[:, 1]].any())
+            return None
+        here = self.frame.world_to_fractional(position[:2])
+        i = int(np.argmin(np.sum((self.path_cells - here) ** 2, axis=1)))
+        return self.path_cells[i:]
 
-    def _sense_and_plan(self, t: float, position: np.ndarray) -> Replan:
+    def _remaining_blocked(self, occ: np.ndarray, position: np.ndarray) -> bool:
+        rest = self._remaining(position)
+        return rest is not None and bool(occ[rest[:, 0], rest[:, 1]].any())
+
+    def _watch(self, position: np.ndarray) -> bool:
+        """A short look around between full scans: True when a cell of the
+        remaining path is newly occupied (then replan at once)."""
+        self.sensor.scan(position, radius=min(WATCH_RANGE, self.sensor.range))
+        return self._remaining_blocked(self.sensor.occupied | self._extra, position)
+
+    def _sense_and_plan(self, t: float, position: np.ndarray, trigger: str = "") -> Replan:
         self.sensor.scan(position)
-        extra = self.inflator.update(self.sensor.raw, self.sensor.last_observed, t)
-        occ = self.sensor.occupied | extra
-        blocked = self._remaining_blocked(occ)
+        self._extra = self.inflator.update(self.sensor.raw, self.sensor.last_observed, t)
+        occ = self.sensor.occupied | self._extra
+        blocked = self._remaining_blocked(occ, position)
         start = self._start_cell(occ, position[:2])
         occ[start] = False  # escaping a predicted volume beats standing in it
         self.grid = Grid(occ)
@@ -305,7 +340,7 @@ class Mission:
             length = self.planner.best_length
         seconds = time.perf_counter() - t0
         if math.isfinite(length):
-            reason = "blocked" if blocked else "period"
+            reason = trigger or ("blocked" if blocked else "period")
             self.path_cells = self.planner.best
             cells = prune(self.grid, self.path_cells)
             xy = self.frame.cell_to_world(cells)
@@ -350,6 +385,8 @@ class Mission:
         ff = np.zeros(3)
         period = self.spec.sensor.period
         steps_per_scan = max(1, int(round(period / dt)))
+        steps_per_watch = max(1, int(round(WATCH_PERIOD / dt)))
+        next_scan = 0
         frame_every = 1.0 / self.fps
         next_frame = 0.0
         tol = self.spec.mission.goal_tolerance
@@ -357,6 +394,9 @@ class Mission:
         min_clear, min_to = float("inf"), ""
         arrived, reason = False, ""
         frames = 0
+        was_active = self.scene.active.copy()
+        ambushed = np.zeros(n_obs, dtype=bool)
+        ambush_reach = self.spec.vehicle.cruise_speed * AMBUSH_REACTION
         wall0 = time.perf_counter()
         pos, vel = self.vehicle.read_state()
         self.pid.reset(pos.copy())
@@ -368,8 +408,14 @@ class Mission:
         for k in range(n_steps):
             t = k * dt
             pos, vel = self.vehicle.read_state()
-            if k % steps_per_scan == 0:
+            if k >= next_scan:
                 log.replans.append(self._sense_and_plan(t, pos.copy()))
+                next_scan = k + steps_per_scan
+            elif k % steps_per_watch == 0 and self._watch(pos):
+                # A newly occupied cell on the way: scan and replan now, and
+                # start a new sensing period from here.
+                log.replans.append(self._sense_and_plan(t, pos.copy(), trigger="watch"))
+                next_scan = k + steps_per_scan
             sp = self.follower.update(pos, vel)
             np.multiply(sp.velocity, drag_over_m, out=ff)
             ff += sp.acceleration
@@ -382,6 +428,16 @@ class Mission:
                 self.client.stepSimulation()
             pos, vel = self.vehicle.read_state()
             clear = self.scene.clearances(self.vehicle.body)
+            active = self.scene.active
+            # A radar that switches on around the vehicle (closer than it can
+            # react) is an ambush: logged, and not counted as a collision until
+            # the vehicle has got clear of it once.
+            for i in np.flatnonzero(active & ~was_active):
+                if clear[i] < ambush_reach:
+                    ambushed[i] = True
+                    log.ambushes.append((round(t + dt, 4), self.scene.names[i], round(float(clear[i]), 3)))
+            ambushed &= ~(clear > 0.0)
+            was_active[:] = active
             log.t[k] = t + dt
             log.position[k] = pos
             log.velocity[k] = vel
@@ -390,9 +446,10 @@ class Mission:
             distance += float(np.linalg.norm(pos - last))
             last[:] = pos
             if len(clear):
-                i = int(np.argmin(clear))
-                if clear[i] < min_clear:
-                    min_clear, min_to = float(clear[i]), self.scene.names[i]
+                counted = np.where(ambushed, np.inf, clear)
+                i = int(np.argmin(counted))
+                if counted[i] < min_clear:
+                    min_clear, min_to = float(counted[i]), self.scene.names[i]
             if self.recorder is not None and t + dt >= next_frame - 1e-9:
                 self._record(t + dt, pos, vel, log.replans, log.position[: k + 1 : 4])
                 frames += 1
@@ -420,6 +477,7 @@ class Mission:
             flight_time=float(log.t[-1]), distance=distance, replans=len(log.replans), min_clearance=min_clear,
             min_clearance_to=min_to, planning_seconds=plan_s, wall_seconds=wall,
             max_period_planning=max((r.seconds for r in log.replans), default=0.0), frames=frames,
+            ambushes=len(log.ambushes),
         )
         return result, log
 

@@ -11,8 +11,10 @@ speed covers over ``horizon`` seconds (the time until the next scan plus the
 time the vehicle needs to react), so the planner keeps clear of where the
 threat can be before it next looks.
 
-A radar that pops up is "new" for one scan and gets grown by at most
-``max_speed * horizon``; a static obstacle never is.
+A group farther from every old footprint than ``max_speed`` covers between
+scans did not move there: it appeared (a radar popping up, or a threat
+entering the sensor's range) and is not grown; from the next scan on it is
+tracked like any other. A static obstacle is never grown.
 """
 
 from __future__ import annotations
@@ -98,7 +100,13 @@ class MotionInflator:
                     else np.full(n, np.inf)
                 )
                 fronts = np.atleast_1d(fronts)
+                reach = self.max_speed * dt / self.cell_size + 1.0  # one cell of rasterization slack
                 for i, front in enumerate(fronts, start=1):
+                    if front > reach:
+                        # Farther from every old footprint than any threat moves in dt:
+                        # it appeared (a radar popping up), it did not move.
+                        self.speeds.append(0.0)
+                        continue
                     speed = min(float(front) * self.cell_size / dt, self.max_speed)
                     self.speeds.append(speed)
                     grow = math.ceil(speed * self.horizon / self.cell_size)

@@ -322,13 +322,16 @@ class Sensor:
         return self.frame.world_to_cell(xy, clip)
 
     # -- scanning ---------------------------------------------------------
-    def scan(self, position: Sequence[float]) -> Grid:
+    def scan(self, position: Sequence[float], radius: float | None = None) -> Grid:
         """Observe the cells within range of the vehicle and return the updated Grid.
 
         Parameters
         ----------
         position : (x, y) or (x, y, z)
             The vehicle, metres (z is ignored: the sensor sees the whole band).
+        radius : float, optional
+            Observe only this far (metres, at most the sensor range): a cheap
+            look at the vehicle's surroundings between full scans.
 
         Returns
         -------
@@ -339,16 +342,19 @@ class Sensor:
         px, py = float(position[0]), float(position[1])
         if not (math.isfinite(px) and math.isfinite(py)):
             raise ValueError(f"vehicle position must be finite, got {tuple(position)}")
+        reach = self.range if radius is None else float(radius)
+        if not 0.0 < reach <= self.range:
+            raise ValueError(f"scan radius must be in (0, {self.range:g}] m (the sensor range), got {radius}")
         rows, cols = self.frame.shape
-        c0 = int(np.searchsorted(self._cx, px - self.range, side="left"))
-        c1 = int(np.searchsorted(self._cx, px + self.range, side="right"))
-        r0 = int(np.searchsorted(self._cy, py - self.range, side="left"))
-        r1 = int(np.searchsorted(self._cy, py + self.range, side="right"))
+        c0 = int(np.searchsorted(self._cx, px - reach, side="left"))
+        c1 = int(np.searchsorted(self._cx, px + reach, side="right"))
+        r0 = int(np.searchsorted(self._cy, py - reach, side="left"))
+        r1 = int(np.searchsorted(self._cy, py + reach, side="right"))
         mask = np.zeros((rows, cols), dtype=bool)
         if c1 > c0 and r1 > r0:
             dx = self._cx[c0:c1] - px
             dy = self._cy[r0:r1] - py
-            mask[r0:r1, c0:c1] = dy[:, None] ** 2 + dx[None, :] ** 2 <= self.range ** 2
+            mask[r0:r1, c0:c1] = dy[:, None] ** 2 + dx[None, :] ** 2 <= reach ** 2
         if not mask.any():
             r0 = r1 = c0 = c1 = 0
         return self._observe(mask, (r0, r1, c0, c1))

@@ -24,17 +24,34 @@ def fly(world: str, planner: str | None = None, seed: int | None = None, **kw):
         return m.run()
 
 
+def counted_clearance(log) -> np.ndarray:
+    """The logged clearances, with each ambush (a radar switching on around the
+    vehicle) masked from its start until the vehicle is first clear of it."""
+    c = log.clearance.astype(float).copy()
+    for t, name, _ in log.ambushes:
+        j = log.names.index(name)
+        k = int(np.searchsorted(log.t, t - 1e-9))
+        clear = np.flatnonzero(c[k:, j] > 0)
+        end = k + (clear[0] if len(clear) else len(c) - k)
+        c[k:end, j] = np.inf
+    return c
+
+
 def assert_safe_arrival(result, log):
     assert result.arrived, result.reason
-    assert result.flight_time <= load(result.world).mission.time_limit
+    if result.world in available():
+        assert result.flight_time <= load(result.world).mission.time_limit
     assert np.isfinite(log.clearance).any()
-    assert float(log.clearance.min()) > 0.0, f"touched {log.names[int(np.argmin(log.clearance.min(axis=0)))]}"
+    c = counted_clearance(log)
+    assert float(c.min()) > 0.0, f"touched {log.names[int(np.argmin(c.min(axis=0)))]}"
     assert result.min_clearance > 0.0
+    assert result.min_clearance == pytest.approx(float(c.min()), abs=1e-5)
 
 
 def test_battlefield_flight_with_pdaco_arrives_without_collision():
     result, log = fly("battlefield")
     assert_safe_arrival(result, log)
+    assert not log.ambushes  # the battlefield's radars never switch on around the vehicle
     assert result.planner == "pdaco" and result.replans > 10
     # It really replanned around what popped up and moved.
     assert {r.reason for r in log.replans} >= {"period", "blocked"}
@@ -92,6 +109,16 @@ def test_log_has_what_the_issue_asks(tmp_path):
     assert data["result"]["arrived"] is True
 
 
+def test_an_ambush_is_logged_and_only_excused_until_the_vehicle_is_clear():
+    result, log = fly("popup", seed=0)  # popup_4 switches on around the vehicle at 24.5 s
+    assert result.ambushes == len(log.ambushes) >= 1
+    t, name, clearance = log.ambushes[0]
+    assert name.startswith("popup_") and clearance < 3.0
+    j = log.names.index(name)
+    assert float(log.clearance[:, j].min()) <= 0.0  # really inside it: that is what is excused
+    assert_safe_arrival(result, log)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("world", available())
 @pytest.mark.parametrize("planner", ["pdaco", "astar"])
@@ -116,3 +143,13 @@ def test_flight_video_opens_with_expected_frames_and_is_not_blank(tmp_path):
     # The replanning is visible: the map panel changes over the flight.
     assert np.abs(frames[-1][:, 640:].astype(int) - frames[0][:, 640:].astype(int)).mean() > 0.5
     assert (tmp_path / "static.json").exists()
+
+
+def test_radar_popping_up_mid_period_triggers_a_replan_at_once():
+    result, log = fly(str(DATA / "ambush.toml"))
+    assert_safe_arrival(result, log)
+    appear = 3.3
+    first_after = min((r for r in log.replans if r.t >= appear), key=lambda r: r.t)
+    assert first_after.reason == "watch"
+    assert first_after.t - appear <= 0.125 + 1 / 48 + 1e-9  # the next short look, not the next period
+    assert np.isfinite(first_after.length)

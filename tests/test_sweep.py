@@ -201,8 +201,8 @@ def test_example_sweep_files_are_valid():
         assert sweep.expand(cfg)
 
 
-@pytest.mark.slow
 def test_a_flight_goes_through_the_same_path(tmp_path):
+    # A* flies the static world in about a second, so this is not marked slow.
     specs = sweep.expand(_cfg(scenarios=["world:static"], planners=[sweep.parse_planner("astar")], seeds=(0,)))
     assert specs[0].iterations == 1
     (row,) = sweep.run_sweep(specs, tmp_path / "f.csv", executor="inline", progress=False)

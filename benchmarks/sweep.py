@@ -340,6 +340,11 @@ def _worker_init() -> None:
     # Ctrl-C is the parent's to handle: it cancels what has not started and
     # waits for the running runs, so their rows are still written.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Runs report through their rows; what C libraries print on stdout
+    # (pybullet's banners) would only break up the parent's table. stderr stays.
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.close(devnull)
     # The workers already fill the cores; nested numba threads would only contend.
     os.environ["NUMBA_NUM_THREADS"] = "1"
     import numba
@@ -583,10 +588,18 @@ def plot(rows: Sequence[dict[str, str]], path: str | Path) -> Path:
         ax.set_ylabel(ylabel)
         if log:
             ax.set_yscale("log")
-            # Plain numbers (0.2, not 2 x 10^-1) on both major and minor ticks.
-            plain = matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}")
-            ax.yaxis.set_major_formatter(plain)
-            ax.yaxis.set_minor_formatter(plain)
+            # Plain numbers (0.2, not 2 x 10^-1); minor ticks labelled at 2 and 5
+            # only, so that the labels do not run into each other.
+            def minor(v: float, _: object) -> str:
+                lead = round(v / 10 ** math.floor(math.log10(v))) if v > 0 else 0
+                return f"{v:g}" if lead in (2, 5) else ""
+
+            ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+            lo, hi = ax.get_ylim()
+            # Within one decade every minor tick is needed to read the axis.
+            sparse = hi / lo > 10 if lo > 0 else True
+            ax.yaxis.set_minor_formatter(matplotlib.ticker.FuncFormatter(minor if sparse else
+                                                                         (lambda v, _: f"{v:g}")))
         ax.grid(axis="y", alpha=0.3)
     handles = [plt.Rectangle((0, 0), 1, 1, facecolor=colour[p], alpha=0.6) for p in planners]
     axes[0].legend(handles, [LABELS.get(p, p) for p in planners], loc="upper left", fontsize=8)

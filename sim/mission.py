@@ -395,6 +395,8 @@ class Mission:
         arrived, reason = False, ""
         frames = 0
         was_active = self.scene.active.copy()
+        switches = self.scene.switches
+        clear_buf = np.empty(n_obs)
         ambushed = np.zeros(n_obs, dtype=bool)
         ambush_reach = self.spec.vehicle.cruise_speed * AMBUSH_REACTION
         wall0 = time.perf_counter()
@@ -427,26 +429,29 @@ class Mission:
                 self.vehicle.apply_forces()
                 self.client.stepSimulation()
             pos, vel = self.vehicle.read_state()
-            clear = self.scene.clearances(self.vehicle.body)
-            active = self.scene.active
-            # A radar that switches on around the vehicle (closer than it can
-            # react) is an ambush: logged, and not counted as a collision until
-            # the vehicle has got clear of it once.
-            for i in np.flatnonzero(active & ~was_active):
-                if clear[i] < ambush_reach:
-                    ambushed[i] = True
-                    log.ambushes.append((round(t + dt, 4), self.scene.names[i], round(float(clear[i]), 3)))
-            ambushed &= ~(clear > 0.0)
-            was_active[:] = active
+            clear = self.scene.clearances(self.vehicle.body, out=clear_buf)
+            if self.scene.switches != switches:
+                # A radar that switches on around the vehicle (closer than it can
+                # react) is an ambush: logged, and not counted as a collision
+                # until the vehicle has got clear of it once.
+                switches = self.scene.switches
+                active = self.scene.active
+                for i in np.flatnonzero(active & ~was_active):
+                    if clear[i] < ambush_reach:
+                        ambushed[i] = True
+                        log.ambushes.append((round(t + dt, 4), self.scene.names[i], round(float(clear[i]), 3)))
+                was_active[:] = active
+            if any_ambush := bool(ambushed.any()):
+                ambushed &= ~(clear > 0.0)
             log.t[k] = t + dt
             log.position[k] = pos
             log.velocity[k] = vel
             log.setpoint[k] = sp.position
             log.clearance[k] = clear
-            distance += float(np.linalg.norm(pos - last))
+            distance += math.dist(pos, last)
             last[:] = pos
             if len(clear):
-                counted = np.where(ambushed, np.inf, clear)
+                counted = np.where(ambushed, np.inf, clear) if any_ambush else clear
                 i = int(np.argmin(counted))
                 if counted[i] < min_clear:
                     min_clear, min_to = float(counted[i]), self.scene.names[i]
@@ -460,7 +465,7 @@ class Mission:
             if min_clear <= 0.0:
                 reason = f"collision with {min_to} at t = {t + dt:.2f} s"
                 break
-            if np.hypot(*(pos[:2] - self.goal_xy)) <= tol:
+            if math.hypot(pos[0] - self.goal_xy[0], pos[1] - self.goal_xy[1]) <= tol:
                 arrived = True
                 reason = f"reached the goal within {tol:g} m"
                 break

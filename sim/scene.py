@@ -104,6 +104,7 @@ class Scene:
         self.names = tuple(o.name for o in self.obstacles)
         self._ids = np.array([o.body_id for o in self.obstacles], dtype=np.int64)
         self.time = 0.0
+        self.switches = 0  # counts radar switch-ons and -offs, so callers can skip unchanged steps
         self.update(0.0)
 
     def _add(self, name: str, kind: str, geom: int, pos, **shape) -> int:
@@ -135,6 +136,8 @@ class Scene:
             r = self.spec.radars[i]
             c.resetBasePositionAndOrientation(self._radars[i], [r.position[0], r.position[1],
                                                                  z_up if up[i] else PARKED_Z], q)
+        if (up != self._radar_up).any():
+            self.switches += 1
         self._radar_up = up
         self.time = float(t)
 
@@ -154,7 +157,7 @@ class Scene:
             raise KeyError(f"no obstacle named '{name}' in world '{self.spec.name}'") from None
 
     # -- distances --------------------------------------------------------
-    def clearances(self, body_id: int, max_distance: float = 10.0) -> np.ndarray:
+    def clearances(self, body_id: int, max_distance: float = 10.0, out: np.ndarray | None = None) -> np.ndarray:
         """Signed distance (m) from body ``body_id`` to every obstacle.
 
         Negative means penetration. Obstacles farther than ``max_distance``
@@ -162,13 +165,18 @@ class Scene:
         comes within ``max_distance`` of the body's are queried, so the cost
         grows with the number of nearby obstacles, not all of them.
 
+        out : ndarray, shape (n_obstacles,), optional
+            Buffer to write into.
+
         Returns
         -------
         ndarray of float, shape (n_obstacles,)
             In the order of :attr:`obstacles`.
         """
         c = self.client
-        out = np.full(len(self.obstacles), np.inf)
+        if out is None:
+            out = np.empty(len(self.obstacles))
+        out.fill(np.inf)  # the flight loop passes its own buffer: no allocation per step
         lo, hi = c.getAABB(body_id)
         d = float(max_distance)
         near = c.getOverlappingObjects([lo[0] - d, lo[1] - d, lo[2] - d], [hi[0] + d, hi[1] + d, hi[2] + d])

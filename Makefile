@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test test-slow test-all bench demo clean
+.PHONY: run test test-slow test-all bench sweep demo clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -34,6 +34,10 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.vehicle
 	$(PY) -m benchmarks.sensor
 	$(PY) -m benchmarks.flight
+	$(PY) -m benchmarks.sweep --file benchmarks/sweeps/grid200.toml
+
+sweep: $(STAMP)
+	$(PY) -m benchmarks.sweep --file benchmarks/sweeps/grid200.toml
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iterations", type=int, default=100)
     ap.add_argument("--periods", type=int, default=6)
     ap.add_argument("--sizes", type=int, nargs="+", default=[20, 50])
-    ap.add_argument("--c", type=float, nargs="+", default=[0.0, 0.01, 0.03, 0.1, 0.3, 1.0])
+    ap.add_argument("--c", type=float, nargs="+", default=[0.0, 0.01, 0.03, 0.1, 0.3, 0.5, 1.0])
     ap.add_argument("--out", type=Path, default=Path("results"))
     a = ap.parse_args(argv)
     if a.seeds < 1 or a.iterations < 1 or a.periods < 2 or min(a.sizes) < 2 or min(a.c) < 0:

@@ -3,8 +3,9 @@
 Square random maps at 25 % obstacles, start (0, 0), goal at the far corner,
 50 ants. Prints (and writes results/iteration_time.md):
 
-1. milliseconds per iteration (median over repeats, after the numba
-   warm-up), with the paper's Table 1 beside ours (their machine and MATLAB);
+1. milliseconds per iteration (mean and median over the first 100
+   iterations of a fresh run, after the numba warm-up), with the paper's
+   Table 1 beside ours (their machine and MATLAB);
 2. a D* Lite repair after 5 changed cells on 100 x 100;
 3. PDACO's and ACO's gap to the A* optimum after 100 iterations, median
    over seeds.
@@ -24,6 +25,8 @@ from planning.changes import random_grid
 from planning.grid import Grid
 from planning.search import DStarLite, astar
 
+from benchmarks.timing import ms_per_iteration
+
 SIZES = (10, 20, 50, 100)
 #: Table 1 of the paper (ms per iteration).
 PAPER_MS = {
@@ -37,21 +40,6 @@ def problem(size: int, seed: int) -> tuple[Grid, tuple[int, int], tuple[int, int
     start, goal = (0, 0), (size - 1, size - 1)
     rng = np.random.default_rng(seed)
     return random_grid(size, size, 0.25, rng, protected=[start, goal], solvable=True), start, goal
-
-
-def ms_per_iteration(name: str, size: int, repeats: int, seed: int = 0) -> float:
-    """Median milliseconds of one iteration, after 5 warm-up iterations."""
-    grid, start, goal = problem(size, seed)
-    p = make_planner(name, seed=seed)
-    p.reset(grid, start, goal)
-    for _ in range(5):
-        p.iterate()
-    times = np.empty(repeats)
-    for i in range(repeats):
-        t0 = time.perf_counter()
-        p.iterate()
-        times[i] = time.perf_counter() - t0
-    return 1e3 * float(np.median(times))
 
 
 def dstar_repair_ms(near_start: bool, size: int = 100, changed: int = 5, repeats: int = 30, seed: int = 0) -> tuple[float, float, float]:
@@ -107,7 +95,7 @@ def gap_after(name: str, size: int, seeds: int, iterations: int) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="Milliseconds per iteration of ACO, PDACO and A* (Table 1 sizes).")
-    ap.add_argument("--repeats", type=int, default=50, help="timed iterations per cell of the table")
+    ap.add_argument("--repeats", type=int, default=100, help="timed iterations of a fresh run per cell of the table")
     ap.add_argument("--seeds", type=int, default=20, help="seeds for the gap table")
     ap.add_argument("--iterations", type=int, default=100, help="iterations before the gap is read")
     ap.add_argument("--out", type=Path, default=Path("results"))
@@ -121,14 +109,18 @@ def main(argv: list[str] | None = None) -> int:
         out.append(line)
         print(line, flush=True)
 
-    emit("## Milliseconds per iteration (median; 25 % obstacles; 50 ants)")
+    emit(f"## Milliseconds per iteration: mean / median over the first {a.repeats} iterations of a fresh run")
+    emit()
+    emit("25 % obstacles, 50 ants, one map per size (seed 0); the JIT warmed up beforehand (benchmarks/timing.py).")
     emit()
     emit("| method | " + " | ".join(f"{s}x{s} ours | {s}x{s} paper" for s in SIZES) + " |")
     emit("|---|" + "---|---|" * len(SIZES))
     for name in ("pdaco", "aco", "astar"):
         cells = []
         for size, paper in zip(SIZES, PAPER_MS[name]):
-            cells += [f"{ms_per_iteration(name, size, a.repeats):.3f}", "-" if paper is None else f"{paper:g}"]
+            grid, start, goal = problem(size, 0)
+            mean, median = ms_per_iteration(name, grid, start, goal, a.repeats)
+            cells += [f"{mean:.3f} / {median:.3f}", "-" if paper is None else f"{paper:g}"]
         emit(f"| {name} | " + " | ".join(cells) + " |")
     emit()
     emit("| D* Lite, 100x100, 5 path cells blocked | repair ms | full A* ms | expansions |")

@@ -32,6 +32,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from benchmarks._progress import Progress
+from benchmarks.timing import ms_per_iteration
 from planning.api import make_planner
 from planning.changes import dynamic_sequence, random_grid
 from planning.grid import Grid
@@ -58,8 +59,7 @@ class Config:
     density: float = 0.25
     table_sizes: tuple[int, ...] = PAPER_SIZES
     table_methods: tuple[str, ...] = ("pdaco", "aco", "pso", "qlearning", "rrt", "astar")
-    table_warmup: int = 3
-    table_iterations: int = 15
+    table_iterations: int = 80
     static_size: int = 20
     static_iterations: int = 80
     static_methods: tuple[str, ...] = ("pdaco", "aco", "pso", "qlearning", "rrt")
@@ -75,7 +75,7 @@ class Config:
 def quick_config(seeds: int, jobs: int) -> Config:
     """A run of well under a minute that still writes every file."""
     return Config(
-        seeds=min(seeds, 2), table_warmup=1, table_iterations=2, static_iterations=15,
+        seeds=min(seeds, 2), table_iterations=3, static_iterations=15,
         dynamic_sizes=(12, 20), dynamic_periods=3, period=8, early=3, jobs=jobs,
     )
 
@@ -158,22 +158,15 @@ def run_tasks(tasks: list[tuple[Callable, tuple]], jobs: int, label: str) -> lis
 
 # -- Table 1 -----------------------------------------------------------------------
 def table1(cfg: Config) -> tuple[dict[str, dict[int, float]], str]:
-    """Median ms per iteration after ``table_warmup`` iterations, one map (seed 0) per size."""
+    """Mean ms per iteration over a fresh run of ``table_iterations`` (after a JIT
+    warm-up; see benchmarks/timing.py), one map (seed 0) per size."""
     ms: dict[str, dict[int, float]] = {m: {} for m in cfg.table_methods}
     cells = [(m, n) for n in cfg.table_sizes for m in cfg.table_methods]
     with Progress(len(cells), "table1") as bar:
         for m, n in cells:
             grid = paper_map(n, 0, cfg.density)
-            p = _planner(m, 0, cfg.period)
-            p.reset(grid, (0, 0), (n - 1, n - 1))
-            for _ in range(cfg.table_warmup):  # numba compilation and caches
-                p.iterate()
-            t = []
-            for _ in range(cfg.table_iterations):
-                t0 = time.perf_counter()
-                p.iterate()
-                t.append(time.perf_counter() - t0)
-            ms[m][n] = 1e3 * float(np.median(t))
+            params = {"period": cfg.period} if m == "pdaco" else {}
+            ms[m][n] = ms_per_iteration(m, grid, (0, 0), (n - 1, n - 1), cfg.table_iterations, 0, **params)[0]
             bar.update()
     head = "| Method | " + " | ".join(f"{n}x{n} ours | {n}x{n} paper" for n in cfg.table_sizes) + " |"
     rule = "|---|" + "---:|---:|" * len(cfg.table_sizes)
@@ -187,7 +180,8 @@ def table1(cfg: Config) -> tuple[dict[str, dict[int, float]], str]:
         rows.append(f"| {LABELS[m]} | " + " | ".join(cols) + " |")
     text = (
         "# Table 1: time per iteration (ms)\n\n"
-        f"Median of {cfg.table_iterations} iterations after {cfg.table_warmup} warm-up iterations, "
+        f"Mean over the first {cfg.table_iterations} iterations of a fresh planner (the JIT warmed up beforehand "
+        "on another instance; benchmarks/timing.py), "
         f"one {int(cfg.density * 100)} % obstacle map per size (seed 0), start (0, 0), goal (n-1, n-1). "
         "One iteration: a colony pass (ACO/PDACO), a swarm update (PSO), an episode (Q-learning), "
         "a batch of trees (RRT), a full search (A*). "

@@ -269,6 +269,7 @@ class Mission:
         self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
         self.grid: Grid | None = None
         self._extra = np.zeros(self.frame.shape, dtype=bool)
+        self._panel_maps: tuple[np.ndarray, np.ndarray | None] | None = None
         self.path_cells: np.ndarray | None = None
         self.waypoints: np.ndarray | None = None
         self._planned = False
@@ -325,6 +326,7 @@ class Mission:
         start = self._start_cell(occ, position[:2])
         occ[start] = False  # escaping a predicted volume beats standing in it
         self.grid = Grid(occ)
+        self._panel_maps = None
         t0 = time.perf_counter()
         length, n = float("inf"), 0
         if not occ[self.goal_cell]:
@@ -501,10 +503,12 @@ class Mission:
         for s in threat_states(self.spec, t):
             r, c = frame.world_to_fractional(s.position[:2])
             threats.append((top - float(r), float(c), s.radius / self.spec.cell_size, s.active))
-        tau = getattr(self.planner, "pheromone", None)
+        if self._panel_maps is None:  # once per replan, not per frame
+            tau = getattr(self.planner, "pheromone", None)
+            self._panel_maps = (self.grid.occupied[::-1], None if tau is None else tau.sum(axis=2)[::-1])
         panel = MapPanel(
-            occupancy=self.grid.occupied[::-1],
-            pheromone=None if tau is None else tau.sum(axis=2)[::-1],
+            occupancy=self._panel_maps[0],
+            pheromone=self._panel_maps[1],
             path=None if self.path_cells is None else north_up(self.path_cells),
             flown=north_up(frame.world_to_fractional(flown[:, :2])) if len(flown) > 1 else None,
             threats=threats,

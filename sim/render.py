@@ -602,6 +602,8 @@ class _PanelPainter:
         self.map = np.empty((self.py1 - self.py0, self.px1 - self.px0, 3), np.uint8)
         self.panel = np.empty((size, size, 3), np.uint8)
         self.font = _font(max(10, self.band - 6))
+        self._last_occ: np.ndarray | None = None
+        self._last_tau: np.ndarray | None = None
 
     def xy(self, cells: np.ndarray) -> list[tuple[float, float]]:
         cells = np.asarray(cells, dtype=float).reshape(-1, 2)
@@ -610,6 +612,16 @@ class _PanelPainter:
         return list(zip(x.tolist(), y.tolist()))
 
     def base(self, occupancy: np.ndarray, pheromone: np.ndarray | None) -> None:
+        # The map changes only at replans, so most frames reuse the coloured
+        # map; comparing with a copy (microseconds) beats colouring (milliseconds).
+        same_tau = (pheromone is None and self._last_tau is None) or (
+            pheromone is not None and self._last_tau is not None and np.array_equal(pheromone, self._last_tau)
+        )
+        if same_tau and self._last_occ is not None and np.array_equal(occupancy, self._last_occ):
+            self._paint_panel()
+            return
+        self._last_occ = np.array(occupancy, dtype=bool)
+        self._last_tau = None if pheromone is None else np.array(pheromone, dtype=float)
         occ = occupancy.reshape(-1)
         cells = self.cells
         if pheromone is None:
@@ -630,6 +642,9 @@ class _PanelPainter:
             m = self.map
             m[self.border_rows] = (m[self.border_rows] * _GRIDLINE_SHADE).astype(np.uint8)
             m[:, self.border_cols] = (m[:, self.border_cols] * _GRIDLINE_SHADE).astype(np.uint8)
+        self._paint_panel()
+
+    def _paint_panel(self) -> None:
         self.panel[:] = FREE_RGB
         self.panel[: self.band] = BAND_RGB
         self.panel[self.py0 : self.py1, self.px0 : self.px1] = self.map
@@ -824,8 +839,9 @@ class Recorder:
     quality : float
         imageio's 1-10 quality (7 maps to x264 CRF 15).
     preset : str
-        x264 speed preset; "veryfast" keeps encoding a few ms per frame,
-        "ultrafast" halves that for larger files, "medium" is smaller and slower.
+        x264 speed preset; "superfast" keeps encoding a few ms per frame on
+        one thread, "ultrafast" is faster with files twice as large,
+        "medium" is smaller and slower.
 
     Attributes
     ----------
@@ -850,7 +866,7 @@ class Recorder:
         camera: str = "chase",
         egl: bool | None = None,
         quality: float = 7.0,
-        preset: str = "veryfast",
+        preset: str = "superfast",
     ):
         if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps <= 0:
             raise ValueError(f"fps must be a positive whole number of frames per second, e.g. 24; got {fps!r}")
@@ -887,7 +903,10 @@ class Recorder:
                 ffmpeg_log_level="error",
                 # faststart puts the index first so a browser plays it while loading;
                 # a keyframe a second keeps seeking cheap.
-                output_params=["-preset", preset, "-g", str(self.fps), "-movflags", "+faststart"],
+                # One encoder thread: llvmpipe renders on every core, and a
+                # single x264 thread overlaps with our Python instead of
+                # fighting the renderer (0.9x against 0.75-0.8x real time here).
+                output_params=["-preset", preset, "-threads", "1", "-g", str(self.fps), "-movflags", "+faststart"],
             )
         except BaseException:
             self._renderer.close()

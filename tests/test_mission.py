@@ -110,12 +110,15 @@ def test_log_has_what_the_issue_asks(tmp_path):
 
 
 def test_an_ambush_is_logged_and_only_excused_until_the_vehicle_is_clear():
-    result, log = fly("popup", seed=0)  # popup_4 switches on around the vehicle at 24.5 s
-    assert result.ambushes == len(log.ambushes) >= 1
+    result, log = fly(str(DATA / "trap.toml"))  # "trapper" switches on around the vehicle at 3.3 s
+    assert result.ambushes == len(log.ambushes) == 1
     t, name, clearance = log.ambushes[0]
-    assert name.startswith("popup_") and clearance < 3.0
+    assert name == "trapper" and 3.3 <= t <= 3.35 and clearance < 3.0
     j = log.names.index(name)
     assert float(log.clearance[:, j].min()) <= 0.0  # really inside it: that is what is excused
+    assert "ambushed by 1 radar" in result.summary()
+    # A threat volume is not a solid: switching on around the vehicle must not fling it.
+    assert float(np.linalg.norm(log.velocity, axis=1).max()) < 8.0
     assert_safe_arrival(result, log)
 
 

@@ -35,9 +35,10 @@ Schema (every table but ``[world]`` is optional; defaults in brackets)::
                    duration = [lo, hi] (omit: never vanish),
                    region = [[x0, y0], [x1, y1]] [the extent],
                    keep_clear [10.0] (m from the disk edge to start and goal),
-                   route_clearance [2.0] (m from the disk edge to the nominal
-                   straight-line position of the vehicle, flying at cruise
-                   speed, when the radar appears), seed [mission seed],
+                   route_clearance [2.0] (m from the disk edge to the stretch
+                   of the straight start-goal line where a vehicle making
+                   between 1/3 of and full cruise speed of progress would be
+                   when the radar appears), seed [mission seed],
                    name ["field<i>"]: random pop-up radars (the paper's
                    random obstacle method made physical), expanded
                    deterministically at load time into ``WorldSpec.radars``.
@@ -693,6 +694,14 @@ def nominal_position(start: tuple[float, float], goal: tuple[float, float], spee
     return (start[0] + f * (goal[0] - start[0]), start[1] + f * (goal[1] - start[1]))
 
 
+def _segment_distance(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+    """Distance (m) from point p to the segment a-b."""
+    ax, ay = b[0] - a[0], b[1] - a[1]
+    den = ax * ax + ay * ay
+    u = 0.0 if den == 0 else min(1.0, max(0.0, ((p[0] - a[0]) * ax + (p[1] - a[1]) * ay) / den))
+    return math.dist(p, (a[0] + u * ax, a[1] + u * ay))
+
+
 def _expand_field(f: RadarFieldSpec, start: tuple[float, float], goal: tuple[float, float],
                   cruise_speed: float) -> list[RadarSpec]:
     """Draw ``f.count`` radars deterministically from ``f.seed`` by rejection sampling.
@@ -711,7 +720,12 @@ def _expand_field(f: RadarFieldSpec, start: tuple[float, float], goal: tuple[flo
         disappear = appear + float(rng.uniform(*f.duration)) if f.duration is not None else math.inf
         if min(math.dist((x, y), start), math.dist((x, y), goal)) - radius < f.keep_clear:
             continue
-        if math.dist((x, y), nominal_position(start, goal, cruise_speed, appear)) - radius < f.route_clearance:
+        # Keep clear of the stretch of the straight route where a vehicle making
+        # between a third of cruise speed and cruise speed of progress can be
+        # when the radar switches on (detours slow real flights down).
+        near = nominal_position(start, goal, cruise_speed / 3.0, appear)
+        far = nominal_position(start, goal, cruise_speed, appear)
+        if _segment_distance((x, y), near, far) - radius < f.route_clearance:
             continue
         out.append(RadarSpec(f"{f.name}_{len(out) + 1}", (round(x, 3), round(y, 3)), round(radius, 3),
                              round(appear, 3), round(disappear, 3) if math.isfinite(disappear) else math.inf))

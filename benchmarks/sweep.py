@@ -65,7 +65,6 @@ from benchmarks._progress import Progress
 from benchmarks.sweep_runs import (
     COLUMNS,
     KEY_COLUMNS,
-    TIMING_COLUMNS,
     RunSpec,
     parse_scenario,
     run,
@@ -702,4 +701,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

@@ -22,13 +22,11 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-import pybullet as p
-from pybullet_utils.bullet_client import BulletClient
 
 from controllers.follower import WaypointFollower
 from controllers.pid import PID
 from controllers.tuning import Gains, LoopReport, analyse, design_gains, step_figures
-from sim.vehicle import Vehicle
+from sim.vehicle import Vehicle, make_world
 
 #: Default design: 2 rad/s, damping 0.8, PD (see controllers/tuning.py).
 BANDWIDTH = 2.0
@@ -56,12 +54,6 @@ class FlightLog:
     velocity: np.ndarray
     setpoint: np.ndarray
     command: np.ndarray
-
-
-def make_world(position: np.ndarray | tuple[float, float, float] = (0.0, 0.0, 2.0), **vehicle_kw) -> tuple[BulletClient, Vehicle]:
-    """An empty DIRECT-mode world holding one vehicle at ``position`` [m]."""
-    client = BulletClient(connection_mode=p.DIRECT)
-    return client, Vehicle(client, position, **vehicle_kw)
 
 
 def make_controller(vehicle: Vehicle, bandwidth: float = BANDWIDTH, damping: float = DAMPING) -> tuple[Gains, PID]:
@@ -283,4 +275,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

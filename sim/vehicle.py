@@ -21,6 +21,7 @@ from typing import Sequence
 
 import numpy as np
 import pybullet as p
+from pybullet_utils.bullet_client import BulletClient
 
 GRAVITY = 9.81
 
@@ -327,3 +328,12 @@ def _quad_visual(client, radius: float) -> int:
         visualFrameOrientations=orientations,
         rgbaColors=colours,
     )
+
+
+def make_world(position: Sequence[float] = (0.0, 0.0, 2.0), **vehicle_kw) -> tuple[BulletClient, Vehicle]:
+    """An empty DIRECT-mode world holding one vehicle at ``position`` [m].
+
+    The caller owns the client (``client.disconnect()`` when done).
+    """
+    client = BulletClient(connection_mode=p.DIRECT)
+    return client, Vehicle(client, position, **vehicle_kw)

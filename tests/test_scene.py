@@ -89,7 +89,6 @@ def test_clearances_match_geometry(scene):
     d = scene.clearances(veh, max_distance=50.0)
     assert d.shape == (4,)
     assert d[0] == pytest.approx(2.0 - 0.25, abs=1e-3)
-    truck = threats.mover_position(scene.spec.movers[0], 0.0)
     # truck box x in [4, 6], y in [14, 16], z in [0, 4]; the sphere centre is at z = 4
     assert d[1] == pytest.approx(math.hypot(10.0 - 6.0, 14.0 - 13.0) - 0.25, abs=1e-3)
     assert d[2] == pytest.approx(math.dist((10, 13, 4), threats.missile_position(scene.spec.missiles[0], 0)) - 1.25,

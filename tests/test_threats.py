@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
-import pytest
 from hypothesis import given, settings, strategies as st
 
 from sim import threats
-from worlds.spec import MissileSpec, PathSpec, RadarSpec, loads
+from worlds.spec import PathSpec, RadarSpec, loads
 
 SQUARE = PathSpec(((0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)), speed=2.0, mode="loop")
 LINE = PathSpec(((0.0, 0.0), (6.0, 0.0), (6.0, 4.0)), speed=1.0, mode="pingpong")

@@ -41,8 +41,10 @@ from planning.api import Planner, make_planner
 from planning.grid import Grid
 from planning.search import astar, cost_to_go
 from planning.smoothing import prune
+from sim.camera import attach_egl
+from sim.panel import MapPanel
 from sim.prediction import MotionInflator
-from sim.render import MapPanel, Recorder, attach_egl
+from sim.render import Recorder
 from sim.scene import Scene
 from sim.sensor import Sensor
 from sim.threats import threat_states

@@ -1,4 +1,4 @@
-"""sim.render: the map panel, the MP4 recorder on both renderers, bad arguments."""
+"""sim.panel, sim.camera and sim.render: the map panel, the MP4 recorder on both renderers, bad arguments."""
 
 from __future__ import annotations
 
@@ -14,8 +14,9 @@ import pybullet_data
 import pytest
 from pybullet_utils import bullet_client
 
-from sim import render
-from sim.render import (
+from sim import camera
+from sim.camera import Renderer
+from sim.panel import (
     FLOWN_RGB,
     FREE_RGB,
     GOAL_RGB,
@@ -23,12 +24,11 @@ from sim.render import (
     PATH_RGB,
     VEHICLE_RGB,
     MapPanel,
-    Recorder,
-    Renderer,
     cell_to_pixel,
     compose,
     render_panel,
 )
+from sim.render import Recorder
 
 iio = pytest.importorskip("imageio.v3")
 
@@ -214,14 +214,14 @@ os._exit(3)
 @pytest.mark.skipif(importlib.util.find_spec("eglRenderer") is None, reason="PyBullet's eglRenderer module is not installed")
 def test_egl_recorder(tmp_path, occupancy):
     c = _world()
-    assert render.attach_egl(c)  # before the bodies: EGL draws only later bodies
+    assert camera.attach_egl(c)  # before the bodies: EGL draws only later bodies
     _build(c)
     out = tmp_path / "egl.mp4"
     with Recorder(c, out, fps=24, size=SIZE, camera="chase", egl=True) as rec:
         assert rec.backend == "egl"
         _fly(rec, 6, occupancy)
-    render.detach_egl(c)
-    assert render._client_key(c) not in render._EGL_PLUGINS, "plugin not unloaded"
+    camera.detach_egl(c)
+    assert camera._client_key(c) not in camera._EGL_PLUGINS, "plugin not unloaded"
     c.disconnect()
     frames = _read(out)
     w, h = SIZE
@@ -240,7 +240,7 @@ def test_egl_renders_the_scene_and_unloads(occupancy):
     red = (img[:, :, 0].astype(int) - img[:, :, 2]) > 80
     assert red.sum() > 5
     r.close()
-    assert render._client_key(c) not in render._EGL_PLUGINS
+    assert camera._client_key(c) not in camera._EGL_PLUGINS
     c.disconnect()
 
 
@@ -261,7 +261,7 @@ def test_egl_after_bodies_falls_back_with_one_warning():
 def test_missing_egl_falls_back(monkeypatch):
     real = importlib.util.find_spec
     monkeypatch.setattr(
-        render.importlib.util, "find_spec", lambda name, *a: None if name == "eglRenderer" else real(name, *a)
+        camera.importlib.util, "find_spec", lambda name, *a: None if name == "eglRenderer" else real(name, *a)
     )
     c = _world()
     with pytest.warns(RuntimeWarning, match="not installed"):

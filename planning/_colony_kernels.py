@@ -11,15 +11,17 @@ so a colony pass gives the same result whatever the thread count.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from numba import njit, prange
 
-SQRT2 = math.sqrt(2.0)
-DR = np.array([-1, -1, 0, 1, 1, 1, 0, -1], dtype=np.int64)
-DC = np.array([0, 1, 1, 1, 0, -1, -1, -1], dtype=np.int64)
-COST = np.array([1.0, SQRT2, 1.0, SQRT2, 1.0, SQRT2, 1.0, SQRT2])
+from planning.grid import MOVES, MOVE_COSTS, SQRT2
+
+# The one move table (planning.grid): numba freezes these globals at compile time.
+DR = np.ascontiguousarray(MOVES[:, 0])
+DC = np.ascontiguousarray(MOVES[:, 1])
+COST = MOVE_COSTS.copy()
+
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)

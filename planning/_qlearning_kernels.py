@@ -9,15 +9,17 @@ for a blocked move (the agent stays), ``goal_reward`` on arrival.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from numba import njit
 
-SQRT2 = math.sqrt(2.0)
-DR = np.array([-1, -1, 0, 1, 1, 1, 0, -1], dtype=np.int64)
-DC = np.array([0, 1, 1, 1, 0, -1, -1, -1], dtype=np.int64)
-COST = np.array([1.0, SQRT2, 1.0, SQRT2, 1.0, SQRT2, 1.0, SQRT2])
+from planning.grid import MOVES, MOVE_COSTS, SQRT2
+
+# The one move table (planning.grid): numba freezes these globals at compile time.
+DR = np.ascontiguousarray(MOVES[:, 0])
+DC = np.ascontiguousarray(MOVES[:, 1])
+COST = MOVE_COSTS.copy()
+
 
 
 @njit(cache=True, inline="always")

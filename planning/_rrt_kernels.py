@@ -19,9 +19,12 @@ import math
 import numpy as np
 from numba import njit
 
-SQRT2 = math.sqrt(2.0)
-DR = np.array([-1, -1, 0, 1, 1, 1, 0, -1], dtype=np.int64)
-DC = np.array([0, 1, 1, 1, 0, -1, -1, -1], dtype=np.int64)
+from planning.grid import MOVES, SQRT2
+
+# The one move table (planning.grid): numba freezes these globals at compile time.
+DR = np.ascontiguousarray(MOVES[:, 0])
+DC = np.ascontiguousarray(MOVES[:, 1])
+
 #: Tolerance on the crossing parameter t in [0, 1] below which two crossings
 #: count as one lattice-corner touch.
 _TIE = 1e-9

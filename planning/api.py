@@ -19,6 +19,7 @@ one search or repair for A*/D* Lite.
 from __future__ import annotations
 
 import importlib
+import inspect
 from abc import ABC, abstractmethod
 import time
 from dataclasses import dataclass, field
@@ -26,7 +27,11 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from planning._params import check_int, check_seed
 from planning.grid import Cell, Grid, is_valid_path, path_length
+
+#: Most iterations ``solve()`` runs (its per-iteration records are preallocated).
+MAX_ITERATIONS = 1_000_000
 
 #: name -> "module:Class". Imported lazily so a planner's numba kernels
 #: compile only when it is used.
@@ -61,7 +66,7 @@ class Planner(ABC):
     name = "planner"
 
     def __init__(self, seed: int | np.random.Generator | None = 0):
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(check_seed(seed, owner=self.name))
         self.grid: Grid | None = None
         self.start: Cell = (0, 0)
         self.goal: Cell = (0, 0)
@@ -73,7 +78,7 @@ class Planner(ABC):
     def reset(self, grid: Grid, start: Iterable[int], goal: Iterable[int]) -> None:
         """Start a new problem on ``grid`` from ``start`` to ``goal`` (cells)."""
         if not isinstance(grid, Grid):
-            raise TypeError(f"grid must be a planning.grid.Grid, got {type(grid).__name__}")
+            raise ValueError(f"grid must be a planning.grid.Grid, got {type(grid).__name__}")
         self.grid = grid
         self.start = grid.check_cell(start, "start")
         self.goal = grid.check_cell(goal, "goal")
@@ -87,6 +92,8 @@ class Planner(ABC):
             raise RuntimeError("call reset(grid, start, goal) before iterate()")
         changed = False
         old = self.grid
+        if grid is not None and not isinstance(grid, Grid):
+            raise ValueError(f"grid must be a planning.grid.Grid or None, got {type(grid).__name__}")
         if grid is not None and grid is not self.grid:
             if grid.shape != self.grid.shape:
                 raise ValueError(
@@ -138,11 +145,29 @@ def make_planner(name: str, seed: int | np.random.Generator | None = 0, **params
     ValueError
         For an unknown name, listing the known ones.
     """
-    key = name.lower().replace("_", "-")
+    key = name.lower().replace("_", "-") if isinstance(name, str) else None
     if key not in PLANNERS:
         raise ValueError(f"unknown planner {name!r}; choose one of {', '.join(sorted(PLANNERS))}")
     module, cls = PLANNERS[key].split(":")
-    return getattr(importlib.import_module(module), cls)(seed=seed, **params)
+    planner_class = getattr(importlib.import_module(module), cls)
+    check_params(planner_class, params, key)
+    return planner_class(seed=seed, **params)
+
+
+def check_params(planner_class: type, params: dict, name: str = "") -> None:
+    """Refuse a keyword the planner's constructor does not take, listing those it does.
+
+    (Planners with ``**params`` check their own names.) The values are the
+    constructor's to check.
+    """
+    sig = inspect.signature(planner_class.__init__)
+    if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
+        return
+    known = [p for p in sig.parameters if p not in ("self", "seed")]
+    bad = sorted(str(k) for k in params if k not in known)
+    if bad:
+        takes = f"known parameters: {', '.join(known)}" if known else "it takes no parameters"
+        raise ValueError(f"{name or planner_class.__name__}: unknown parameter {bad[0]!r}; {takes}")
 
 
 @dataclass
@@ -183,9 +208,14 @@ def solve(
     seed: int | np.random.Generator | None = 0,
     **params: Any,
 ) -> PlanResult:
-    """Plan on a static grid for ``iterations`` iterations."""
-    if iterations < 1:
-        raise ValueError(f"iterations must be at least 1, got {iterations}")
+    """Plan on a static grid for ``iterations`` iterations (an integer in [1, 10**6]).
+
+    Raises
+    ------
+    ValueError
+        For an unknown planner or parameter, a bad value, cell or iteration count.
+    """
+    iterations = check_int("iterations", iterations, 1, MAX_ITERATIONS)
     planner = make_planner(name, seed=seed, **params)
     planner.reset(grid, start, goal)
     best = np.empty(iterations)

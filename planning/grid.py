@@ -98,11 +98,12 @@ class Grid:
         return self.occupied.shape[1]
 
     def in_bounds(self, cell: Iterable[int]) -> bool:
-        r, c = (int(v) for v in cell)
+        """Whether ``cell`` lies in the grid (a ValueError if it is not two integers)."""
+        r, c = as_cell(cell)
         return 0 <= r < self.rows and 0 <= c < self.cols
 
     def is_free(self, cell: Iterable[int]) -> bool:
-        r, c = (int(v) for v in cell)
+        r, c = as_cell(cell)
         return self.in_bounds((r, c)) and not self.occupied[r, c]
 
     def check_cell(self, cell: Iterable[int], name: str = "cell") -> Cell:
@@ -111,12 +112,10 @@ class Grid:
         Raises
         ------
         ValueError
-            If the cell is not two integers, lies outside the grid or is occupied.
+            If the cell is not two integers (see :func:`as_cell`), lies outside
+            the grid or is occupied.
         """
-        try:
-            r, c = (int(v) for v in cell)
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} must be a (row, col) pair of integers, got {cell!r}") from None
+        r, c = as_cell(cell, name)
         if not self.in_bounds((r, c)):
             raise ValueError(
                 f"{name} {(r, c)} is outside the grid of {self.rows} x {self.cols} cells "
@@ -159,6 +158,35 @@ class Grid:
             f"Grid({self.rows}x{self.cols}, {int(self.occupied.sum())} occupied, "
             f"corner_cutting={self.corner_cutting})"
         )
+
+
+def as_cell(cell: object, name: str = "cell") -> Cell:
+    """``cell`` as a ``(row, col)`` tuple of Python ints, or a ValueError naming ``name``.
+
+    A cell is a pair (tuple, list or 1-D integer array) of two integers:
+    Python or numpy ints, never a bool, a float (``0.9`` is not cell 0, and
+    ``1.0`` is refused too: a float here is usually metres or a mistake) or
+    a string (``"11"`` is not ``(1, 1)``).
+    """
+    what = f"{name} must be a (row, col) pair of integers"
+    if isinstance(cell, np.ndarray):
+        if cell.shape != (2,) or cell.dtype.kind not in "iu":
+            raise ValueError(f"{what}, got an array of shape {cell.shape} and dtype {cell.dtype}")
+        return (int(cell[0]), int(cell[1]))
+    if not isinstance(cell, (tuple, list)):
+        raise ValueError(f"{what}, got {_show(cell)} ({type(cell).__name__})")
+    if len(cell) != 2:
+        raise ValueError(f"{what}, got {_show(cell)} ({len(cell)} values)")
+    for v in cell:
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+            kind = "a boolean" if isinstance(v, (bool, np.bool_)) else type(v).__name__
+            raise ValueError(f"{what}, got {_show(cell)} ({_show(v)} is {kind})")
+    return (int(cell[0]), int(cell[1]))
+
+
+def _show(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _allowed_moves(occupied: np.ndarray, corner_cutting: bool) -> np.ndarray:

@@ -24,9 +24,17 @@ import numpy as np
 from scipy import ndimage
 
 from planning import _pso_kernels as K
+from planning._params import check_int, check_real
 from planning.api import Planner
 from planning.grid import Grid
 from planning.search import cost_to_go, dijkstra
+
+
+#: Bounds of the parameters (beyond them a swarm is meaningless or would not fit the machine).
+MAX_PARTICLES = 10_000
+MAX_VIA = 1_000
+MAX_WEIGHT = 10.0
+MAX_CELLS = 1e6
 
 
 class PSOPlanner(Planner):
@@ -36,18 +44,21 @@ class PSOPlanner(Planner):
     ----------
     seed : int or numpy.random.Generator
     n_particles : int, default 20
+        In [1, 10000].
     n_via : int or None
-        Via-points per particle; default ``clip(round(max(rows, cols) / 8), 2, 10)``.
+        Via-points per particle, in [1, 1000]; default ``clip(round(max(rows, cols) / 8), 2, 10)``.
     w, c1, c2 : float, default 0.7, 1.5, 1.5
-        Inertia, cognitive and social weights.
+        Inertia, cognitive and social weights, each in [0, 10].
     vmax : float or None
-        Velocity clamp per coordinate in cells; default ``max(1, max(rows, cols) / 10)``.
+        Velocity clamp per coordinate in cells, in (0, 1e6]; default ``max(1, max(rows, cols) / 10)``.
     init_noise : float, default 1.5
-        Standard deviation in cells of the jitter around the Dijkstra via-points.
+        Standard deviation in cells of the jitter around the Dijkstra via-points, in [0, 1e6].
     penalty : float, default 1.0
-        Fitness penalty in cells per segment that needed an A* repair.
+        Fitness penalty in cells per segment that needed an A* repair, in [0, 1e6].
     reseed_fraction : float, default 0.25
-        Share of the swarm re-seeded from Dijkstra after a change.
+        Share of the swarm re-seeded from Dijkstra after a change, in [0, 1].
+
+    Every parameter is checked for type, finiteness and range (a ValueError names it).
     """
 
     name = "pso"
@@ -66,23 +77,16 @@ class PSOPlanner(Planner):
         reseed_fraction: float = 0.25,
     ):
         super().__init__(seed)
-        if n_particles < 1:
-            raise ValueError(f"n_particles must be at least 1, got {n_particles}")
-        if n_via is not None and n_via < 1:
-            raise ValueError(f"n_via must be at least 1, got {n_via}")
-        if init_noise < 0 or penalty < 0:
-            raise ValueError(f"init_noise and penalty must be >= 0 (cells), got {init_noise}, {penalty}")
-        if not 0.0 <= reseed_fraction <= 1.0:
-            raise ValueError(f"reseed_fraction must be in [0, 1], got {reseed_fraction}")
-        if vmax is not None and not vmax > 0:
-            raise ValueError(f"vmax must be positive (cells), got {vmax}")
-        self.n_particles = int(n_particles)
-        self.n_via_param = n_via
-        self.w, self.c1, self.c2 = float(w), float(c1), float(c2)
-        self.vmax_param = vmax
-        self.init_noise = float(init_noise)
-        self.penalty = float(penalty)
-        self.reseed_fraction = float(reseed_fraction)
+        own = self.name
+        self.n_particles = check_int("n_particles", n_particles, 1, MAX_PARTICLES, owner=own)
+        self.n_via_param = None if n_via is None else check_int("n_via", n_via, 1, MAX_VIA, owner=own)
+        self.w = check_real("w", w, 0.0, MAX_WEIGHT, owner=own)
+        self.c1 = check_real("c1", c1, 0.0, MAX_WEIGHT, owner=own)
+        self.c2 = check_real("c2", c2, 0.0, MAX_WEIGHT, owner=own)
+        self.vmax_param = None if vmax is None else check_real("vmax", vmax, 0.0, MAX_CELLS, lo_open=True, owner=own)
+        self.init_noise = check_real("init_noise", init_noise, 0.0, MAX_CELLS, owner=own)
+        self.penalty = check_real("penalty", penalty, 0.0, MAX_CELLS, owner=own)
+        self.reseed_fraction = check_real("reseed_fraction", reseed_fraction, 0.0, 1.0, owner=own)
         self.pos = self.vel = self.pbest = None
         self.pbest_fit = None
         self.gbest: np.ndarray | None = None

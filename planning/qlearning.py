@@ -16,8 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 from planning import _qlearning_kernels as K
+from planning._params import check_int, check_real
 from planning.api import Planner
 from planning.grid import Grid
+
+
+#: Largest reward magnitude (cells) and episode length accepted.
+MAX_REWARD = 1e6
+MAX_STEPS = 10_000_000
 
 
 class QLearningPlanner(Planner):
@@ -27,22 +33,26 @@ class QLearningPlanner(Planner):
     ----------
     seed : int or numpy.random.Generator
     alpha : float, default 0.5
-        Learning rate.
+        Learning rate, in (0, 1].
     gamma : float, default 0.99
-        Discount factor.
+        Discount factor, in [0, 1].
     epsilon, epsilon_min, epsilon_decay : float, default 0.3, 0.05, 0.97
-        Exploration rate of the first episode, its floor, and its factor per episode.
+        Exploration rate of the first episode, its floor, and its factor per
+        episode: 0 <= epsilon_min <= epsilon <= 1 and 0 < epsilon_decay <= 1.
     block_reward : float, default -5.0
-        Reward of a blocked move (cells).
+        Reward of a blocked move (cells), in [-1e6, 1e6].
     goal_reward : float, default 100.0
-        Reward on reaching the goal (cells).
+        Reward on reaching the goal (cells), in [-1e6, 1e6].
     shaping : float, default 1.0
+        In [0, 1e6].
         Weight of potential-based reward shaping towards the goal (minus the
         octile distance as potential); it keeps the optimal policy and plays
         the role of ACO's distance heuristic. 0 gives plain Q-learning, which
         rarely has a greedy path after 80 episodes at 20 x 20.
     max_steps : int or None
-        Move cap per episode; default ``min(40000, 4 * rows * cols)``.
+        Move cap per episode, in [1, 10**7]; default ``min(40000, 4 * rows * cols)``.
+
+    Every parameter is checked for type, finiteness and range (a ValueError names it).
     """
 
     name = "qlearning"
@@ -61,22 +71,20 @@ class QLearningPlanner(Planner):
         max_steps: int | None = None,
     ):
         super().__init__(seed)
-        if not 0.0 < alpha <= 1.0:
-            raise ValueError(f"alpha must be in (0, 1], got {alpha}")
-        if not 0.0 <= gamma <= 1.0:
-            raise ValueError(f"gamma must be in [0, 1], got {gamma}")
-        if not (0.0 <= epsilon_min <= epsilon <= 1.0 and 0.0 < epsilon_decay <= 1.0):
-            raise ValueError(
-                "need 0 <= epsilon_min <= epsilon <= 1 and 0 < epsilon_decay <= 1, got "
-                f"{epsilon_min}, {epsilon}, {epsilon_decay}"
-            )
-        if max_steps is not None and max_steps < 1:
-            raise ValueError(f"max_steps must be at least 1, got {max_steps}")
-        self.alpha, self.gamma = float(alpha), float(gamma)
-        self.epsilon0, self.epsilon_min, self.epsilon_decay = float(epsilon), float(epsilon_min), float(epsilon_decay)
-        self.block_reward, self.goal_reward = float(block_reward), float(goal_reward)
-        self.shaping = float(shaping)
-        self.max_steps_param = max_steps
+        own = self.name
+        self.alpha = check_real("alpha", alpha, 0.0, 1.0, lo_open=True, owner=own)
+        self.gamma = check_real("gamma", gamma, 0.0, 1.0, owner=own)
+        self.epsilon0 = check_real("epsilon", epsilon, 0.0, 1.0, owner=own)
+        self.epsilon_min = check_real("epsilon_min", epsilon_min, 0.0, 1.0, owner=own)
+        if self.epsilon_min > self.epsilon0:
+            raise ValueError(f"{own}: epsilon_min must not exceed epsilon, got epsilon_min = {epsilon_min!r} "
+                             f"and epsilon = {epsilon!r}")
+        self.epsilon_decay = check_real("epsilon_decay", epsilon_decay, 0.0, 1.0, lo_open=True, owner=own)
+        self.block_reward = check_real("block_reward", block_reward, -MAX_REWARD, MAX_REWARD, owner=own)
+        self.goal_reward = check_real("goal_reward", goal_reward, -MAX_REWARD, MAX_REWARD, owner=own)
+        self.shaping = check_real("shaping", shaping, 0.0, MAX_REWARD, owner=own)
+        self.max_steps_param = None if max_steps is None else check_int("max_steps", max_steps, 1, MAX_STEPS,
+                                                                        owner=own)
         self.q: np.ndarray | None = None
         self.episodes = 0
         #: Moves of the last episode and whether it reached the goal.

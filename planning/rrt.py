@@ -18,7 +18,13 @@ from __future__ import annotations
 import numpy as np
 
 from planning import _rrt_kernels as K
+from planning._params import check_int, check_real
 from planning.api import Planner
+
+#: Bounds of the parameters: trees per iteration, extension (cells), nodes per tree.
+MAX_TREES = 1_000
+MAX_STEP = 1e6
+MAX_NODES = 1_000_000
 
 
 class RRTPlanner(Planner):
@@ -28,14 +34,14 @@ class RRTPlanner(Planner):
     ----------
     seed : int or numpy.random.Generator
     n_trees : int, default 5
-        Trees grown per iteration.
+        Trees grown per iteration, in [1, 1000].
     step : float, default 2.0
-        Largest extension in cells. Short steps suit cluttered 25 % maps,
+        Largest extension in cells, in (0, 1e6]. Short steps suit cluttered 25 % maps,
         where long conservative segments are almost always blocked.
     goal_bias : float, default 0.1
-        Probability of sampling the goal.
+        Probability of sampling the goal, in [0, 1).
     max_nodes : int or None
-        Node cap per tree; default ``min(20000, 3 * free cells)``. A tree
+        Node cap per tree, in [2, 10**6]; default ``min(20000, 3 * free cells)``. A tree
         also gives up after ``1.5 * max_nodes`` samples, which bounds the time
         a tree stuck in clutter can burn.
     """
@@ -51,18 +57,11 @@ class RRTPlanner(Planner):
         max_nodes: int | None = None,
     ):
         super().__init__(seed)
-        if n_trees < 1:
-            raise ValueError(f"n_trees must be at least 1, got {n_trees}")
-        if not step > 0:
-            raise ValueError(f"step must be positive (cells), got {step}")
-        if not 0.0 <= goal_bias < 1.0:
-            raise ValueError(f"goal_bias must be in [0, 1), got {goal_bias}")
-        if max_nodes is not None and max_nodes < 2:
-            raise ValueError(f"max_nodes must be at least 2, got {max_nodes}")
-        self.n_trees = int(n_trees)
-        self.step = float(step)
-        self.goal_bias = float(goal_bias)
-        self.max_nodes = max_nodes
+        own = self.name
+        self.n_trees = check_int("n_trees", n_trees, 1, MAX_TREES, owner=own)
+        self.step = check_real("step", step, 0.0, MAX_STEP, lo_open=True, owner=own)
+        self.goal_bias = check_real("goal_bias", goal_bias, 0.0, 1.0, hi_open=True, owner=own)
+        self.max_nodes = None if max_nodes is None else check_int("max_nodes", max_nodes, 2, MAX_NODES, owner=own)
         #: Trees of the last iteration that reached the goal.
         self.reached = 0
 

@@ -1,12 +1,21 @@
-"""Numba kernels of the ant colony: ant walks (parallel over ants), the
-global update (eqs. 2-3) and the local diffusion (eq. 4).
+"""Numba kernels of the ant colony: ant walks, the global update (eqs. 2-3),
+the local diffusion (eq. 4), and the options of ``pdaco-plus`` (edge
+heuristics from a cost-to-go, MAX-MIN bounds, elitist and best-only
+deposits, local reset, the greedy seed path).
 
 Plain-array signatures. Cells are flat indices ``row * cols + col``;
 ``tau`` is (rows, cols, 8) pheromone on the directed edge leaving a cell in
 move direction k (clockwise from north, see planning.grid.MOVES).
 
+The walk reads one (rows, cols, 8) array of choice weights
+``tau**alpha * eta**beta`` (Stuetzle's "choice info"), filled once per pass
+by :func:`choice_weights`; a weight is 0 where the move is not allowed, so
+the walk needs no move table. ``eta`` is per edge (rows, cols, 8): for the
+paper's Euclidean heuristic it is the target cell's value, copied.
+
 Each ant draws from its own splitmix64 stream seeded by ``(base_seed, ant)``,
-so a colony pass gives the same result whatever the thread count.
+so a colony pass gives the same result serially (:func:`colony_pass`, the
+default) or in threads (:func:`colony_pass_parallel`).
 """
 
 from __future__ import annotations
@@ -45,37 +54,49 @@ def _uniform(state):
 
 
 @njit(cache=True)
-def _walk(m, allowed, eta_b, tau, alpha, start, goal, max_steps, discard, base_seed, stamp, visit, paths):
-    """Walk ant ``m`` from start; returns (path cell count, length in cells; inf if failed)."""
-    cols = allowed.shape[1]
+def _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths):
+    """Walk ant ``m`` from start; returns (path cell count, length in cells; inf if failed).
+
+    ``choice`` (rows, cols, 8) holds ``tau**alpha * eta**beta`` per edge, 0
+    where the move is not allowed. A weight that is not > 0 (0, or nan from
+    bad parameters) is never chosen, so a walk cannot leave the grid. Cells
+    stay flat indices throughout (a move is a flat offset): no division per step.
+    """
+    cols = choice.shape[1]
+    ch = choice.reshape(-1)
+    off = np.empty(8, np.int64)
+    for k in range(8):
+        off[k] = DR[k] * cols + DC[k]
+    vis = visit[m]
+    pth = paths[m]
     state = np.uint64(base_seed) ^ (np.uint64(m + 1) * _M2)
     state, _ = _splitmix(state)
     weights = np.empty(8)
     cur = start
     pos = 0
-    paths[m, 0] = start
-    visit[m, start] = stamp
+    pth[0] = start
+    vis[start] = stamp
     steps = 0
     while cur != goal:
         if steps >= max_steps:
             return pos + 1, np.inf
         steps += 1
-        r, c = cur // cols, cur % cols
+        base = cur * 8
         total = 0.0
         for k in range(8):
-            w = 0.0
-            if allowed[r, c, k]:
-                nb = (r + DR[k]) * cols + c + DC[k]
-                if visit[m, nb] != stamp:  # tabu: never revisit (nor re-enter a dead end)
-                    t = tau[r, c, k]
-                    w = (t if alpha == 1.0 else t**alpha) * eta_b[r + DR[k], c + DC[k]]
+            w = ch[base + k]
+            if w > 0.0:
+                if vis[cur + off[k]] == stamp:  # tabu: never revisit (nor re-enter a dead end)
+                    w = 0.0
+            else:
+                w = 0.0
             weights[k] = w
             total += w
-        if total <= 0.0:
+        if not total > 0.0:
             if discard or pos == 0:
                 return pos + 1, np.inf
             pos -= 1  # backtrack; cur stays marked visited, so it is never re-entered
-            cur = paths[m, pos]
+            cur = pth[pos]
             continue
         state, u = _uniform(state)
         x = u * total
@@ -87,29 +108,53 @@ def _walk(m, allowed, eta_b, tau, alpha, start, goal, max_steps, discard, base_s
                 acc += weights[k]
                 if x < acc:
                     break
-        cur = (r + DR[chosen]) * cols + c + DC[chosen]
+        cur += off[chosen]
         pos += 1
-        paths[m, pos] = cur
-        visit[m, cur] = stamp
-    # Length of the walked path (backtracked cells are no longer on it).
+        pth[pos] = cur
+        vis[cur] = stamp
+    # Length of the walked path (backtracked cells are no longer on it): a
+    # flat step of +-1 or +-cols is orthogonal, any other (+-cols +-1) diagonal.
     length = 0.0
-    for i in range(pos):
-        a, b = paths[m, i], paths[m, i + 1]
-        if a // cols != b // cols and a % cols != b % cols:
-            length += SQRT2
-        else:
-            length += 1.0
+    if cols > 2:
+        for i in range(pos):
+            d = abs(pth[i + 1] - pth[i])
+            length += 1.0 if (d == 1 or d == cols) else SQRT2
+    else:  # two columns or one: a flat step of 1 can be diagonal
+        for i in range(pos):
+            a, b = pth[i], pth[i + 1]
+            length += SQRT2 if (a // cols != b // cols and a % cols != b % cols) else 1.0
     return pos + 1, length
 
 
+@njit(cache=True)
+def choice_weights(tau, eta_b, alpha, out):
+    """``out = tau**alpha * eta_b`` on every edge (rows, cols, 8); eta_b is 0 where a move is not allowed."""
+    t = tau.reshape(-1)
+    e = eta_b.reshape(-1)
+    o = out.reshape(-1)
+    if alpha == 1.0:
+        for i in range(t.shape[0]):
+            o[i] = t[i] * e[i]
+    else:
+        for i in range(t.shape[0]):
+            o[i] = t[i] ** alpha * e[i]
+
+
+@njit(cache=True)
+def colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths):
+    """All ants walk once, one after the other. Fills counts (n_ants,) and lengths (n_ants,)."""
+    for m in range(counts.shape[0]):
+        n, length = _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths)
+        counts[m] = n
+        lengths[m] = length
+
+
 @njit(cache=True, parallel=True)
-def colony_pass(allowed, eta_b, tau, alpha, start, goal, max_steps, discard, base_seed, stamp,
-                visit, paths, counts, lengths):
-    """All ants walk once (in parallel). Fills counts (n_ants,) and lengths (n_ants,)."""
-    n_ants = counts.shape[0]
-    for m in prange(n_ants):
-        n, length = _walk(m, allowed, eta_b, tau, alpha, start, goal, max_steps, discard, base_seed, stamp,
-                          visit, paths)
+def colony_pass_parallel(choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts,
+                         lengths):
+    """As :func:`colony_pass`, the ants in numba threads (same result: one stream per ant)."""
+    for m in prange(counts.shape[0]):
+        n, length = _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths)
         counts[m] = n
         lengths[m] = length
 
@@ -139,12 +184,15 @@ def global_update(tau, rho, q, tau_min, paths, counts, lengths, cols):
             tau[r, c, k] += dep
 
 
+# Direction index of a unit step: _DIR[(dr + 1) * 3 + dc + 1] (-1 for no move).
+_DIR = np.full(9, -1, np.int64)
+for _k in range(8):
+    _DIR[(DR[_k] + 1) * 3 + DC[_k] + 1] = _k
+
+
 @njit(cache=True, inline="always")
 def _direction(dr, dc):
-    for k in range(8):
-        if DR[k] == dr and DC[k] == dc:
-            return k
-    return -1
+    return _DIR[(dr + 1) * 3 + dc + 1]
 
 
 @njit(cache=True)
@@ -174,3 +222,161 @@ def diffuse(tau, allowed, path, count, sigma, cols):
         for kk in ((k + 7) % 8, (k + 1) % 8):
             if allowed[r, c, kk]:
                 tau[r, c, kk] += amount[i]
+
+
+# -- pdaco-plus options ------------------------------------------------------------
+@njit(cache=True)
+def cell_eta_to_edges(eta_cell_b, allowed, out):
+    """Edge heuristic from a cell one: ``out[r, c, k] = eta_cell_b[target of k]``, 0 where not allowed."""
+    rows, cols = allowed.shape[0], allowed.shape[1]
+    for r in range(rows):
+        for c in range(cols):
+            for k in range(8):
+                if allowed[r, c, k]:
+                    out[r, c, k] = eta_cell_b[r + DR[k], c + DC[k]]
+                else:
+                    out[r, c, k] = 0.0
+
+
+@njit(cache=True)
+def detour_eta(h, allowed, beta, out):
+    """``out[r, c, k] = exp(-beta * (cost_k + h[j] - h[i]))`` for the move i -> j.
+
+    ``h`` (rows, cols) is the exact cost-to-go (cells, inf where cut off from
+    the goal), so the exponent is the move's excess over the optimum: 0 on
+    every optimal move, at least 0.586 beta on any other. 0 where the move is
+    not allowed or leads to a cell cut off from the goal.
+    """
+    rows, cols = allowed.shape[0], allowed.shape[1]
+    for r in range(rows):
+        for c in range(cols):
+            hi = h[r, c]
+            for k in range(8):
+                w = 0.0
+                if allowed[r, c, k] and np.isfinite(hi):
+                    hj = h[r + DR[k], c + DC[k]]
+                    if np.isfinite(hj):
+                        x = COST[k] + hj - hi
+                        w = np.exp(-beta * (x if x > 0.0 else 0.0))
+                out[r, c, k] = w
+    return out
+
+
+@njit(cache=True)
+def inverse_eta(h, allowed, beta, out):
+    """``out[r, c, k] = max(h[j], 0.5) ** -beta`` for the move to j (eq. 1 with the true
+    distance in place of the Euclidean one); 0 where not allowed or cut off."""
+    rows, cols = allowed.shape[0], allowed.shape[1]
+    for r in range(rows):
+        for c in range(cols):
+            for k in range(8):
+                w = 0.0
+                if allowed[r, c, k]:
+                    hj = h[r + DR[k], c + DC[k]]
+                    if np.isfinite(hj):
+                        w = (1.0 / (hj if hj > 0.5 else 0.5)) ** beta
+                out[r, c, k] = w
+
+
+@njit(cache=True)
+def global_update_plus(tau, rho, q, tau_floor, paths, counts, lengths, cols, best_only, elite, elite_count,
+                       elite_length, elite_weight):
+    """Eqs. 2-3 with the options: evaporation (floor ``tau_floor``), then the
+    deposits of every ant that arrived (or of the iteration's best alone,
+    ``best_only``), then ``elite_weight * q / elite_length`` on every edge of
+    the ``elite`` path (flat cells, ``elite_count`` of them; the incumbent)."""
+    flat = tau.reshape(-1)
+    keep = 1.0 - rho
+    for i in range(flat.shape[0]):
+        v = flat[i] * keep
+        flat[i] = v if v > tau_floor else tau_floor
+    best = -1
+    if best_only:
+        bl = np.inf
+        for m in range(counts.shape[0]):
+            if lengths[m] < bl:
+                bl = lengths[m]
+                best = m
+    for m in range(counts.shape[0]):
+        if not np.isfinite(lengths[m]) or lengths[m] <= 0.0 or (best_only and m != best):
+            continue
+        dep = q / lengths[m]
+        for i in range(counts[m] - 1):
+            a, b = paths[m, i], paths[m, i + 1]
+            r, c = a // cols, a % cols
+            tau[r, c, _direction(b // cols - r, b % cols - c)] += dep
+    if elite_weight > 0.0 and elite_count > 1 and np.isfinite(elite_length) and elite_length > 0.0:
+        dep = elite_weight * q / elite_length
+        for i in range(elite_count - 1):
+            a, b = elite[i], elite[i + 1]
+            r, c = a // cols, a % cols
+            tau[r, c, _direction(b // cols - r, b % cols - c)] += dep
+
+
+@njit(cache=True)
+def clamp(tau, lo, hi):
+    """MAX-MIN bounds: every edge into [lo, hi]."""
+    flat = tau.reshape(-1)
+    for i in range(flat.shape[0]):
+        v = flat[i]
+        flat[i] = lo if v < lo else (hi if v > hi else v)
+
+
+@njit(cache=True)
+def local_reset(tau, changed, radius, value):
+    """Set every edge leaving a cell within Chebyshev ``radius`` of a cell of
+    ``changed`` (rows, cols) bool to ``value``; returns the number of cells reset."""
+    rows, cols = changed.shape
+    mark = np.zeros((rows, cols), np.bool_)
+    for r in range(rows):
+        for c in range(cols):
+            if changed[r, c]:
+                for rr in range(max(r - radius, 0), min(r + radius + 1, rows)):
+                    for cc in range(max(c - radius, 0), min(c + radius + 1, cols)):
+                        mark[rr, cc] = True
+    n = 0
+    for r in range(rows):
+        for c in range(cols):
+            if mark[r, c]:
+                n += 1
+                for k in range(8):
+                    tau[r, c, k] = value
+    return n
+
+
+@njit(cache=True)
+def greedy_descent(h, allowed, start, goal):
+    """Optimal path (flat cells) down the exact cost-to-go ``h`` from start;
+    empty if start is cut off. Ties go to the lowest move index."""
+    rows, cols = allowed.shape[0], allowed.shape[1]
+    out = np.empty(rows * cols, np.int64)
+    if not np.isfinite(h[start // cols, start % cols]):
+        return out[:0]
+    cur = start
+    n = 0
+    out[0] = cur
+    while cur != goal and n < rows * cols - 1:
+        r, c = cur // cols, cur % cols
+        best, bk = np.inf, -1
+        for k in range(8):
+            if allowed[r, c, k]:
+                v = COST[k] + h[r + DR[k], c + DC[k]]
+                if v < best:
+                    best, bk = v, k
+        if bk < 0:
+            return out[:0]
+        cur = (r + DR[bk]) * cols + c + DC[bk]
+        n += 1
+        out[n] = cur
+    return out[: n + 1]
+
+
+@njit(cache=True)
+def raise_path(tau, path, count, value, cols):
+    """Every edge of a path (flat cells) to at least ``value``."""
+    for i in range(count - 1):
+        a, b = path[i], path[i + 1]
+        r, c = a // cols, a % cols
+        k = _direction(b // cols - r, b % cols - c)
+        if tau[r, c, k] < value:
+            tau[r, c, k] = value

@@ -44,6 +44,8 @@ PLANNERS: dict[str, str] = {
     "pso": "planning.pso:PSOPlanner",
     "qlearning": "planning.qlearning:QLearningPlanner",
     "rrt": "planning.rrt:RRTPlanner",
+    "pdaco-plus": "planning.colony:PDACOPlusPlanner",
+    "theta-star": "planning.theta_star:ThetaStarPlanner",
 }
 
 

@@ -31,7 +31,53 @@ PDACO adds, after the global update:
 
 When the grid changes the pheromone is kept: that is the point of the method.
 Defaults follow the lineage of grid-ACO code: 50 ants, alpha 1, beta 7,
-rho 0.3, Q 1, tau0 1.
+rho 0.3, Q 1, tau0 1. ``aco`` and ``pdaco`` are exactly this (the
+reproduction); every option below is off for them.
+
+Options from the literature (``pdaco-plus`` is the combination that the
+ablation, ``python -m benchmarks.colony_ablation``, recommends; see
+:data:`PLUS_DEFAULTS`):
+
+- ``heuristic``: ``"euclid"`` is eq. 1. ``"cost-to-go"`` puts the exact
+  cost-to-go h (Dijkstra from the goal on the current grid, recomputed after
+  every change of the grid; about 0.5 ms on 100 x 100) in place of the
+  Euclidean distance, ``eta_j = 1 / h(j)``, as the A*-informed colonies of
+  Dai et al. 2019 ("Mobile robot path planning based on ant colony algorithm
+  with A* heuristic method", Frontiers in Neurorobotics 13:15) do.
+  ``"detour"`` uses the same h as an A*-style f-cost of the move,
+  ``eta_ij = exp(-(c_ij + h(j) - h(i)))``: the move's excess over the
+  optimum, 0 on every optimal move. Unlike ``1 / h(j)``, whose ratio between
+  neighbours tends to 1 far from the goal (``(h / (h - 1))**beta`` is 1.05 at
+  h = 140 with beta 7), it discriminates equally at every distance. Cells cut
+  off from the goal get eta = 0, so ants never enter them (no dead ends).
+- ``bounds="mmas"``: MAX-MIN pheromone bounds (Stuetzle and Hoos, "MAX-MIN
+  Ant System", FGCS 16, 2000): after each update every edge is clamped to
+  ``[tau_min, tau_max]`` with ``tau_max = D q / (rho L)``, L the incumbent's
+  length (the best path of the change period; before one exists the
+  cost-to-go of the start when known), D the deposits an edge can get per
+  iteration (1 + elitist for ``deposit="best"``, n_ants + elitist for
+  ``"all"``), and ``tau_min = tau_max (1 - p**(1/n)) / ((avg - 1) p**(1/n))``
+  with ``p = p_best``, n the incumbent's steps and avg = 4 choices per step.
+  With the cost-to-go the field starts at tau_max.
+- ``deposit="best"``: only the iteration's best ant deposits (MMAS);
+  ``"all"`` is eq. 3.
+- ``elitist``: the incumbent deposits ``elitist * q / L`` every iteration
+  (Dorigo's elitist ant system); 0 is off.
+- ``local_reset``: after the grid changes, the edges leaving every cell
+  within this Chebyshev radius (cells) of a changed cell are reset, to
+  tau_max with bounds, else to their mean (pheromone equalised near the
+  change, as Eyckelhof and Snoek, "Ant systems for a dynamic TSP", ANTS
+  2002, do around the changed cities); 0 is off.
+- ``seed_path``: at reset and after every change of the grid, the edges of a
+  fast initial path are raised to tau_max with bounds (else to the field's
+  largest value): the greedy descent of the cost-to-go when it is known (an
+  optimal path), else one A* search.
+- ``parallel``: walk the ants in numba threads. Off by default: one
+  iteration is a millisecond, and on a loaded machine the threads wait on
+  each other (pdaco at 100 x 100 went from 1.8 to 4.4 ms per iteration with
+  one other process busy on one of two cores). Parallelism pays across
+  runs, flights and sweeps. Results are the same either way (one random
+  stream per ant).
 """
 
 from __future__ import annotations
@@ -41,45 +87,80 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning import _colony_kernels as K
+from planning._params import check_bool, check_choice, check_int, check_real
 from planning.api import Planner
 from planning.grid import Grid
 
 DEAD_END_RULES = ("backtrack", "discard")
+HEURISTICS = ("euclid", "cost-to-go", "detour")
+BOUNDS = ("none", "mmas")
+DEPOSITS = ("all", "best")
+#: Largest accepted values (far beyond any useful setting; they keep
+#: ``tau**alpha`` and ``eta**beta`` finite).
+MAX_ANTS = 100_000
+MAX_ALPHA = 20.0
+MAX_BETA = 50.0
+MAX_STEPS = 10**9
+MAX_PERIOD = 10**9
+MAX_RADIUS = 10_000
+#: Choices per step assumed by the MAX-MIN tau_min formula.
+_AVG_CHOICES = 4.0
 
 
 @dataclass(frozen=True)
 class ColonyConfig:
-    """Parameters of ACO and PDACO.
+    """Parameters of ACO, PDACO and their options (see the module docstring).
+
+    Every number is checked for type (a bool is not a number, an integer
+    parameter refuses 2.7), finiteness and range; a bad value raises a
+    ValueError naming the parameter, the value and the allowed range.
 
     Attributes
     ----------
     n_ants : int
-        Ants per iteration (M).
+        Ants per iteration (M), in [1, 100000].
     alpha, beta : float
-        Weights of pheromone and heuristic in eq. 1.
+        Weights of pheromone and heuristic in eq. 1, in [0, 20] and [0, 50].
     rho : float
         Evaporation in (0, 1] (eq. 2).
     q : float
-        Deposit constant Q (eq. 3).
+        Deposit constant Q (eq. 3), > 0.
     tau0 : float
-        Initial pheromone on every edge.
+        Initial pheromone on every edge, > 0.
     dead_end : str
         "backtrack" or "discard".
     max_steps : int or None
-        Step cap per ant; default 2 * rows * cols (a backtracking ant enters
-        and leaves every cell at most once, so it never needs more).
+        Step cap per ant, in [1, 10**9]; default 2 * rows * cols (a
+        backtracking ant enters and leaves every cell at most once, so it
+        never needs more).
     diffusion : bool
         False for ACO, True for PDACO.
     c : float
-        Diffusion constant C of eq. 5 (PDACO only).
+        Diffusion constant C of eq. 5 (PDACO only), >= 0.
     period : int
-        T of eq. 5: iterations in a change period.
+        T of eq. 5: iterations in a change period, in [1, 10**9].
     sigma : float or None
-        A fixed diffusion factor instead of eq. 5 (for ablations).
+        A fixed diffusion factor in [0, 1) instead of eq. 5 (for ablations).
     tau_min : float
-        Floor of evaporation. Not in the paper: it only stops
+        Floor of evaporation, in (0, tau0). Not in the paper: it only stops
         ``(1 - rho)**t`` from underflowing to exactly zero over long
         dynamic runs, which would make an edge unchoosable forever.
+    heuristic : str
+        "euclid" (eq. 1), "cost-to-go" or "detour".
+    bounds : str
+        "none" or "mmas" (MAX-MIN bounds).
+    p_best : float
+        MAX-MIN's probability of building the incumbent at convergence, in (0, 1).
+    deposit : str
+        "all" (eq. 3) or "best" (the iteration's best ant only).
+    elitist : float
+        Weight of the incumbent's deposit per iteration, in [0, 1000]; 0 is off.
+    local_reset : int
+        Radius in cells of the reset around changed cells, in [0, 10000]; 0 is off.
+    seed_path : bool
+        Raise the pheromone along a fast initial path at reset and after changes.
+    parallel : bool
+        Walk the ants in numba threads (default False: single-threaded).
     """
 
     n_ants: int = 50
@@ -95,29 +176,64 @@ class ColonyConfig:
     period: int = 30
     sigma: float | None = None
     tau_min: float = 1e-200
+    heuristic: str = "euclid"
+    bounds: str = "none"
+    p_best: float = 0.05
+    deposit: str = "all"
+    elitist: float = 0.0
+    local_reset: int = 0
+    seed_path: bool = False
+    parallel: bool = False
 
     def __post_init__(self) -> None:
-        if self.n_ants < 1:
-            raise ValueError(f"n_ants must be at least 1, got {self.n_ants}")
-        if self.alpha < 0 or self.beta < 0:
-            raise ValueError(f"alpha and beta must be non-negative, got {self.alpha}, {self.beta}")
-        if not 0.0 < self.rho <= 1.0:
-            raise ValueError(f"rho (evaporation) must be in (0, 1], got {self.rho}")
-        if self.q <= 0 or self.tau0 <= 0:
-            raise ValueError(f"q and tau0 must be positive, got {self.q}, {self.tau0}")
-        if self.dead_end not in DEAD_END_RULES:
-            raise ValueError(f"dead_end must be one of {DEAD_END_RULES}, got {self.dead_end!r}")
-        if self.max_steps is not None and self.max_steps < 1:
-            raise ValueError(f"max_steps must be at least 1, got {self.max_steps}")
-        if self.c < 0:
-            raise ValueError(f"the diffusion constant c must be non-negative, got {self.c}")
-        if self.period < 1:
-            raise ValueError(f"period (T) must be at least 1, got {self.period}")
-        if not 0.0 < self.tau_min < self.tau0:
-            raise ValueError(f"tau_min must be in (0, tau0), got {self.tau_min}")
-        if self.sigma is not None and not 0.0 <= self.sigma < 1.0:
-            raise ValueError(f"sigma must be in [0, 1), got {self.sigma}")
+        own = "colony"
+        inf = float("inf")
+        checked = {
+            "n_ants": check_int("n_ants", self.n_ants, 1, MAX_ANTS, owner=own),
+            "alpha": check_real("alpha", self.alpha, 0.0, MAX_ALPHA, owner=own),
+            "beta": check_real("beta", self.beta, 0.0, MAX_BETA, owner=own),
+            "rho": check_real("rho", self.rho, 0.0, 1.0, lo_open=True, owner=own),
+            "q": check_real("q", self.q, 0.0, inf, lo_open=True, owner=own),
+            "tau0": check_real("tau0", self.tau0, 0.0, inf, lo_open=True, owner=own),
+            "dead_end": check_choice("dead_end", self.dead_end, DEAD_END_RULES, owner=own),
+            "max_steps": None if self.max_steps is None else check_int("max_steps", self.max_steps, 1, MAX_STEPS, owner=own),
+            "diffusion": check_bool("diffusion", self.diffusion, owner=own),
+            "c": check_real("c", self.c, 0.0, inf, owner=own),
+            "period": check_int("period", self.period, 1, MAX_PERIOD, owner=own),
+            "sigma": None if self.sigma is None else check_real("sigma", self.sigma, 0.0, 1.0, hi_open=True, owner=own),
+            "heuristic": check_choice("heuristic", self.heuristic, HEURISTICS, owner=own),
+            "bounds": check_choice("bounds", self.bounds, BOUNDS, owner=own),
+            "p_best": check_real("p_best", self.p_best, 0.0, 1.0, lo_open=True, hi_open=True, owner=own),
+            "deposit": check_choice("deposit", self.deposit, DEPOSITS, owner=own),
+            "elitist": check_real("elitist", self.elitist, 0.0, 1000.0, owner=own),
+            "local_reset": check_int("local_reset", self.local_reset, 0, MAX_RADIUS, owner=own),
+            "seed_path": check_bool("seed_path", self.seed_path, owner=own),
+            "parallel": check_bool("parallel", self.parallel, owner=own),
+        }
+        checked["tau_min"] = check_real("tau_min", self.tau_min, 0.0, checked["tau0"], lo_open=True, hi_open=True,
+                                        owner=own)
+        for k, v in checked.items():
+            object.__setattr__(self, k, v)
 
+    @property
+    def uses_cost_to_go(self) -> bool:
+        return self.heuristic != "euclid"
+
+    @property
+    def paper_update(self) -> bool:
+        """Whether the global update is exactly eqs. 2-3 (no bounds, deposit or elitist options)."""
+        return self.bounds == "none" and self.deposit == "all" and self.elitist == 0.0
+
+
+#: The options of ``pdaco-plus`` (the ablation's recommendation; any can be overridden).
+PLUS_DEFAULTS = {
+    "heuristic": "detour",
+    "bounds": "mmas",
+    "deposit": "best",
+    "elitist": 1.0,
+    "local_reset": 2,
+    "seed_path": False,
+}
 
 _SIGMA_MAX = float(np.nextafter(1.0, 0.0))
 
@@ -136,7 +252,7 @@ def heuristic(shape: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
 
 
 class Colony:
-    """The state of one colony: pheromone, heuristic, buffers.
+    """The state of one colony: pheromone, heuristic, incumbent, buffers.
 
     Parameters
     ----------
@@ -148,10 +264,19 @@ class Colony:
     ----------
     tau : ndarray, shape (rows, cols, 8)
         Pheromone on the directed edge leaving each cell in each direction.
+    eta_b : ndarray, shape (rows, cols, 8)
+        ``eta**beta`` per edge (0 where the move is not allowed).
+    h : ndarray, shape (rows, cols), or None
+        Cost-to-go to the goal (cells, inf where cut off) for the cost-to-go
+        heuristics; None for "euclid".
     lengths : ndarray, shape (n_ants,)
         Path lengths (cells) of the last iteration's ants, inf for failures.
     sigma : float
         The diffusion factor used by the last iteration (0 for ACO).
+    incumbent_length : float
+        Length (cells) of the best path since the last change (inf if none).
+    bounds : (float, float)
+        (tau_min, tau_max) of the last MAX-MIN clamp ((0, inf) without bounds).
     """
 
     def __init__(self, grid: Grid, start: tuple[int, int], goal: tuple[int, int], config: ColonyConfig):
@@ -160,8 +285,9 @@ class Colony:
         self.start, self.goal = start, goal
         rows, cols = grid.shape
         n = rows * cols
-        self.tau = np.full((rows, cols, 8), float(config.tau0))
-        self._eta_b = heuristic(grid.shape, goal) ** config.beta
+        self.eta_b = np.zeros((rows, cols, 8))
+        self._choice = np.zeros((rows, cols, 8))
+        self.h: np.ndarray | None = None
         self._max_steps = config.max_steps or 2 * n
         # Preallocated: a visit stamp per ant and cell saves clearing tabu lists.
         self._visit = np.zeros((config.n_ants, n), dtype=np.int32)
@@ -170,13 +296,94 @@ class Colony:
         self.counts = np.zeros(config.n_ants, dtype=np.int64)
         self.lengths = np.full(config.n_ants, np.inf)
         self.sigma = 0.0
+        self._inc = np.zeros(n, dtype=np.int32)
+        self._inc_count = 0
+        self.incumbent_length = float("inf")
+        self.bounds = (0.0, float("inf"))
+        self._build_heuristic()
+        self.tau = np.full((rows, cols, 8), float(config.tau0))
+        if config.bounds == "mmas" and self.h is not None and np.isfinite(self.h[start]):
+            self.tau.fill(self._mmas_bounds(float(self.h[start]), float(self.h[start]))[1])
+        if config.seed_path:
+            self._seed_path()
+
+    # -- heuristic and options ------------------------------------------------
+    def _build_heuristic(self) -> None:
+        """eta**beta per edge for the current grid and goal (and h for the cost-to-go)."""
+        cfg, g = self.config, self.grid
+        if cfg.heuristic == "euclid":
+            K.cell_eta_to_edges(heuristic(g.shape, self.goal) ** cfg.beta, g.allowed, self.eta_b)
+            return
+        from planning.search import cost_to_go
+
+        self.h = cost_to_go(g, self.goal)
+        if cfg.heuristic == "detour":
+            K.detour_eta(self.h, g.allowed, float(cfg.beta), self.eta_b)
+        else:
+            K.inverse_eta(self.h, g.allowed, float(cfg.beta), self.eta_b)
+
+    def _mmas_bounds(self, length: float, steps: float) -> tuple[float, float]:
+        """(tau_min, tau_max) for an incumbent of ``length`` cells and ``steps`` moves."""
+        cfg = self.config
+        d = (1.0 if cfg.deposit == "best" else float(cfg.n_ants)) + cfg.elitist
+        hi = d * cfg.q / (cfg.rho * max(length, 1.0))
+        root = cfg.p_best ** (1.0 / max(steps, 1.0))
+        lo = hi * (1.0 - root) / ((_AVG_CHOICES - 1.0) * root)
+        return max(min(lo, hi), cfg.tau_min), hi
+
+    def _reference(self) -> tuple[float, float] | None:
+        """(length, steps) of the incumbent, else the start's cost-to-go; None if neither is known."""
+        if np.isfinite(self.incumbent_length):
+            return self.incumbent_length, float(self._inc_count - 1)
+        if self.h is not None and np.isfinite(self.h[self.start]):
+            return float(self.h[self.start]), float(self.h[self.start])
+        return None
+
+    def _high_value(self) -> float:
+        """tau_max with bounds when known, else the field's largest value."""
+        ref = self._reference() if self.config.bounds == "mmas" else None
+        return self._mmas_bounds(*ref)[1] if ref is not None else float(self.tau.max())
+
+    def _seed_path(self) -> None:
+        cols = self.grid.cols
+        s, g = self.start[0] * cols + self.start[1], self.goal[0] * cols + self.goal[1]
+        if self.h is not None:
+            path = K.greedy_descent(self.h, self.grid.allowed, s, g)
+        else:
+            from planning.search import astar
+
+            cells = astar(self.grid, self.start, self.goal)[0]
+            path = np.empty(0, np.int64) if cells is None else cells[:, 0] * cols + cells[:, 1]
+        if len(path) > 1:
+            K.raise_path(self.tau, path.astype(np.int64), len(path), self._high_value(), cols)
 
     def set_goal(self, goal: tuple[int, int]) -> None:
         self.goal = goal
-        self._eta_b = heuristic(self.grid.shape, goal) ** self.config.beta
+        self._build_heuristic()
 
+    def update(self, grid: Grid, start: tuple[int, int]) -> None:
+        """A new change period: the grid and/or the start moved on; pheromone is kept.
+
+        The heuristic is rebuilt when the grid changed (moves allowed, and the
+        cost-to-go), then the options act: local reset around the cells whose
+        occupancy changed, and the seed path.
+        """
+        old, self.grid, self.start = self.grid, grid, start
+        self._inc_count, self.incumbent_length = 0, float("inf")
+        grid_changed = grid is not old and grid != old
+        if grid_changed:
+            self._build_heuristic()
+        cfg = self.config
+        if grid_changed and cfg.local_reset > 0:
+            changed = np.ascontiguousarray(grid.occupied != old.occupied)
+            value = self._high_value() if cfg.bounds == "mmas" else -1.0
+            K.local_reset(self.tau, changed, cfg.local_reset, value)
+        if cfg.seed_path and grid_changed:
+            self._seed_path()
+
+    # -- one iteration -------------------------------------------------------
     def iterate(self, period_iteration: int, base_seed: int) -> np.ndarray | None:
-        """One colony pass: walks, global update, and (PDACO) diffusion.
+        """One colony pass: walks, global update, (PDACO) diffusion, (options) bounds.
 
         Parameters
         ----------
@@ -192,20 +399,37 @@ class Colony:
         """
         cfg, cols = self.config, self.grid.cols
         self._stamp += 1
-        K.colony_pass(
-            self.grid.allowed, self._eta_b, self.tau, float(cfg.alpha),
-            self.start[0] * cols + self.start[1], self.goal[0] * cols + self.goal[1],
+        K.choice_weights(self.tau, self.eta_b, float(cfg.alpha), self._choice)
+        walk = K.colony_pass_parallel if cfg.parallel else K.colony_pass
+        walk(
+            self._choice, self.start[0] * cols + self.start[1], self.goal[0] * cols + self.goal[1],
             self._max_steps, cfg.dead_end == "discard", np.uint64(base_seed), self._stamp,
             self._visit, self._paths, self.counts, self.lengths,
         )
-        K.global_update(self.tau, cfg.rho, cfg.q, cfg.tau_min, self._paths, self.counts, self.lengths, cols)
         best = int(np.argmin(self.lengths))
-        if not np.isfinite(self.lengths[best]):
-            self.sigma = 0.0
-            return None
-        if cfg.diffusion:
+        found = bool(np.isfinite(self.lengths[best]))
+        if found and self.lengths[best] < self.incumbent_length:
+            self.incumbent_length = float(self.lengths[best])
+            self._inc_count = int(self.counts[best])
+            self._inc[: self._inc_count] = self._paths[best, : self._inc_count]
+        if cfg.paper_update:
+            K.global_update(self.tau, cfg.rho, cfg.q, cfg.tau_min, self._paths, self.counts, self.lengths, cols)
+        else:
+            K.global_update_plus(
+                self.tau, cfg.rho, cfg.q, cfg.tau_min, self._paths, self.counts, self.lengths, cols,
+                cfg.deposit == "best", self._inc, self._inc_count, self.incumbent_length, float(cfg.elitist),
+            )
+        self.sigma = 0.0
+        if found and cfg.diffusion:
             self.sigma = cfg.sigma if cfg.sigma is not None else diffusion_factor(cfg.c, cfg.period, period_iteration)
             K.diffuse(self.tau, self.grid.allowed, self._paths[best], self.counts[best], self.sigma, cols)
+        if cfg.bounds == "mmas":
+            ref = self._reference()
+            if ref is not None:
+                self.bounds = self._mmas_bounds(*ref)
+                K.clamp(self.tau, *self.bounds)
+        if not found:
+            return None
         flat = self._paths[best, : self.counts[best]]
         return np.stack((flat // cols, flat % cols), axis=1)
 
@@ -222,19 +446,28 @@ class ACOPlanner(Planner):
     seed : int or Generator
     **params
         Any :class:`ColonyConfig` field.
+
+    Raises
+    ------
+    ValueError
+        For an unknown parameter (listing the known ones) or a bad value.
     """
 
     name = "aco"
-    _diffusion = False
+    _defaults: dict = {"diffusion": False}
 
     def __init__(self, seed: int | np.random.Generator | None = 0, **params):
         super().__init__(seed)
-        params.setdefault("diffusion", self._diffusion)
+        for k, v in self._defaults.items():
+            params.setdefault(k, v)
+        unknown = sorted(set(params) - set(ColonyConfig.__dataclass_fields__))
+        if unknown:
+            fields = ", ".join(ColonyConfig.__dataclass_fields__)
+            raise ValueError(f"{self.name}: unknown parameter(s) {', '.join(unknown)}; known parameters: {fields}")
         try:
             self.config = ColonyConfig(**params)
-        except TypeError as err:
-            fields = ", ".join(ColonyConfig.__dataclass_fields__)
-            raise ValueError(f"{self.name}: {err}; known parameters: {fields}") from None
+        except ValueError as err:
+            raise ValueError(f"{self.name}: {str(err).removeprefix('colony: ')}") from None
         self.colony: Colony | None = None
 
     @property
@@ -246,9 +479,8 @@ class ACOPlanner(Planner):
         self.colony = Colony(self.grid, self.start, self.goal, self.config)
 
     def _changed(self, old_grid: Grid) -> None:
-        # Pheromone is kept; only the map and the start move on.
-        self.colony.grid = self.grid
-        self.colony.start = self.start
+        # Pheromone is kept; the map and the start move on (options act here).
+        self.colony.update(self.grid, self.start)
 
     def _iterate(self) -> np.ndarray | None:
         seed = int(self.rng.integers(0, 2**63 - 1))
@@ -259,5 +491,11 @@ class PDACOPlanner(ACOPlanner):
     """PDACO: ACO with pheromone diffusion (eq. 4) and the dynamic factor (eq. 5)."""
 
     name = "pdaco"
-    _diffusion = True
+    _defaults = {"diffusion": True}
 
+
+class PDACOPlusPlanner(ACOPlanner):
+    """PDACO with the options of :data:`PLUS_DEFAULTS` (the ablation's recommendation)."""
+
+    name = "pdaco-plus"
+    _defaults = {"diffusion": True, **PLUS_DEFAULTS}

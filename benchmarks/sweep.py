@@ -20,9 +20,17 @@ executor through the ``concurrent.futures`` interface -- ``submit`` and
 
 Each finished row is appended to ``--out`` (CSV, default
 ``results/sweep.csv``) and flushed to disk at once, so an interrupted sweep
-loses no finished run; started again it skips every run already there (key:
-scenario, planner, seed, iterations). A run that raises is a row with its
-error and the sweep goes on. At the end a summary per scenario and planner
+loses no finished run; started again it skips every run already there. A
+run is known by its ``run_id``, a hash of everything that determines its row:
+the scenario's definition (and for flights the world file's SHA-256), the
+planner's registry name and full parameters (defaults included), the seed,
+the iterations and the project version. A row under the same scenario,
+planner label, seed and iterations but another definition (parameters or a
+world file changed since) is refused: choose another ``--out``. A run that
+raises is a row with its error and the sweep goes on; such failed rows count
+as done unless ``--retry-failed`` is given. A results file that is not a
+sweep's (other columns, binary, malformed lines) is refused and never
+modified. At the end a summary per scenario and planner
 (success rate, mean and 95 % t-interval of the gap to the A* optimum and of
 the planning time) is printed and written beside the CSV as
 ``<stem>_summary.md``, and box plots as ``<stem>.png``.
@@ -46,10 +54,13 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import math
 import multiprocessing
 import os
+import re
 import signal
+import stat
 import sys
 import time
 import tomllib
@@ -64,6 +75,7 @@ import numpy as np
 from benchmarks._progress import Progress
 from benchmarks.sweep_runs import (
     COLUMNS,
+    DEFINITION_COLUMNS,
     KEY_COLUMNS,
     RunSpec,
     parse_scenario,
@@ -71,13 +83,20 @@ from benchmarks.sweep_runs import (
     run_single_threaded,
     world_iterations,
 )
-from planning.api import PLANNERS
+from planning.api import MAX_ITERATIONS, PLANNERS, make_planner
+from sim.files import atomic_write_bytes, atomic_write_text, check_output_path
 
 EXECUTORS = ("local", "dask", "inline")
 FILE_KEYS = ("scenarios", "planners", "seeds", "iterations", "out", "executor", "jobs", "scheduler")
 DEFAULT_OUT = "results/sweep.csv"
 #: Level of the summary's intervals (Student t over seeds: a function of the rows, no resampling seed).
 CONFIDENCE = 0.95
+#: Bounds of a sweep: seeds, runs in all, worker processes, the largest seed.
+MAX_SEEDS = 100_000
+MAX_RUNS = 1_000_000
+MAX_JOBS = 256
+MAX_SEED = 2**63 - 1
+_TRUE = frozenset({"true", "t", "yes", "y", "1", "on"})
 
 
 class SweepError(ValueError):
@@ -106,6 +125,8 @@ class SweepConfig:
     executor: str = "local"
     jobs: int | None = None
     scheduler: str | None = None
+    #: Where ``out`` came from, for messages: ``--out`` or ``out in sweep file PATH``.
+    out_source: str = "--out"
 
 
 def parse_seeds(value: int | str | Sequence[int]) -> tuple[int, ...]:
@@ -114,46 +135,101 @@ def parse_seeds(value: int | str | Sequence[int]) -> tuple[int, ...]:
     Raises
     ------
     SweepError
-        For anything else, or no seed, or a negative one.
+        For anything else, no seed, a negative one, one above 2**63 - 1, or
+        more than :data:`MAX_SEEDS` seeds (checked before any list is made).
     """
-    what = f"seeds {value!r}: use N (0..N-1), A-B (inclusive) or a list of integers"
+    what = f"seeds {_short(value)}: use N (0..N-1), A-B (inclusive) or a list of integers"
+
+    def count_ok(n: int) -> None:
+        if n > MAX_SEEDS:
+            raise SweepError(f"seeds {_short(value)}: {n} seeds is more than a sweep runs; at most {MAX_SEEDS}")
+
+    def integer(x: str) -> int:
+        x = x.strip()
+        if not (x.isascii() and x.isdigit()) or len(x) > 30:
+            raise ValueError(x)
+        return int(x)
+
     if isinstance(value, bool):
         raise SweepError(what)
     if isinstance(value, int):
+        count_ok(value)
         seeds: list[int] = list(range(value))
     elif isinstance(value, str):
         text = value.strip()
         try:
-            if text.isdigit():
-                seeds = list(range(int(text)))
+            if text.isascii() and text.isdigit():
+                count_ok(integer(text))
+                seeds = list(range(integer(text)))
             elif "-" in text and "," not in text:
-                a, b = (int(x) for x in text.split("-"))
+                a, b = (integer(x) for x in text.split("-"))
                 if b < a:
-                    raise SweepError(f"seeds {value!r}: the range A-B needs A <= B")
+                    raise SweepError(f"seeds {_short(value)}: the range A-B needs A <= B")
+                count_ok(b - a + 1)
                 seeds = list(range(a, b + 1))
             else:
-                seeds = [int(x) for x in text.split(",")]
+                parts = text.split(",")
+                count_ok(len(parts))
+                seeds = [integer(x) for x in parts]
+        except SweepError:
+            raise
         except ValueError:
             raise SweepError(what) from None
     elif isinstance(value, (list, tuple)) and all(isinstance(x, int) and not isinstance(x, bool) for x in value):
+        count_ok(len(value))
         seeds = list(value)
     else:
         raise SweepError(what)
     if not seeds:
-        raise SweepError(f"seeds {value!r}: no seed to run")
+        raise SweepError(f"seeds {_short(value)}: no seed to run")
     if min(seeds) < 0:
-        raise SweepError(f"seeds {value!r}: seeds must not be negative")
+        raise SweepError(f"seeds {_short(value)}: seeds must not be negative")
+    if max(seeds) > MAX_SEED:
+        raise SweepError(f"seeds {_short(value)}: seeds must be at most 2**63 - 1")
     return tuple(dict.fromkeys(seeds))  # drop repeats, keep order
 
 
-def parse_planner(label: str, name: str | None = None, params: dict | None = None) -> PlannerChoice:
-    """Check a planner name against :data:`planning.api.PLANNERS`."""
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:40] + "..." + text[-12:]
+
+
+def _check_label(label: Any, where: str) -> str:
+    if not isinstance(label, str) or not label.strip():
+        raise SweepError(f"{where}: a planner label must be a non-empty string, got {_short(label)}")
+    if len(label) > 100 or any(not ch.isprintable() for ch in label):
+        raise SweepError(f"{where}: planner label {_short(label)} must be at most 100 printable characters")
+    return label
+
+
+def parse_planner(label: str, name: str | None = None, params: dict | None = None,
+                  where: str = "") -> PlannerChoice:
+    """Check a planner against :data:`planning.api.PLANNERS` and its parameters.
+
+    Parameters must be numbers, strings or booleans (no tables or arrays);
+    the planner is built once with them, so an unknown name or a bad value
+    is refused here, before any run, with the planner's own message.
+    """
+    at = f"{where}: " if where else ""
+    _check_label(label, where or "planners")
+    if name is not None and not isinstance(name, str):
+        raise SweepError(f"{at}planners.{label}: name must be a string, got {_short(name)}")
     key = (name or label).lower().replace("_", "-")
     if key not in PLANNERS:
-        raise SweepError(f"unknown planner {name or label!r}; choose one of {', '.join(sorted(PLANNERS))}")
-    # Lists become tuples so that a RunSpec stays hashable.
-    items = ((k, tuple(v) if isinstance(v, list) else v) for k, v in (params or {}).items())
-    return PlannerChoice(label=label, name=key, params=tuple(sorted(items)))
+        raise SweepError(f"{at}unknown planner {name or label!r}; choose one of {', '.join(sorted(PLANNERS))}")
+    params = dict(params or {})
+    for k, v in params.items():
+        if isinstance(v, dict):
+            raise SweepError(f"{at}planners.{label}.params.{k}: a nested table is not a planner parameter; "
+                             "give a number, string or boolean")
+        if not isinstance(v, (bool, int, float, str)):
+            raise SweepError(f"{at}planners.{label}.params.{k} must be a number, string or boolean, "
+                             f"got {_short(v)} ({type(v).__name__})")
+    try:
+        make_planner(key, seed=0, **params)
+    except (ValueError, TypeError) as err:
+        raise SweepError(f"{at}planners.{label}: {err}") from None
+    return PlannerChoice(label=label, name=key, params=tuple(sorted(params.items())))
 
 
 def _split(values: Iterable[str]) -> list[str]:
@@ -171,9 +247,13 @@ def load_file(path: str | Path) -> dict[str, Any]:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        if path.exists() and not path.is_file():
+            raise SweepError(f"sweep file {path} is not a regular file")
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as err:
         raise SweepError(f"cannot read sweep file {path}: {err.strerror}") from None
+    except UnicodeDecodeError:
+        raise SweepError(f"sweep file {path} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as err:
         raise SweepError(f"sweep file {path} is not valid TOML: {err}") from None
     where = f"sweep file {path}"
@@ -195,7 +275,7 @@ def load_file(path: str | Path) -> dict[str, Any]:
         v = data["planners"]
         if isinstance(v, list):
             need("planners", bool(v) and all(isinstance(s, str) for s in v), "a non-empty list of names")
-            out["planners"] = [parse_planner(s) for s in v]
+            out["planners"] = [parse_planner(s, where=where) for s in v]
         elif isinstance(v, dict) and v:
             choices = []
             for label, body in v.items():
@@ -206,26 +286,35 @@ def load_file(path: str | Path) -> dict[str, Any]:
                     raise SweepError(f"{where}: planners.{label}: unknown key {bad[0]!r}; known keys: name, params")
                 if not isinstance(body.get("name", label), str) or not isinstance(body.get("params", {}), dict):
                     raise SweepError(f"{where}: planners.{label}: name must be a string and params a table")
-                choices.append(parse_planner(label, body.get("name"), body.get("params")))
+                choices.append(parse_planner(label, body.get("name"), body.get("params"), where=where))
             out["planners"] = choices
         else:
             need("planners", False, "a list of names or a table of variants")
     if "seeds" in data:
-        out["seeds"] = parse_seeds(data["seeds"])
+        try:
+            out["seeds"] = parse_seeds(data["seeds"])
+        except SweepError as err:
+            raise SweepError(f"{where}: {err}") from None
     if "iterations" in data:
         v = data["iterations"]
-        need("iterations", isinstance(v, int) and not isinstance(v, bool) and v >= 1, "a positive integer")
+        need("iterations", isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= MAX_ITERATIONS,
+             f"an integer in [1, {MAX_ITERATIONS}]")
         out["iterations"] = v
     if "jobs" in data:
         v = data["jobs"]
-        need("jobs", isinstance(v, int) and not isinstance(v, bool) and v >= 1, "a positive integer")
+        need("jobs", isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= MAX_JOBS,
+             f"an integer in [1, {MAX_JOBS}]")
         out["jobs"] = v
     for key in ("out", "scheduler"):
         if key in data:
-            need(key, isinstance(data[key], str) and bool(data[key]), "a non-empty string")
+            need(key, isinstance(data[key], str) and bool(data[key].strip()) and "\0" not in data[key],
+                 "a non-empty string")
             out[key] = data[key]
+    if "out" in out:
+        out["out_source"] = f"out in {where}"
     if "executor" in data:
-        need("executor", data["executor"] in EXECUTORS, " or ".join(EXECUTORS))
+        need("executor", isinstance(data["executor"], str) and data["executor"] in EXECUTORS,
+             " or ".join(EXECUTORS))
         out["executor"] = data["executor"]
     return out
 
@@ -243,27 +332,49 @@ def expand(cfg: SweepConfig) -> list[RunSpec]:
         raise SweepError("no planner: give --planners or planners in the sweep file")
     if not cfg.seeds:
         raise SweepError("no seed: give --seeds or seeds in the sweep file")
-    if cfg.iterations < 1:
-        raise SweepError(f"iterations must be at least 1, got {cfg.iterations}")
+    if isinstance(cfg.iterations, bool) or not isinstance(cfg.iterations, int) \
+            or not 1 <= cfg.iterations <= MAX_ITERATIONS:
+        raise SweepError(f"iterations must be an integer in [1, {MAX_ITERATIONS}], got {cfg.iterations!r}")
     labels = [p.label for p in cfg.planners]
     if len(set(labels)) != len(labels):
         raise SweepError(f"planner labels must be unique, got {labels}")
+    scenarios = list(dict.fromkeys(cfg.scenarios))
+    n = len(scenarios) * len(cfg.planners) * len(cfg.seeds)
+    if n > MAX_RUNS:
+        raise SweepError(f"{len(scenarios)} scenarios x {len(cfg.planners)} planners x {len(cfg.seeds)} seeds "
+                         f"= {n} runs; at most {MAX_RUNS} in one sweep")
     specs = []
-    for text in dict.fromkeys(cfg.scenarios):
+    for text in scenarios:
+        if not isinstance(text, str) or any(not ch.isprintable() for ch in text) or len(text) > 1000:
+            raise SweepError(f"scenario {_short(text)}: a scenario is a line of printable text")
         try:
             sc = parse_scenario(text)
         except ValueError as err:
             raise SweepError(str(err)) from None
         for p in cfg.planners:
             if sc.kind == "world":
+                if p.params:
+                    raise SweepError(f"scenario {text!r}: planner {p.label!r} has parameters, but a flight's "
+                                     "come from its world file; make a world file variant instead")
                 try:
                     its = world_iterations(sc.world, p.name)
                 except (OSError, ValueError) as err:  # WorldError is a ValueError
                     raise SweepError(f"scenario {text!r}: {err}") from None
             else:
                 its = cfg.iterations
+            first = None
             for s in cfg.seeds:
-                specs.append(RunSpec(sc.text, p.label, int(s), its, name=p.name, params=p.params))
+                spec = RunSpec(sc.text, p.label, int(s), its, name=p.name, params=p.params)
+                if first is None:
+                    # The definition loads the world and builds the planner once per pair:
+                    # a world that does not load is refused here, before any run.
+                    try:
+                        first = spec.definition
+                    except (OSError, ValueError, TypeError) as err:
+                        raise SweepError(f"scenario {text!r}, planner {p.label!r}: {err}") from None
+                else:
+                    spec.__dict__["definition"] = first  # the same for every seed
+                specs.append(spec)
     return specs
 
 
@@ -274,58 +385,169 @@ def _cell(v: Any) -> str:
     return str(v).replace("\r", " ").replace("\n", " ")  # one line per row: see ResultsFile
 
 
+def read_bool(text: str) -> bool:
+    """A boolean column read back tolerantly: True, true, TRUE, yes, 1, on are true; anything else false."""
+    return str(text).strip().lower() in _TRUE
+
+
+def _failed(row: dict[str, str]) -> bool:
+    return bool(str(row.get("error", "")).strip())
+
+
+_RUN_ID = re.compile(r"^[0-9a-f]{16}$")
+
+
 class ResultsFile:
     """An append-only CSV of rows, one line each, fsynced row by row.
 
-    Opening it repairs a last line cut by a kill (everything after the last
-    newline is dropped) and checks the header.
+    Opening it reads and checks the file without changing it: it must be
+    UTF-8 text whose first line is the header a sweep writes and whose
+    other lines are rows of as many fields; otherwise a SweepError says
+    what is wrong and the file is left as it is. The first append then
+    drops a last line cut by a kill (it lacks its newline and its run_id),
+    or ends a whole last line that lacks only its newline (a hand edit).
+
+    Attributes
+    ----------
+    rows : list of dict
+        The rows on disk, as strings, in file order.
     """
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        if self.path.exists() and self.path.stat().st_size:
-            with open(self.path, "rb+") as f:
-                data = f.read()
-                if not data.endswith(b"\n"):
-                    f.truncate(data.rfind(b"\n") + 1)
-        rows = self.read()
-        self._file = open(self.path, "a", newline="")
-        self._writer = csv.DictWriter(self._file, fieldnames=COLUMNS, restval="", extrasaction="ignore")
-        if self.path.stat().st_size == 0:
-            self._writer.writeheader()
-            self._sync()
-        self.done = {tuple(r[k] for k in KEY_COLUMNS) for r in rows}
+        self._file: Any = None
+        self._writer: Any = None
+        self._cut: int | None = None  # byte offset of a cut last line
+        self._needs_newline = False
+        self.rows = self._load()
+
+    def _load(self) -> list[dict[str, str]]:
+        where = f"results file {self.path}"
+        try:
+            st = os.stat(self.path)
+        except FileNotFoundError:
+            return []
+        except OSError as err:
+            raise SweepError(f"{where}: cannot be read ({err.strerror})") from None
+        if not stat.S_ISREG(st.st_mode):
+            raise SweepError(f"{where} is not a regular file; choose another --out")
+        try:
+            data = self.path.read_bytes()
+        except OSError as err:
+            raise SweepError(f"{where}: cannot be read ({err.strerror})") from None
+        if not data:
+            return []
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise SweepError(f"{where} is not a sweep's results (not UTF-8 text); it was left as it is: "
+                             "choose another --out or move it away") from None
+        lines = text.split("\n")
+        complete, last = lines[:-1], lines[-1]  # last is "" when the file ends with a newline
+        header = (complete[0] if complete else last).rstrip("\r")
+        names = next(csv.reader([header]), [])
+        if tuple(names) != COLUMNS:
+            if tuple(names) == COLUMNS[: len(COLUMNS) - len(DEFINITION_COLUMNS)]:
+                raise SweepError(f"{where} was written by an older sweep whose rows do not record their "
+                                 "parameters, world file and version, so they cannot be resumed safely; "
+                                 "it was left as it is: choose another --out or move it away")
+            raise SweepError(f"{where} has other columns than a sweep writes; it was left as it is: "
+                             "choose another --out or move it away")
+        if not complete:  # the header alone, without its newline
+            self._needs_newline = True
+            return []
+        rows = []
+        for i, line in enumerate(complete[1:], start=2):
+            line = line.rstrip("\r")
+            if not line.strip():
+                continue
+            fields = next(csv.reader([line]))
+            if len(fields) != len(COLUMNS):
+                raise SweepError(f"{where}: line {i} has {len(fields)} fields, not the {len(COLUMNS)} a sweep "
+                                 "writes; it was left as it is: mend that line or choose another --out")
+            rows.append(dict(zip(COLUMNS, fields)))
+        if last:
+            fields = next(csv.reader([last.rstrip("\r")]), [])
+            if len(fields) == len(COLUMNS) and _RUN_ID.match(fields[-1]):
+                rows.append(dict(zip(COLUMNS, fields)))  # whole; only its newline is missing
+                self._needs_newline = True
+            else:
+                self._cut = len(data) - len(last.encode("utf-8"))  # cut by a kill: run again
+        return rows
 
     def read(self) -> list[dict[str, str]]:
-        """Rows on disk (first of any repeated key), as strings."""
-        if not self.path.exists() or self.path.stat().st_size == 0:
-            return []
-        with open(self.path, newline="") as f:
-            reader = csv.DictReader(f)
-            if tuple(reader.fieldnames or ()) != COLUMNS:
-                raise SweepError(f"results file {self.path} has other columns than a sweep writes; "
-                                 "choose another --out or move it away")
-            out, seen = [], set()
-            for r in reader:
-                k = tuple(r[c] for c in KEY_COLUMNS)
-                if k not in seen:
-                    seen.add(k)
-                    out.append(r)
-            return out
+        """The last row of every run in the file, in first-seen order."""
+        return list(self.latest().values())
+
+    def latest(self) -> dict[str, dict[str, str]]:
+        """run_id -> its last row (a rerun of a failed run comes after it)."""
+        out: dict[str, dict[str, str]] = {}
+        for r in self.rows:
+            out[r["run_id"]] = r
+        return out
+
+    def done(self, retry_failed: bool = False) -> set[str]:
+        """run_ids not to run again: every row's, or with ``retry_failed`` those whose last row has no error."""
+        return {k for k, r in self.latest().items() if not (retry_failed and _failed(r))}
+
+    def check(self, specs: Sequence[RunSpec]) -> None:
+        """Refuse specs whose scenario, label, seed and iterations are in the
+        file with another definition: their rows would be stale."""
+        where = f"results file {self.path}"
+        ids: dict[tuple[str, ...], dict[str, str]] = {}
+        for r in self.rows:
+            ids[tuple(r[k] for k in KEY_COLUMNS)] = r
+        for s in specs:
+            old = ids.get(s.key)
+            if old is None or old["run_id"] == s.run_id:
+                continue
+            new = s.definition_columns()
+            what = [c for c in ("name", "params", "world_sha256", "version") if old[c] != new[c]] or ["run_id"]
+            c = what[0]
+            label = {"name": "planner", "params": "parameters", "world_sha256": "world file (SHA-256)",
+                     "version": "project version", "run_id": "definition"}[c]
+            raise SweepError(
+                f"{where} already has planner {s.planner!r} on {s.scenario!r} (seed {s.seed}, {s.iterations} "
+                f"iterations) computed with another {label}: {_short(old[c])} there, {_short(new[c])} now; "
+                "its rows would be stale: choose another --out, or move the file away to start afresh")
+
+    def open(self) -> None:
+        """Ready the file for appending (repairing a cut last line, writing the header if new)."""
+        if self._file is not None:
+            return
+        if self._cut is not None:
+            with open(self.path, "rb+") as f:
+                f.truncate(self._cut)
+            self._cut = None
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "a", newline="", encoding="utf-8")
+        self._writer = csv.DictWriter(self._file, fieldnames=COLUMNS, restval="", extrasaction="ignore",
+                                      lineterminator="\n")
+        if self._needs_newline:
+            self._file.write("\n")
+            self._needs_newline = False
+        if self.path.stat().st_size == 0:
+            self._writer.writeheader()
+        self._sync()
 
     def _sync(self) -> None:
         self._file.flush()
         os.fsync(self._file.fileno())
 
-    def append(self, row: dict[str, Any]) -> None:
-        """Write one row and put it on disk before returning."""
-        self._writer.writerow({k: _cell(row.get(k, "")) for k in COLUMNS})
+    def append(self, row: dict[str, Any], spec: RunSpec | None = None) -> None:
+        """Write one row (with ``spec``'s definition columns) and put it on disk before returning."""
+        self.open()
+        if spec is not None:
+            row = {**row, **spec.definition_columns()}
+        line = {k: _cell(row.get(k, "")) for k in COLUMNS}
+        self._writer.writerow(line)
         self._sync()
-        self.done.add(tuple(_cell(row[k]) for k in KEY_COLUMNS))
+        self.rows.append(line)
 
     def close(self) -> None:
-        self._file.close()
+        if self._file is not None:
+            self._file.close()
+            self._file = None
 
     def __enter__(self) -> "ResultsFile":
         return self
@@ -391,14 +613,16 @@ def open_executor(stack: ExitStack, kind: str, jobs: int | None, scheduler: str 
 
 
 def run_sweep(specs: Sequence[RunSpec], out: str | Path, executor: str = "local", jobs: int | None = None,
-              scheduler: str | None = None, client: Any = None, progress: bool = True) -> list[dict[str, str]]:
+              scheduler: str | None = None, client: Any = None, progress: bool = True,
+              retry_failed: bool = False, what: str = "--out") -> list[dict[str, str]]:
     """Run the specs not yet in ``out`` and return every row of the sweep from ``out``.
 
     Parameters
     ----------
     specs : sequence of RunSpec
     out : path
-        The results CSV, appended to as runs finish.
+        The results CSV, appended to as runs finish. Checked before any run
+        (see :func:`sim.files.check_output_path` and :class:`ResultsFile`).
     executor : {"local", "dask", "inline"}
     jobs : int, optional
         Worker processes (local) or LocalCluster workers (dask without a scheduler); default all cores.
@@ -408,20 +632,36 @@ def run_sweep(specs: Sequence[RunSpec], out: str | Path, executor: str = "local"
         Use this client (dask); it is left open.
     progress : bool
         Show a bar on stderr with done, failed and remaining runs.
+    retry_failed : bool
+        Run again the specs whose row in ``out`` has an error.
+    what : str
+        Where ``out`` came from, for messages.
 
     Returns
     -------
     list of dict
-        The rows of ``specs`` as written (strings), in the order of ``specs``.
+        The rows of ``specs`` as written (strings; the last one of a rerun), in the order of ``specs``.
+
+    Raises
+    ------
+    SweepError
+        For an ``out`` that cannot be written or is not a sweep's results
+        file, or that holds rows of these runs under another definition.
     """
+    try:
+        check_output_path(out, what)
+    except ValueError as err:
+        raise SweepError(str(err)) from None
     with ResultsFile(out) as results:
-        todo = [s for s in specs if s.key not in results.done]
+        results.check(specs)
+        done = results.done(retry_failed)
+        todo = [s for s in specs if s.run_id not in done]
         failed = 0
         bar = Progress(len(todo), "sweep", stream=sys.stderr if progress else open(os.devnull, "w"))
 
-        def finished(row: dict) -> None:
+        def finished(row: dict, spec: RunSpec) -> None:
             nonlocal failed
-            results.append(row)
+            results.append(row, spec)
             failed += bool(row["error"])
             # Fixed widths: the bar redraws in place over the last line.
             bar.label = f"sweep {failed:>4} failed {bar.total - bar.done - 1:>5} left"
@@ -430,17 +670,18 @@ def run_sweep(specs: Sequence[RunSpec], out: str | Path, executor: str = "local"
         try:
             if todo:
                 with ExitStack() as stack:
-                    ex, fn = open_executor(stack, executor, jobs, scheduler, client)
+                    ex, fn = open_executor(stack, executor, min(jobs or os.cpu_count() or 1, len(todo)),
+                                           scheduler, client)
                     if ex is None:
                         for s in todo:
-                            finished(fn(s))
+                            finished(fn(s), s)
                     else:
-                        futures: list[Future] = [ex.submit(fn, s) for s in todo]
+                        futures: dict[Future, RunSpec] = {ex.submit(fn, s): s for s in todo}
                         seen: set[Future] = set()
                         try:
                             for fut in as_completed(futures):
                                 seen.add(fut)
-                                finished(fut.result())
+                                finished(fut.result(), futures[fut])
                         except KeyboardInterrupt:
                             # Drop what has not started; keep the rows of the runs under
                             # way (a second Ctrl-C stops waiting for them).
@@ -449,14 +690,14 @@ def run_sweep(specs: Sequence[RunSpec], out: str | Path, executor: str = "local"
                             running = [f for f in futures if f not in seen and not f.cancelled()]
                             for fut in as_completed(running):
                                 if fut.exception() is None:
-                                    finished(fut.result())
+                                    finished(fut.result(), futures[fut])
                             raise
         finally:
             bar.close()
             if not progress:
                 bar.stream.close()
-        by_key = {tuple(r[k] for k in KEY_COLUMNS): r for r in results.read()}
-    return [by_key[s.key] for s in specs if s.key in by_key]
+        by_id = results.latest()
+    return [by_id[s.run_id] for s in specs if s.run_id in by_id]
 
 
 # -- summary --------------------------------------------------------------------
@@ -494,8 +735,8 @@ def summarize(rows: Sequence[dict[str, str]]) -> list[dict[str, Any]]:
         clear = [c for c in clear if math.isfinite(c)]
         out.append({
             "scenario": sc, "planner": pl, "runs": len(rs),
-            "failed": sum(bool(r["error"]) for r in rs),
-            "success": sum(r["success"] == "True" for r in rs) / len(rs),
+            "failed": sum(_failed(r) for r in rs),
+            "success": sum(read_bool(r["success"]) for r in rs) / len(rs),
             "gap": mean_interval([_num(r["gap_pct"]) for r in rs]),
             "seconds": mean_interval([_num(r["plan_seconds"]) for r in rs]),
             "iteration_ms": mean_interval([_num(r["iteration_ms"]) for r in rs])[0],
@@ -545,7 +786,7 @@ def write_summary(rows: Sequence[dict[str, str]], path: str | Path, command: str
         "(grid), one in every period (dynamic), arrival (world). Failed: runs that raised.\n\n"
         + table
     )
-    Path(path).write_text(text)
+    atomic_write_text(path, text, what="summary")
     return table
 
 
@@ -606,8 +847,10 @@ def plot(rows: Sequence[dict[str, str]], path: str | Path) -> Path:
     fig.suptitle(f"Sweep: {len(rows)} runs (up to {n} seeds per box; failed runs and runs without a path left out)",
                  fontsize=10)
     path = Path(path)
-    fig.savefig(path, dpi=120)
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=120, format="png")
     plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue(), what="plot")
     return path
 
 
@@ -636,6 +879,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--executor", choices=EXECUTORS, help="default local, or dask with --scheduler")
     ap.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
     ap.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.1:8786 (implies --executor dask)")
+    ap.add_argument("--retry-failed", action="store_true",
+                    help="run again the runs whose row in --out has an error (otherwise they count as done)")
     ap.add_argument("--no-plot", action="store_true", help="skip the plot")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
@@ -658,17 +903,42 @@ def config_from_args(a: argparse.Namespace) -> SweepConfig:
     for k in ("out", "jobs", "scheduler", "executor"):
         if getattr(a, k) is not None:
             setattr(cfg, k, getattr(a, k))
+    if a.out is not None:
+        cfg.out_source = "--out"
     if cfg.scheduler and a.executor is None:
         cfg.executor = "dask"
     if cfg.scheduler and cfg.executor != "dask":
         raise SweepError(f"--scheduler needs the dask executor, not {cfg.executor!r}")
-    if cfg.jobs is not None and cfg.jobs < 1:
-        raise SweepError(f"--jobs must be at least 1, got {cfg.jobs}")
+    if cfg.jobs is not None and not 1 <= cfg.jobs <= MAX_JOBS:
+        raise SweepError(f"--jobs must be an integer in [1, {MAX_JOBS}], got {cfg.jobs}")
+    if not 1 <= cfg.iterations <= MAX_ITERATIONS:
+        raise SweepError(f"--iterations must be an integer in [1, {MAX_ITERATIONS}], got {cfg.iterations}")
+    if cfg.scheduler is not None and (not cfg.scheduler.strip() or any(not c.isprintable() for c in cfg.scheduler)):
+        raise SweepError(f"--scheduler {_short(cfg.scheduler)}: give an address such as tcp://10.0.0.1:8786")
     return cfg
 
 
+def output_paths(out: str | Path, what: str = "--out") -> tuple[Path, Path, Path]:
+    """The results CSV, the summary and the plot of a sweep, checked (see
+    :func:`sim.files.check_output_path`) before any run; they must differ."""
+    try:
+        csv_path = check_output_path(out, what)
+        stem = csv_path.with_suffix("") if csv_path.suffix else csv_path
+        summary = check_output_path(f"{stem}_summary.md", f"{what} (its summary)")
+        picture = check_output_path(f"{stem}.png", f"{what} (its plot)")
+    except ValueError as err:
+        raise SweepError(str(err)) from None
+    if csv_path.resolve() in (summary.resolve(), picture.resolve()):
+        raise SweepError(f"{what} {out}: the plot would overwrite the results; give a .csv file name")
+    return csv_path, summary, picture
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the sweep CLI; returns the exit code (2 for bad input, 130 when interrupted)."""
+    """Run the sweep CLI; returns the exit code (2 for bad input, 130 when interrupted).
+
+    Everything is checked before the first run: the options and the sweep
+    file, every scenario, world and planner parameter, and the output paths.
+    """
     ap = _parser()
     out_name = DEFAULT_OUT
     try:
@@ -676,25 +946,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         cfg = config_from_args(a)
         specs = expand(cfg)
         out_name = cfg.out
-        out = Path(cfg.out)
+        out, summary_path, plot_path = output_paths(cfg.out, cfg.out_source)
         t0 = time.perf_counter()
-        rows = run_sweep(specs, out, cfg.executor, cfg.jobs, cfg.scheduler, progress=not a.quiet)
-    except SweepError as err:
+        rows = run_sweep(specs, out, cfg.executor, cfg.jobs, cfg.scheduler, progress=not a.quiet,
+                         retry_failed=a.retry_failed, what=cfg.out_source)
+        wall = time.perf_counter() - t0
+        command = "python -m benchmarks.sweep " + " ".join(sys.argv[1:] if argv is None else argv)
+        table = write_summary(rows, summary_path, command)
+    except (SweepError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"interrupted: finished runs are in {out_name}; run the same command to resume", file=sys.stderr)
         return 130
-    wall = time.perf_counter() - t0
-    stem = out.with_suffix("")
-    command = "python -m benchmarks.sweep " + " ".join(sys.argv[1:] if argv is None else argv)
-    table = write_summary(rows, f"{stem}_summary.md", command)
     print(table, end="")
-    failed = sum(bool(r["error"]) for r in rows)
-    print(f"{len(rows)} runs ({failed} failed) in {out}; this call took {wall:.1f} s "
-          f"({cfg.executor}); summary {stem}_summary.md", end="")
+    failed = sum(_failed(r) for r in rows)
+    retry = "; --retry-failed runs them again" if failed and not a.retry_failed else ""
+    print(f"{len(rows)} runs ({failed} failed{retry}) in {out}; this call took {wall:.1f} s "
+          f"({cfg.executor}); summary {summary_path}", end="")
     if not a.no_plot and rows:
-        print(f", plot {plot(rows, f'{stem}.png')}")
+        try:
+            print(f", plot {plot(rows, plot_path)}")
+        except ValueError as err:
+            print()
+            print(f"error: {err}", file=sys.stderr)
+            return 2
     else:
         print()
     return 0

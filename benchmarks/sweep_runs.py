@@ -21,11 +21,18 @@ grids the same as ``benchmarks.paper``).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import hashlib
+import importlib.metadata
+import inspect
+import json
 import math
+import os
 import re
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -43,12 +50,30 @@ DEFAULT_PERIODS = 8
 COLUMNS: tuple[str, ...] = (
     "scenario", "planner", "seed", "iterations", "kind", "unit", "success", "length", "optimum",
     "gap_pct", "plan_seconds", "iteration_ms", "arrived", "reason", "min_clearance", "flight_time",
-    "replans", "wall_seconds", "error",
+    "replans", "wall_seconds", "error", "name", "params", "world_sha256", "version", "run_id",
 )
 #: The columns that measure time on the machine that ran the row; the rest is deterministic.
 TIMING_COLUMNS: frozenset[str] = frozenset({"plan_seconds", "iteration_ms", "wall_seconds"})
-#: The columns that name a run: a sweep started again skips rows with these already written.
+#: The columns that name a run for a reader (label, not definition): see :attr:`RunSpec.key`.
 KEY_COLUMNS: tuple[str, ...] = ("scenario", "planner", "seed", "iterations")
+#: The columns that record what a row was computed from; ``run_id`` hashes all of it
+#: (:attr:`RunSpec.run_id`), and a sweep started again skips the run_ids already written.
+DEFINITION_COLUMNS: tuple[str, ...] = ("name", "params", "world_sha256", "version", "run_id")
+#: Largest grid scenario in cells (a colony keeps two int32 arrays of ants x cells).
+MAX_CELLS = 1_000_000
+#: Most change periods of a dynamic scenario.
+MAX_PERIODS = 1_000
+
+
+def project_version() -> str:
+    """The installed version of this project (part of every run's definition)."""
+    try:
+        return importlib.metadata.version("pdaco-testbed")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
+PROJECT_VERSION = project_version()
 
 _SIZE = re.compile(r"^(\d+)x(\d+)$")
 
@@ -104,6 +129,9 @@ def parse_scenario(text: str) -> Scenario:
     rows, cols = int(m.group(1)), int(m.group(2))
     if rows < 2 or cols < 2:
         raise ValueError(f"scenario {text!r}: a map needs at least 2 x 2 cells, got {rows} x {cols}")
+    if rows * cols > MAX_CELLS:
+        raise ValueError(f"scenario {text!r}: {rows} x {cols} = {rows * cols} cells is more than a run can hold "
+                         f"here; at most {MAX_CELLS} cells (1000 x 1000)")
     try:
         density = float(parts[2])
     except ValueError:
@@ -114,8 +142,9 @@ def parse_scenario(text: str) -> Scenario:
     if kind == "dynamic":
         periods = DEFAULT_PERIODS
         if len(parts) == 4:
-            if not parts[3].isdigit() or int(parts[3]) < 1:
-                raise ValueError(f"scenario {text!r}: PERIODS must be a positive integer, got {parts[3]!r}")
+            if not (parts[3].isascii() and parts[3].isdigit()) or not 1 <= int(parts[3]) <= MAX_PERIODS:
+                raise ValueError(f"scenario {text!r}: PERIODS must be an integer in [1, {MAX_PERIODS}], "
+                                 f"got {parts[3]!r}")
             periods = int(parts[3])
     return Scenario(text=str(text).strip(), kind=kind, rows=rows, cols=cols, density=density, periods=periods)
 
@@ -155,6 +184,86 @@ class RunSpec:
     @property
     def planner_name(self) -> str:
         return self.name or self.planner
+
+    @functools.cached_property
+    def definition(self) -> dict[str, Any]:
+        """What the row is computed from besides seed and iterations: the
+        parsed scenario, the world file's SHA-256 (flights), the planner's
+        registry name and full parameters (defaults included), and the
+        project version. Raises ValueError for a bad scenario, world or planner."""
+        sc = parse_scenario(self.scenario)
+        return {
+            "scenario": {k: v for k, v in dataclasses.asdict(sc).items() if k != "text"},
+            "world_sha256": world_sha256(sc.world) if sc.kind == "world" else "",
+            "name": self.planner_name,
+            "params": effective_params(sc, self.planner_name, dict(self.params), self.iterations),
+            "version": PROJECT_VERSION,
+        }
+
+    @functools.cached_property
+    def run_id(self) -> str:
+        """16 hex digits hashing :attr:`definition`, seed and iterations: two
+        specs with the same run_id give the same row (timing aside)."""
+        text = json.dumps({**self.definition, "seed": self.seed, "iterations": self.iterations},
+                          sort_keys=True, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def definition_columns(self) -> dict[str, str]:
+        """The row's :data:`DEFINITION_COLUMNS`, as the CSV spells them."""
+        d = self.definition
+        return {"name": d["name"], "params": json.dumps(d["params"], sort_keys=True, default=repr),
+                "world_sha256": d["world_sha256"], "version": d["version"], "run_id": self.run_id}
+
+
+def world_file(world: str) -> Path:
+    """The file ``worlds.load(world)`` reads (a shipped name or a path)."""
+    from worlds.spec import world_dir
+
+    path = Path(world)
+    if not (path.suffix == ".toml" or path.exists() or "/" in world or "\\" in world):
+        path = world_dir() / f"{world}.toml"
+    return path
+
+
+@functools.lru_cache(maxsize=256)
+def _sha256_of(path: str, mtime_ns: int, size: int) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def world_sha256(world: str) -> str:
+    """SHA-256 of the world's file after checking that it loads (a WorldError, a ValueError, if not)."""
+    import worlds
+
+    worlds.load(world)
+    path = world_file(world)
+    st = os.stat(path)
+    return _sha256_of(str(path.resolve()), st.st_mtime_ns, st.st_size)
+
+
+def full_params(name: str, params: dict[str, Any]) -> dict[str, Any]:
+    """The planner's parameters with its defaults filled in (checked by building it)."""
+    planner = make_planner(name, seed=0, **params)
+    config = getattr(planner, "config", None)
+    if dataclasses.is_dataclass(config) and not isinstance(config, type):
+        out = dataclasses.asdict(config)
+    else:
+        sig = inspect.signature(type(planner).__init__)
+        out = {k: p.default for k, p in sig.parameters.items()
+               if k not in ("self", "seed") and p.default is not inspect.Parameter.empty
+               and p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}
+    out.update(params)
+    return dict(sorted(out.items()))
+
+
+def effective_params(sc: Scenario, name: str, params: dict[str, Any], iterations: int) -> dict[str, Any]:
+    """The parameters a run of ``name`` on ``sc`` really uses (flights: those of the world file,
+    which its hash covers, so none here)."""
+    if sc.kind == "world":
+        return dict(params)
+    params = dict(params)
+    if sc.kind == "dynamic" and name == "pdaco":
+        params.setdefault("period", iterations)  # eq. 5's T is the change period
+    return full_params(name, params)
 
 
 def square_or_rect_rng(seed: int, rows: int, cols: int, salt: int) -> np.random.Generator:

@@ -105,7 +105,7 @@ def test_a_run_that_raises_is_a_failed_row_and_the_sweep_goes_on(tmp_path, capsy
         'scenarios = ["grid:10x10:0.2", "grid:10x10:0.97"]\n'
         "seeds = 2\niterations = 5\n"
         "[planners.aco]\n"
-        '[planners.broken]\nname = "pdaco"\nparams = { no_such_parameter = 1 }\n'
+        '[planners.few]\nname = "pdaco"\nparams = { n_ants = 3 }\n'
     )
     out = tmp_path / "r.csv"
     assert sweep.main(["--file", str(f), "--executor", "inline", "--out", str(out), "--quiet"]) == 0
@@ -113,13 +113,25 @@ def test_a_run_that_raises_is_a_failed_row_and_the_sweep_goes_on(tmp_path, capsy
     assert len(rows) == 2 * 2 * 2
     ok = rows[("grid:10x10:0.2", "aco", "0")]
     assert ok["success"] == "True" and ok["error"] == ""
-    assert rows[("grid:10x10:0.2", "broken", "1")]["error"].startswith("ValueError: pdaco:")
-    assert "no_such_parameter" in rows[("grid:10x10:0.2", "broken", "1")]["error"]
+    assert '"n_ants": 3' in rows[("grid:10x10:0.2", "few", "1")]["params"]
     unsolvable = rows[("grid:10x10:0.97", "aco", "0")]
     assert unsolvable["success"] == "False" and unsolvable["error"].startswith("UnsolvableError:")
     assert (tmp_path / "r_summary.md").read_text().count("| grid:10x10:") == 4
     assert (tmp_path / "r.png").stat().st_size > 0
-    assert "8 runs (6 failed)" in capsys.readouterr().out
+    assert "8 runs (4 failed; --retry-failed runs them again)" in capsys.readouterr().out
+
+
+def test_unknown_or_nested_planner_parameters_exit_2_before_any_run(tmp_path, capsys):
+    for params, words in [("{ no_such_parameter = 1 }", "no_such_parameter"), ("{ n_ants = { a = 1 } }", "nested"),
+                          ("{ n_ants = [1, 2] }", "must be a number, string or boolean")]:
+        f = tmp_path / "bad.toml"
+        f.write_text('scenarios = ["grid:10x10:0.2"]\nseeds = 2\niterations = 5\n'
+                     f'[planners.broken]\nname = "pdaco"\nparams = {params}\n')
+        out = tmp_path / "r.csv"
+        assert sweep.main(["--file", str(f), "--executor", "inline", "--out", str(out), "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("error: ") and words in err and "planners.broken" in err
+        assert not out.exists()
 
 
 def test_a_failed_run_is_done_and_rows_are_pure():

@@ -55,6 +55,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import json
 import math
 import multiprocessing
 import os
@@ -397,6 +398,21 @@ def _failed(row: dict[str, str]) -> bool:
 _RUN_ID = re.compile(r"^[0-9a-f]{16}$")
 
 
+def _params_change(old: str, new: str) -> str:
+    """``"n_ants 50 there, 1 now; beta ..."`` for two JSON parameter sets ("" if unreadable)."""
+    try:
+        a, b = json.loads(old), json.loads(new)
+    except ValueError:
+        return ""
+    if not (isinstance(a, dict) and isinstance(b, dict)):
+        return ""
+    missing = object()
+    parts = [f"{k} {_short(a.get(k, missing)) if k in a else 'unset'} there, "
+             f"{_short(b.get(k)) if k in b else 'unset'} now"
+             for k in sorted(set(a) | set(b)) if a.get(k, missing) != b.get(k, missing)]
+    return "; ".join(parts[:4]) + (f"; and {len(parts) - 4} more" if len(parts) > 4 else "")
+
+
 class ResultsFile:
     """An append-only CSV of rows, one line each, fsynced row by row.
 
@@ -504,11 +520,15 @@ class ResultsFile:
             new = s.definition_columns()
             what = [c for c in ("name", "params", "world_sha256", "version") if old[c] != new[c]] or ["run_id"]
             c = what[0]
-            label = {"name": "planner", "params": "parameters", "world_sha256": "world file (SHA-256)",
-                     "version": "project version", "run_id": "definition"}[c]
+            label = {"name": "another planner", "params": "other parameters",
+                     "world_sha256": "another world file (SHA-256)", "version": "another project version",
+                     "run_id": "another definition"}[c]
+            change = f"{_short(old[c])} there, {_short(new[c])} now"
+            if c == "params":
+                change = _params_change(old[c], new[c]) or change
             raise SweepError(
                 f"{where} already has planner {s.planner!r} on {s.scenario!r} (seed {s.seed}, {s.iterations} "
-                f"iterations) computed with another {label}: {_short(old[c])} there, {_short(new[c])} now; "
+                f"iterations) computed with {label}: {change}; "
                 "its rows would be stale: choose another --out, or move the file away to start afresh")
 
     def open(self) -> None:

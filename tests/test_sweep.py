@@ -220,3 +220,159 @@ def test_a_flight_goes_through_the_same_path(tmp_path):
     (row,) = sweep.run_sweep(specs, tmp_path / "f.csv", executor="inline", progress=False)
     assert row["error"] == "" and row["arrived"] == "True" and row["unit"] == "m"
     assert float(row["min_clearance"]) > 0 and float(row["optimum"]) > 0
+
+
+# -- issue 11: stale results, files not ours, bounds -------------------------------
+def _grid_argv(out, *extra):
+    return ["--scenarios", "grid:10x10:0.2", "--seeds", "2", "--iterations", "3", "--executor", "inline",
+            "--quiet", "--no-plot", "--out", str(out), *extra]
+
+
+def _variant_file(path, params):
+    path.write_text('scenarios = ["grid:10x10:0.2"]\nseeds = 2\niterations = 3\n'
+                    f'[planners.pdaco]\nparams = {params}\n')
+    return path
+
+
+def test_changed_parameters_under_the_same_label_are_refused_not_reused(tmp_path, capsys):
+    out = tmp_path / "r.csv"
+    argv = ["--executor", "inline", "--quiet", "--no-plot", "--out", str(out)]
+    assert sweep.main(["--file", str(_variant_file(tmp_path / "a.toml", "{ n_ants = 50 }")), *argv]) == 0
+    before = out.read_bytes()
+    capsys.readouterr()
+    f = _variant_file(tmp_path / "b.toml", "{ n_ants = 1, beta = 0.0 }")
+    assert sweep.main(["--file", str(f), *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "other parameters" in err and "stale" in err and "n_ants" in err
+    assert out.read_bytes() == before
+    # The same definition again resumes: nothing reruns, nothing is written.
+    assert sweep.main(["--file", str(_variant_file(tmp_path / "c.toml", "{ n_ants = 50 }")), *argv]) == 0
+    assert out.read_bytes() == before
+    # A fresh file gets the new definition.
+    assert sweep.main(["--file", str(f), *argv[:-1], str(tmp_path / "new.csv")]) == 0
+    rows = _read(tmp_path / "new.csv")
+    assert all('"n_ants": 1' in r["params"] and '"beta": 0.0' in r["params"] for r in rows)
+
+
+def test_the_run_id_covers_defaults_world_file_and_version(tmp_path, monkeypatch):
+    import benchmarks.sweep_runs as sr
+
+    a = RunSpec("grid:10x10:0.2", "pdaco", 0, 5, name="pdaco")
+    b = RunSpec("grid:10x10:0.2", "pdaco", 0, 5, name="pdaco", params=(("n_ants", 50),))
+    c = RunSpec("grid:10x10:0.2", "pdaco", 0, 5, name="pdaco", params=(("n_ants", 49),))
+    assert a.run_id == b.run_id != c.run_id  # 50 is the default: the same run
+    assert RunSpec("grid:10x10:0.20", "pdaco", 0, 5, name="pdaco").run_id == a.run_id  # same definition
+    assert len({RunSpec("grid:10x10:0.2", "pdaco", s, i).run_id for s in (0, 1) for i in (5, 6)}) == 4
+    world = tmp_path / "w.toml"
+    world.write_text((ROOT / "worlds" / "static.toml").read_text())
+    w1 = RunSpec(f"world:{world}", "astar", 0, 1)
+    w1.run_id  # computed once, before the edit
+    with open(world, "a") as fh:
+        fh.write("\n# an edit\n")
+    w2 = RunSpec(f"world:{world}", "astar", 0, 1)
+    assert w1.run_id != w2.run_id and w1.definition["world_sha256"] != w2.definition["world_sha256"]
+    monkeypatch.setattr(sr, "PROJECT_VERSION", "9.9.9")
+    assert RunSpec("grid:10x10:0.2", "pdaco", 0, 5).run_id != a.run_id
+
+
+def test_a_changed_world_file_under_an_old_csv_is_refused(tmp_path):
+    world = tmp_path / "w.toml"
+    world.write_text((ROOT / "worlds" / "static.toml").read_text())
+    out = tmp_path / "f.csv"
+    (old,) = sweep.expand(_cfg(scenarios=[f"world:{world}"], planners=[sweep.parse_planner("astar")], seeds=(0,)))
+    with sweep.ResultsFile(out) as results:  # a row as a finished flight leaves it (no flight flown here)
+        results.append({**run(RunSpec("grid:10x10:0.2", "astar", 0, 1)), "scenario": old.scenario}, old)
+    before = out.read_bytes()
+    with open(world, "a") as fh:
+        fh.write("\n# moved a building\n")
+    (new,) = sweep.expand(_cfg(scenarios=[f"world:{world}"], planners=[sweep.parse_planner("astar")], seeds=(0,)))
+    with pytest.raises(sweep.SweepError, match="world file"):
+        sweep.run_sweep([new], out, executor="inline", progress=False)
+    assert out.read_bytes() == before
+
+
+def test_failed_rows_count_as_done_unless_retry_failed(tmp_path):
+    out = tmp_path / "r.csv"
+    specs = sweep.expand(_cfg(scenarios=["grid:10x10:0.2"], planners=[sweep.parse_planner("astar")], seeds=(0, 1)))
+    with sweep.ResultsFile(out) as results:  # seed 0 failed once (say the machine ran out of memory)
+        results.append({**run(specs[0]), "success": False, "error": "MemoryError: "}, specs[0])
+    rows = sweep.run_sweep(specs, out, executor="inline", progress=False)
+    assert [r["error"] for r in rows] == ["MemoryError: ", ""]
+    rows = sweep.run_sweep(specs, out, executor="inline", progress=False, retry_failed=True)
+    assert [r["error"] for r in rows] == ["", ""] and all(r["success"] == "True" for r in rows)
+    assert len(_read(out)) == 3  # the failed row is kept; the rerun comes after it
+    assert sweep.main(_grid_argv(out, "--planners", "astar", "--retry-failed")) == 0
+
+
+def test_a_results_file_not_ours_is_never_modified(tmp_path, capsys):
+    cases = {
+        "binary.csv": bytes(range(256)) * 4,
+        "foreign.csv": b"a,b\n1,2\n3,4",  # no final newline: its last line must survive
+        "header-only-other.csv": b"x",
+        "old.csv": (",".join(COLUMNS_OLD) + "\n").encode(),
+        "ragged.csv": (",".join(sweep.COLUMNS) + "\n" + "1,2,3\n").encode(),
+    }
+    for name, data in cases.items():
+        f = tmp_path / name
+        f.write_bytes(data)
+        assert sweep.main(_grid_argv(f, "--planners", "astar")) == 2, name
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "left as it is" in err, (name, err)
+        assert f.read_bytes() == data, name
+        assert not (tmp_path / f"{f.stem}_summary.md").exists()
+
+
+COLUMNS_OLD = sweep.COLUMNS[: len(sweep.COLUMNS) - len(sweep.DEFINITION_COLUMNS)]
+
+
+def test_a_whole_last_row_without_newline_is_kept_and_booleans_read_tolerantly(tmp_path):
+    out = tmp_path / "r.csv"
+    specs = sweep.expand(_cfg(scenarios=["grid:10x10:0.2"], planners=[sweep.parse_planner("astar")], seeds=(0, 1)))
+    sweep.run_sweep(specs, out, executor="inline", progress=False)
+    # A hand edit: success spelt true / TRUE, and the final newline lost.
+    text = out.read_text().replace(",True,", ",true,", 1)
+    text = text[::-1].replace(",eurT,", ",EURT,", 1)[::-1].rstrip("\n")
+    out.write_text(text)
+    rows = sweep.run_sweep(specs, out, executor="inline", progress=False)  # nothing to rerun
+    assert out.read_text() == text
+    assert [r["success"] for r in rows] == ["true", "TRUE"]
+    assert sweep.summarize(rows)[0]["success"] == 1.0
+    more = sweep.expand(_cfg(scenarios=["grid:10x10:0.2"], planners=[sweep.parse_planner("astar")], seeds=(0, 1, 2)))
+    sweep.run_sweep(more, out, executor="inline", progress=False)
+    assert out.read_text().startswith(text + "\n") and len(_read(out)) == 3
+
+
+@pytest.mark.parametrize("seeds", ["0-999999999999", "999999999999", "0-100000", "0,1,99999999999999999999999"])
+def test_huge_seed_sets_are_refused_at_once(tmp_path, capsys, seeds):
+    t0 = time.perf_counter()
+    assert sweep.main(_grid_argv(tmp_path / "x.csv", "--planners", "aco", "--seeds", seeds)) == 2
+    assert time.perf_counter() - t0 < 5
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "seeds" in err
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_bad_output_paths_exit_2_before_any_run(tmp_path, capsys):
+    (tmp_path / "afile").write_text("keep")
+    (tmp_path / "folder.csv").mkdir()
+    for out, words in [(tmp_path, "is a folder"), (tmp_path / "folder.csv", "is a folder"),
+                       (tmp_path / "afile" / "x.csv", "is a file, not a folder"),
+                       (tmp_path / "afile" / "deeper" / "x.csv", "is a file, not a folder"),
+                       ("/proc/x.csv", "cannot write"), ("/proc/nope/x.csv", "cannot write"),
+                       ("/dev/full", "is a device"), ("", "empty")]:
+        assert sweep.main(_grid_argv(out, "--planners", "aco")) == 2, out
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("error: --out") and words in err, (out, err)
+    assert (tmp_path / "afile").read_text() == "keep"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "folder.csv"]
+
+
+@pytest.mark.parametrize("planner", ["astar", "pdaco"])
+def test_a_missing_world_exits_2_before_any_run(tmp_path, capsys, planner):
+    out = tmp_path / "x.csv"
+    argv = ["--scenarios", "grid:10x10:0.2", "world:nosuch", "--planners", planner, "--seeds", "1",
+            "--executor", "inline", "--out", str(out)]
+    assert sweep.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "nosuch" in err
+    assert not out.exists()

@@ -31,8 +31,8 @@ from planning.search import cost_to_go, dijkstra
 
 
 #: Bounds of the parameters (beyond them a swarm is meaningless or would not fit the machine).
-MAX_PARTICLES = 10_000
-MAX_VIA = 1_000
+MAX_PARTICLES = 1_000
+MAX_VIA = 100
 MAX_WEIGHT = 10.0
 MAX_CELLS = 1e6
 
@@ -44,9 +44,9 @@ class PSOPlanner(Planner):
     ----------
     seed : int or numpy.random.Generator
     n_particles : int, default 20
-        In [1, 10000].
+        In [1, 1000].
     n_via : int or None
-        Via-points per particle, in [1, 1000]; default ``clip(round(max(rows, cols) / 8), 2, 10)``.
+        Via-points per particle, in [1, 100]; default ``clip(round(max(rows, cols) / 8), 2, 10)``.
     w, c1, c2 : float, default 0.7, 1.5, 1.5
         Inertia, cognitive and social weights, each in [0, 10].
     vmax : float or None

@@ -22,9 +22,15 @@ from planning._params import check_int, check_real
 from planning.api import Planner
 
 #: Bounds of the parameters: trees per iteration, extension (cells), nodes per tree.
-MAX_TREES = 1_000
-MAX_STEP = 1e6
+MAX_TREES = 100
+MIN_STEP, MAX_STEP = 0.01, 1e6
 MAX_NODES = 1_000_000
+#: Most nodes of all the trees of one iteration (n_trees x max_nodes): a tree
+#: that cannot reach the goal burns 1.5 x max_nodes samples, so this bounds
+#: an iteration to seconds.
+MAX_BATCH_NODES = 10_000_000
+#: max_nodes when not given is at most this.
+DEFAULT_MAX_NODES = 20_000
 
 
 class RRTPlanner(Planner):
@@ -34,14 +40,15 @@ class RRTPlanner(Planner):
     ----------
     seed : int or numpy.random.Generator
     n_trees : int, default 5
-        Trees grown per iteration, in [1, 1000].
+        Trees grown per iteration, in [1, 100].
     step : float, default 2.0
-        Largest extension in cells, in (0, 1e6]. Short steps suit cluttered 25 % maps,
+        Largest extension in cells, in [0.01, 1e6]. Short steps suit cluttered 25 % maps,
         where long conservative segments are almost always blocked.
     goal_bias : float, default 0.1
         Probability of sampling the goal, in [0, 1).
     max_nodes : int or None
-        Node cap per tree, in [2, 10**6]; default ``min(20000, 3 * free cells)``. A tree
+        Node cap per tree, in [2, 10**6], with ``n_trees * max_nodes <= 10**7``;
+        default ``min(20000, 3 * free cells)``. A tree
         also gives up after ``1.5 * max_nodes`` samples, which bounds the time
         a tree stuck in clutter can burn.
     """
@@ -59,9 +66,14 @@ class RRTPlanner(Planner):
         super().__init__(seed)
         own = self.name
         self.n_trees = check_int("n_trees", n_trees, 1, MAX_TREES, owner=own)
-        self.step = check_real("step", step, 0.0, MAX_STEP, lo_open=True, owner=own)
+        self.step = check_real("step", step, MIN_STEP, MAX_STEP, owner=own)
         self.goal_bias = check_real("goal_bias", goal_bias, 0.0, 1.0, hi_open=True, owner=own)
         self.max_nodes = None if max_nodes is None else check_int("max_nodes", max_nodes, 2, MAX_NODES, owner=own)
+        nodes = self.n_trees * (self.max_nodes or DEFAULT_MAX_NODES)
+        if nodes > MAX_BATCH_NODES:
+            raise ValueError(f"{own}: n_trees x max_nodes = {self.n_trees} x {self.max_nodes or DEFAULT_MAX_NODES} "
+                             f"= {nodes} nodes per iteration; at most {MAX_BATCH_NODES} (an iteration must take "
+                             "seconds, not hours)")
         #: Trees of the last iteration that reached the goal.
         self.reached = 0
 
@@ -72,7 +84,7 @@ class RRTPlanner(Planner):
         g = self.grid
         if self.start == self.goal:
             return np.array([self.start], dtype=np.int64)
-        cap = self.max_nodes or int(min(20000, max(16, 3 * int((~g.occupied).sum()))))
+        cap = self.max_nodes or int(min(DEFAULT_MAX_NODES, max(16, 3 * int((~g.occupied).sum()))))
         seed = int(self.rng.integers(0, 2**31 - 1))
         path, length, self.reached = K.rrt_batch(
             g.occupied, g.allowed,

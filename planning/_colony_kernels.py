@@ -244,8 +244,9 @@ def detour_eta(h, allowed, beta, out):
 
     ``h`` (rows, cols) is the exact cost-to-go (cells, inf where cut off from
     the goal), so the exponent is the move's excess over the optimum: 0 on
-    every optimal move, at least 0.586 beta on any other. 0 where the move is
-    not allowed or leads to a cell cut off from the goal.
+    every optimal move, positive on any other (2 - sqrt(2) = 0.586 cells for
+    a sidestep in open space). 0 where the move is not allowed or leads to a
+    cell cut off from the goal.
     """
     rows, cols = allowed.shape[0], allowed.shape[1]
     for r in range(rows):
@@ -325,7 +326,8 @@ def clamp(tau, lo, hi):
 @njit(cache=True)
 def local_reset(tau, changed, radius, value):
     """Set every edge leaving a cell within Chebyshev ``radius`` of a cell of
-    ``changed`` (rows, cols) bool to ``value``; returns the number of cells reset."""
+    ``changed`` (rows, cols) bool to ``value`` (if negative: to the mean of
+    those edges before the reset); returns the number of cells reset."""
     rows, cols = changed.shape
     mark = np.zeros((rows, cols), np.bool_)
     for r in range(rows):
@@ -334,6 +336,18 @@ def local_reset(tau, changed, radius, value):
                 for rr in range(max(r - radius, 0), min(r + radius + 1, rows)):
                     for cc in range(max(c - radius, 0), min(c + radius + 1, cols)):
                         mark[rr, cc] = True
+    if value < 0.0:
+        total = 0.0
+        count = 0
+        for r in range(rows):
+            for c in range(cols):
+                if mark[r, c]:
+                    for k in range(8):
+                        total += tau[r, c, k]
+                    count += 8
+        if count == 0:
+            return 0
+        value = total / count
     n = 0
     for r in range(rows):
         for c in range(cols):

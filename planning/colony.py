@@ -225,14 +225,16 @@ class ColonyConfig:
         return self.bounds == "none" and self.deposit == "all" and self.elitist == 0.0
 
 
-#: The options of ``pdaco-plus`` (the ablation's recommendation; any can be overridden).
+#: The options of ``pdaco-plus`` (the ablation's recommendation; any can be
+#: overridden). The detour heuristic does the work; MAX-MIN (bounds and the
+#: best-only deposit) changes no measured gap but bounds the pheromone ratio
+#: (about exp(5) at 100 x 100), so a trail can never outweigh the recomputed
+#: heuristic by more than that after a change. Elitist deposit, local reset
+#: and the seed path earned nothing measurable on top and stay off.
 PLUS_DEFAULTS = {
     "heuristic": "detour",
     "bounds": "mmas",
     "deposit": "best",
-    "elitist": 1.0,
-    "local_reset": 2,
-    "seed_path": False,
 }
 
 _SIGMA_MAX = float(np.nextafter(1.0, 0.0))

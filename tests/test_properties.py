@@ -37,19 +37,43 @@ def test_astar_equals_dijkstra(p):
     assert is_valid_path(grid, pa, start, goal) and is_valid_path(grid, pd, start, goal)
 
 
-@pytest.mark.parametrize("name", ["aco", "pdaco", "dstar-lite"])
+#: planner -> (iterations, parameters) for the property test.
+RUNS = {
+    "aco": (8, {"n_ants": 10}),
+    "pdaco": (8, {"n_ants": 10}),
+    "pdaco-plus": (8, {"n_ants": 10}),
+    "dstar-lite": (2, {}),
+    "theta-star": (1, {}),
+}
+
+
+@pytest.mark.parametrize("name", list(RUNS))
 @settings(max_examples=25, deadline=None)
 @given(p=problems)
 def test_paths_valid_no_shorter_than_astar_and_seeded(name, p):
     grid, start, goal = make(*p)
     optimum = astar(grid, start, goal)[1]
-    a = solve(name, grid, start, goal, iterations=8, seed=p[3], n_ants=10) if name != "dstar-lite" else solve(
-        name, grid, start, goal, iterations=2, seed=p[3]
-    )
+    iterations, params = RUNS[name]
+    a = solve(name, grid, start, goal, iterations=iterations, seed=p[3], **params)
+    if name in ("dstar-lite", "theta-star"):
+        assert a.success
     if name == "dstar-lite":
-        assert a.success and a.length == pytest.approx(optimum, abs=1e-9)
+        assert a.length == pytest.approx(optimum, abs=1e-9)
     if a.success:
         assert is_valid_path(grid, a.path, start, goal)
         assert a.length >= optimum - 1e-9
-    b = solve(name, grid, start, goal, iterations=len(a.best_lengths), seed=p[3], **({} if name == "dstar-lite" else {"n_ants": 10}))
+    b = solve(name, grid, start, goal, iterations=iterations, seed=p[3], **params)
     assert np.array_equal(a.path, b.path)
+
+
+@settings(max_examples=25, deadline=None)
+@given(p=problems)
+def test_theta_star_any_angle_length_between_straight_line_and_astar(p):
+    from planning.api import make_planner
+
+    grid, start, goal = make(*p)
+    t = make_planner("theta-star")
+    t.reset(grid, start, goal)
+    t.iterate()
+    assert np.hypot(goal[0] - start[0], goal[1] - start[1]) - 1e-9 <= t.any_angle_length
+    assert t.any_angle_length <= astar(grid, start, goal)[1] + 1e-9

@@ -455,7 +455,20 @@ def _key(row: Mapping[str, str]) -> tuple[str, ...]:
 
 def check_csv(path: Path) -> None:
     """Raise :class:`ArenaError` unless ``path`` can be an arena CSV: not a
-    folder, its folder creatable and writable, and if it exists, an arena CSV."""
+    folder, its folder creatable and writable, and if it exists, an arena CSV.
+
+    Uses ``sim.files.check_output_path`` where the project has it (it makes
+    the folder, and probes it by writing).
+    """
+    try:
+        from sim.files import check_output_path
+    except ImportError:
+        check_output_path = None
+    if check_output_path is not None:
+        try:
+            check_output_path(path, "--out")
+        except ValueError as err:
+            raise ArenaError(str(err)) from None
     if path.is_dir():
         raise ArenaError(f"--out {path} is a folder; give a CSV file")
     parent = path.parent
@@ -686,7 +699,15 @@ def write_summary(rows: Sequence[Mapping[str, str]], path: str | Path, command: 
     ]
     text = ("# Flight arena\n\n" + (f"`{command}`\n\n" if command else "")
             + "\n".join(f"- {n}" for n in notes) + "\n\n" + table)
-    Path(path).write_text(text)
+    try:
+        from sim.files import atomic_write_text
+    except ImportError:
+        Path(path).write_text(text)
+    else:
+        try:
+            atomic_write_text(path, text, "summary")
+        except ValueError as err:
+            raise ArenaError(str(err)) from None
     return table
 
 
@@ -839,7 +860,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"interrupted: finished flights are in {out_name}; run the same command to resume", file=sys.stderr)
         return 130
     command = "python -m benchmarks.arena " + " ".join(sys.argv[1:] if argv is None else argv)
-    table = write_summary(rows, summary_path, command.strip())
+    try:
+        table = write_summary(rows, summary_path, command.strip())
+    except SweepError as err:
+        print(f"error: {err} (the flights are in {out})", file=sys.stderr)
+        return 2
     print(table, end="")
     errors = sum(r["outcome"] == "error" for r in rows)
     msg = (f"{len(rows)} flights ({errors} errors) in {out}; this call took {time.perf_counter() - t0:.1f} s; "

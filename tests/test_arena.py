@@ -240,7 +240,7 @@ def test_bad_input_is_one_line_and_exit_2_before_any_file(tmp_path, capsys, args
     assert arena.main(args + ["--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and words in err[0]
-    assert not out.parent.exists()
+    assert not out.exists()
 
 
 def test_bad_output_paths(tmp_path, capsys):

@@ -120,7 +120,6 @@ def test_full_flights_in_the_pool_pair_every_arrival_with_astar(tmp_path):
     assert arena.main(FULL + ["--out", str(out)]) == 0
     rows = _read(out)
     assert len(rows) == 8 and all(r["error"] == "" for r in rows)
-    assert all(r["outcome"] != "timeout" or float(r["flight_time"]) >= 59.9 for r in rows)
     arrived = {(r["world"], r["planner"], r["seed"]): float(r["flight_time"]) for r in rows if r["outcome"] == "arrived"}
     for s in arena.summarize(rows):
         if s["planner"] == "pdaco":

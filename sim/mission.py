@@ -11,7 +11,23 @@ flies through the PID at the control rate while PyBullet steps at 240 Hz.
 A replan happens every period; its reason is "blocked" when a newly occupied
 cell lies on the remaining path, "no path" while none exists (the vehicle
 then moves to the roomiest reachable place nearby, or hovers, and keeps
-trying) and "period" otherwise. Between periods the sensor takes a short
+trying) and "period" otherwise.
+
+Plan commitment: at every replan the remaining part of the current plan is
+checked against the new grid. It stays the plan ("kept") unless it is
+blocked ("blocked") or the planner's new path is shorter by more than the
+world's ``switch_margin`` ("switched"); a flight does not flip between two
+nearly equal routes because one period's iterations found the other.
+
+Under the planner, the reactive safety layer (sim/safety.py) checks the
+motion the follower asks for against the moving fronts the sensor saw,
+every control step; when contact is predicted within its horizon it
+overrides the follower with an evasive velocity ("evade" events) and
+replans once the danger is over.
+
+Scenarios: unless ``nominal``, the mission's seed first draws one scenario
+from the world's ``[scenario]`` ranges (worlds/scenario.py); the planner
+and the sensor take their own streams of the same seed. Between periods the sensor takes a short
 look around the vehicle every 0.125 s; when a cell of the remaining path has
 become occupied the mission scans and replans at once ("watch") and a new
 sensing period starts. The mission
@@ -38,21 +54,25 @@ from scipy import ndimage
 from controllers.follower import WaypointFollower
 from controllers.tuning import design_gains
 from planning.api import Planner, make_planner
+from planning import _smoothing_kernels as LOS
 from planning.grid import Grid
 from planning.search import astar, cost_to_go
 from planning.smoothing import prune
 from sim.camera import attach_egl
+from sim.flight_metrics import route_reversals
 from sim.panel import MapPanel
 from sim.prediction import MotionInflator
 from sim.render import Recorder
+from sim.safety import SafetyMonitor, ThreatTracker
 from sim.scene import Scene
 from sim.sensor import Sensor
 from sim.threats import threat_states
 from sim.vehicle import Vehicle
+from worlds.scenario import describe, draw, streams
 from worlds.spec import WorldSpec
 
 #: Planners whose one iteration is already the optimum: one per period.
-DETERMINISTIC = {"astar", "dijkstra", "dstar-lite"}
+DETERMINISTIC = {"astar", "dijkstra", "dstar-lite", "theta-star"}
 PHYSICS_HZ = 240
 CONTROL_HZ = 48
 #: Controller design (see benchmarks/vehicle.py and controllers/tuning.py).
@@ -66,11 +86,17 @@ WATCH_RANGE, WATCH_PERIOD = 12.0, 0.125
 #: a replan and the controller's lag); a radar switching on closer than
 #: cruise speed times this is an unavoidable ambush, not a collision.
 AMBUSH_REACTION = 0.6
+#: The safety layer looks this far ahead (s) and keeps this much (m) beyond
+#: the vehicle radius and half a cell's diagonal from a moving front.
+SAFETY_HORIZON, SAFETY_MARGIN = 1.5, 0.3
+#: Gain (1/s) of the evasive velocity command.
+EVADE_GAIN = 4.0
 
 
 @dataclass
 class Replan:
-    """One replan: when (s), why, iterations run, wall seconds, path length (cells, inf if none)."""
+    """One replan: when (s), why, iterations run, wall seconds, the planner's
+    path length (cells, inf if none), waypoints flown and what was decided."""
 
     t: float
     reason: str
@@ -78,6 +104,9 @@ class Replan:
     seconds: float
     length: float
     waypoints: int
+    #: "kept" (the current plan stays), "switched" (a shorter one replaced it),
+    #: "blocked" (the current plan was blocked), "new" (no plan before), "none"
+    decision: str = "new"
 
 
 @dataclass
@@ -108,6 +137,15 @@ class MissionResult:
     ambushes : int
         Radars that switched on around the vehicle (see :class:`FlightLog`);
         ``min_clearance`` leaves them out until the vehicle is clear.
+    outcome : {"arrived", "collision", "timeout"}
+    reversals : int
+        Times the flown route turned back on itself (sim/flight_metrics.py).
+    evades : int
+        Times the safety layer overrode the follower.
+    kept, switched, blocked : int
+        Replan decisions (see :class:`Replan`).
+    nominal : bool
+        True when the world's nominal values were flown (no scenario draw).
     """
 
     world: str
@@ -125,6 +163,13 @@ class MissionResult:
     max_period_planning: float
     frames: int = 0
     ambushes: int = 0
+    outcome: str = "timeout"
+    reversals: int = 0
+    evades: int = 0
+    kept: int = 0
+    switched: int = 0
+    blocked: int = 0
+    nominal: bool = False
 
     @property
     def planning_share(self) -> float:
@@ -133,10 +178,13 @@ class MissionResult:
     def summary(self) -> str:
         """A few lines for people."""
         head = "ARRIVED" if self.arrived else "FAILED"
+        scenario = "nominal scenario" if self.nominal else "scenario drawn"
         return "\n".join(
             [
-                f"{head} ({self.world}, {self.planner}, seed {self.seed}): {self.reason}",
-                f"  flight time {self.flight_time:.1f} s, distance {self.distance:.1f} m, {self.replans} replans",
+                f"{head} ({self.world}, {self.planner}, seed {self.seed}, {scenario}): {self.reason}",
+                f"  flight time {self.flight_time:.1f} s, distance {self.distance:.1f} m, {self.replans} replans "
+                f"(plan kept {self.kept}, switched {self.switched}, blocked {self.blocked}); "
+                f"{self.evades} evasion(s), {self.reversals} route reversal(s)",
                 f"  least clearance {self.min_clearance:.2f} m (to {self.min_clearance_to or '-'})"
                 + (f"; ambushed by {self.ambushes} radar(s) switching on around it" if self.ambushes else ""),
                 f"  wall {self.wall_seconds:.1f} s ({self.flight_time / max(self.wall_seconds, 1e-9):.1f}x real time), "
@@ -153,8 +201,10 @@ class FlightLog:
     ----------
     t : (k,) s
     position, velocity, setpoint : (k, 3) m, m/s, m
-    clearance : (k, n_obstacles) m, inf for far or inactive ones
+    clearance : (k, n_obstacles) m, inf for far or inactive ones (null in JSON)
     replans : list of Replan
+    evades : list of [t_start s, t_end s or None]
+        When the safety layer overrode the follower.
     ambushes : list of (t s, radar name, clearance m when it switched on)
         Radars that appeared closer than the vehicle could react; their
         clearance does not count as a collision until the vehicle is clear.
@@ -168,16 +218,25 @@ class FlightLog:
     clearance: np.ndarray
     replans: list[Replan] = field(default_factory=list)
     ambushes: list[tuple[float, str, float]] = field(default_factory=list)
+    evades: list[list] = field(default_factory=list)
 
-    def to_json(self, result: MissionResult) -> dict[str, Any]:
+    def to_json(self, result: MissionResult, meta: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The log as a JSON-ready dict; ``meta`` (scenario, replay inputs) is merged in."""
+
         def arr(a: np.ndarray, nd: int = 3) -> list:
             a = np.round(a.astype(float), nd)
-            return np.where(np.isfinite(a), a, -1.0).tolist()  # JSON has no inf: far = -1
+            if np.isfinite(a).all():
+                return a.tolist()
+            # JSON has no inf or NaN: far or inactive is null, so that a
+            # number below 0 means contact and nothing else.
+            return np.where(np.isfinite(a), a, None).tolist()
 
-        return {
-            "result": asdict(result),
+        res = asdict(result)
+        res["min_clearance"] = result.min_clearance if math.isfinite(result.min_clearance) else None
+        return (meta or {}) | {
+            "result": res,
             "obstacles": list(self.names),
-            "clearance_note": "metres from the vehicle to each obstacle per sample; -1 = farther than 10 m or inactive",
+            "clearance_note": "metres from the vehicle to each obstacle per sample; null = farther than 10 m or inactive",
             "t": arr(self.t),
             "position": arr(self.position),
             "velocity": arr(self.velocity),
@@ -185,6 +244,7 @@ class FlightLog:
             "clearance": arr(self.clearance),
             "replans": [asdict(r) | {"length": r.length if math.isfinite(r.length) else None} for r in self.replans],
             "ambushes": [{"t": t, "radar": name, "clearance": c} for t, name, c in self.ambushes],
+            "evades": [{"start": a, "end": b} for a, b in self.evades],
         }
 
 
@@ -194,16 +254,27 @@ class Mission:
     Parameters
     ----------
     spec : WorldSpec
+        As loaded (its nominal values) or already drawn (worlds/scenario.py).
     planner : str, optional
         Planner name; default the world's. The world's planner parameters
         apply only to the world's own planner.
     seed : int, optional
-        Seed of the planner and the sensor's ray dropout; default the world's.
+        Seed of the scenario, the planner and the sensor's ray dropout (three
+        streams of it); default the world's.
     dropout : float, optional
         Fraction of sensor rays lost per scan; default the world's.
     iterations : int, optional
         Planner iterations per sensing period; default the world's (1 for
         the deterministic searches).
+    nominal : bool
+        Fly the world file's values (no scenario draw); the planner and the
+        sensor are still seeded by ``seed``.
+    route : array_like, shape (n, 2), optional
+        Fly these waypoints (m) instead of planning: the sensor, the
+        prediction and the safety layer run as usual, no planner does (for
+        testing the layers under the planner).
+    safety : bool
+        Run the reactive safety layer (default True).
     record : path, optional
         Write an MP4 of the flight there (sim/render.py).
     fps : int
@@ -223,23 +294,38 @@ class Mission:
         seed: int | None = None,
         dropout: float | None = None,
         iterations: int | None = None,
+        nominal: bool = False,
+        route: Any = None,
+        safety: bool = True,
         record: str | Path | None = None,
         fps: int = 24,
         size: tuple[int, int] = (640, 480),
         camera: str = "chase",
         egl: bool | None = None,
     ):
+        seed = spec.mission.seed if seed is None else seed
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        self.seed = int(seed)
+        self.nominal = bool(nominal) and spec.drawn_seed is None
+        if spec.drawn_seed is None and not nominal:
+            spec = draw(spec, self.seed)
         self.spec = spec
-        self.seed = int(spec.mission.seed if seed is None else seed)
-        name = (planner or spec.planner.name).lower()
+        _, planner_seed, sensor_seed = streams(self.seed)
+        name = (planner or spec.planner.name).lower().replace("_", "-")
+        self.route = None if route is None else np.asarray(route, dtype=float).reshape(-1, 2)
         params = dict(spec.planner.params) if name == spec.planner.name else {}
-        self.planner_name = name
-        self.planner: Planner = make_planner(name, seed=self.seed, **params)
+        self.planner_name = "route" if self.route is not None else name
+        self.planner_params = params
+        self.planner: Planner | None = None
+        if self.route is None:
+            self.planner = make_planner(name, seed=planner_seed, **params)
         if iterations is None:
             iterations = 1 if name in DETERMINISTIC else spec.planner.iterations_per_period
-        if iterations < 1:
-            raise ValueError(f"iterations per period must be at least 1, got {iterations}")
+        if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 1:
+            raise ValueError(f"iterations per period must be an integer of at least 1, got {iterations!r}")
         self.iterations = int(iterations)
+        self.switch_margin = float(spec.planner.switch_margin)
         self.client = BulletClient(connection_mode=pybullet.DIRECT)
         self._egl = False
         if record is not None:
@@ -261,26 +347,50 @@ class Mission:
         for ob in self.scene.obstacles:
             if ob.kind in ("missile", "radar"):
                 self.client.setCollisionFilterPair(self.vehicle.body, ob.body_id, -1, -1, 0)
-        self.sensor = Sensor(self.scene, dropout=dropout, rng=self.seed)
+        self.sensor = Sensor(self.scene, dropout=dropout, rng=sensor_seed)
+        self.dropout = self.sensor.dropout
         self.frame = self.sensor.frame
         period = spec.sensor.period
         self.inflator = MotionInflator(spec.cell_size, horizon=2.0 * period, max_speed=v.max_speed)
+        self.tracker = ThreatTracker(self.frame.origin, spec.cell_size, max_speed=v.max_speed)
+        self.accel_limit = min(ACCEL_LIMIT, v.max_accel * 1.5)
+        self.safety = None
+        if safety:
+            self.safety = SafetyMonitor(
+                clearance=v.radius + SAFETY_MARGIN + 0.5 * math.sqrt(2.0) * spec.cell_size,
+                horizon=SAFETY_HORIZON, accel=v.max_accel, speed=v.cruise_speed, vehicle_radius=v.radius,
+            )
         gains = design_gains(BANDWIDTH, DAMPING, v.mass, self.vehicle.drag, CONTROL_HZ)
-        self.pid = gains.make_pid(min(ACCEL_LIMIT, v.max_accel * 1.5))
+        self.pid = gains.make_pid(self.accel_limit)
+        self._gains = gains
         self.follower = WaypointFollower(1.0 / CONTROL_HZ, speed=v.cruise_speed, accel=min(2.5, v.max_accel))
         self.fps = int(fps)
         self.recorder: Recorder | None = None
         if record is not None:
             self.recorder = Recorder(self.client, record, fps=self.fps, size=size, camera=camera, egl=self._egl)
-        _warm_up(name, params)
+        if self.planner is not None:
+            _warm_up(name, params)
         self.goal_xy = np.array(spec.goal, dtype=float)
         self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
         self.grid: Grid | None = None
         self._extra = np.zeros(self.frame.shape, dtype=bool)
         self._panel_maps: tuple[np.ndarray, np.ndarray | None] | None = None
         self.path_cells: np.ndarray | None = None
+        self._wp_cells: np.ndarray | None = None
+        self._path_to_goal = False
         self.waypoints: np.ndarray | None = None
         self._planned = False
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        """What a log needs to fly this mission again (sim.run --replay) and the drawn scenario."""
+        return {
+            "scenario": describe(self.spec) if not self.nominal else "nominal",
+            "inputs": {
+                "seed": self.seed, "nominal": self.nominal, "planner": self.planner_name,
+                "params": dict(self.planner_params), "dropout": self.dropout, "iterations": self.iterations,
+            },
+        }
 
     # -- planning -----------------------------------------------------------
     def _start_cell(self, occ: np.ndarray, xy: np.ndarray) -> tuple[int, int]:
@@ -317,8 +427,11 @@ class Mission:
         return self.path_cells[i:]
 
     def _remaining_blocked(self, occ: np.ndarray, position: np.ndarray) -> bool:
-        rest = self._remaining(position)
-        return rest is not None and bool(occ[rest[:, 0], rest[:, 1]].any())
+        """Whether the rest of the current plan is no longer free in ``occ``."""
+        if not self._path_to_goal:
+            return self.path_cells is not None and bool(occ[self.path_cells[:, 0], self.path_cells[:, 1]].any())
+        cell = tuple(int(x) for x in self.frame.world_to_cell(position[:2], clip=True))
+        return self._incumbent(occ, cell, position) is None
 
     def _watch(self, position: np.ndarray) -> bool:
         """A short look around between full scans: True when a cell of the
@@ -326,15 +439,81 @@ class Mission:
         self.sensor.scan(position, radius=min(WATCH_RANGE, self.sensor.range))
         return self._remaining_blocked(self.sensor.occupied | self._extra, position)
 
-    def _sense_and_plan(self, t: float, position: np.ndarray, trigger: str = "") -> Replan:
+    def _incumbent(self, occ: np.ndarray, start: tuple[int, int], position: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """The rest of the current plan as flown: waypoint cells from ``start`` on, (m, 2), and
+        its length (cells, straight segments), or None if it no longer sees its way through ``occ``.
+
+        The follower flies straight segments between the pruned waypoints, so
+        the plan is checked segment by segment by line of sight (the vehicle
+        may be cells away from the 8-connected path it was pruned from).
+        """
+        if not self._path_to_goal or self._wp_cells is None:
+            return None
+        wp = self._wp_cells
+        here = self.frame.world_to_fractional(position[:2])
+        i = 0
+        if len(wp) >= 2:
+            a, b = wp[:-1].astype(float), wp[1:].astype(float)
+            ab = b - a
+            den = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
+            u = np.clip(np.einsum("ij,ij->i", here - a, ab) / den, 0.0, 1.0)
+            d = np.hypot(*(a + u[:, None] * ab - here).T)
+            i = int(np.argmin(d)) + 1
+        rest = wp[i:]
+        if tuple(rest[0]) != start:
+            rest = np.vstack([np.asarray(start, dtype=rest.dtype)[None, :], rest])
+        was = occ[start]
+        occ[start] = False  # the vehicle's own cell: escaping beats standing (as in planning)
+        try:
+            for p, q in zip(rest[:-1], rest[1:]):
+                if not LOS.line_of_sight(occ, int(p[0]), int(p[1]), int(q[0]), int(q[1])):
+                    return None
+        finally:
+            occ[start] = was
+        return rest, _polyline_length(rest)
+
+    def _fly(self, cells: np.ndarray, position: np.ndarray, to_goal: bool) -> None:
+        """Make ``cells`` the plan: prune by line of sight and hand the waypoints to the follower."""
+        self.path_cells = cells
+        self._path_to_goal = to_goal
+        self._fly_waypoints(prune(self.grid, cells), position, to_goal)
+
+    def _fly_waypoints(self, wp_cells: np.ndarray, position: np.ndarray, to_goal: bool = True) -> None:
+        """Hand the waypoints of cells ``wp_cells`` (m, 2) to the follower."""
+        self._wp_cells = wp_cells
+        xy = self.frame.cell_to_world(wp_cells)
+        wp = np.column_stack([xy, np.full(len(xy), self.altitude)])
+        if to_goal:
+            wp[-1, :2] = self.goal_xy  # the goal point itself, not its cell centre
+            if len(wp) == 1:
+                wp = np.vstack([np.append(position[:2], self.altitude), wp])
+        self.waypoints = wp
+        self.follower.set_path(wp, position)
+
+    def _sense(self, t: float, position: np.ndarray) -> np.ndarray:
+        """A full scan: update the prediction, the tracker and the safety map; the planner's occupancy."""
         self.sensor.scan(position)
-        self._extra = self.inflator.update(self.sensor.raw, self.sensor.last_observed, t)
-        occ = self.sensor.occupied | self._extra
+        raw, seen = self.sensor.raw, self.sensor.last_observed
+        self._extra = self.inflator.update(raw, seen, t)
+        self.tracker.update(raw, seen, t)
+        if self.safety is not None:
+            self.safety.set_static(raw, self.frame.origin, self.frame.cell)
+        return self.sensor.occupied | self._extra
+
+    def _sense_and_plan(self, t: float, position: np.ndarray, trigger: str = "") -> Replan:
+        occ = self._sense(t, position)
         blocked = self._remaining_blocked(occ, position)
         start = self._start_cell(occ, position[:2])
         occ[start] = False  # escaping a predicted volume beats standing in it
         self.grid = Grid(occ)
         self._panel_maps = None
+        if self.planner is None:  # flying a given route: sensing only
+            if self.waypoints is None:
+                self.waypoints = np.column_stack([self.route, np.full(len(self.route), self.altitude)])
+                self.follower.set_path(self.waypoints, position)
+            return Replan(round(t, 4), trigger or "route", 0, 0.0, float("nan"), len(self.waypoints), "kept")
+        incumbent = self._incumbent(occ, start, position)
+        had_plan = self._path_to_goal
         t0 = time.perf_counter()
         length, n = float("inf"), 0
         if not occ[self.goal_cell]:
@@ -349,29 +528,38 @@ class Mission:
             n = self.iterations
             length = self.planner.best_length
         seconds = time.perf_counter() - t0
-        if math.isfinite(length):
-            reason = trigger or ("blocked" if blocked else "period")
-            self.path_cells = self.planner.best
-            cells = prune(self.grid, self.path_cells)
-            xy = self.frame.cell_to_world(cells)
-            wp = np.column_stack([xy, np.full(len(xy), self.altitude)])
-            wp[-1, :2] = self.goal_xy  # the goal point itself, not its cell centre
-            if len(wp) == 1:
-                wp = np.vstack([np.append(position[:2], self.altitude), wp])
-            self.waypoints = wp
-            self.follower.set_path(wp, position)
+        reason = trigger or ("blocked" if blocked else "period")
+        kept_length = incumbent[1] if incumbent is not None else float("inf")
+        new_length = _polyline_length(prune(self.grid, self.planner.best)) if math.isfinite(length) else length
+        if incumbent is not None and not new_length < (1.0 - self.switch_margin) * kept_length:
+            decision = "kept"  # still valid, and the new one is not clearly shorter
+            if trigger == "evade":  # the follower was holding: fly the kept plan on from here
+                self._fly_waypoints(incumbent[0], position)
+        elif math.isfinite(length):
+            decision = "switched" if incumbent is not None else ("blocked" if had_plan else "new")
+            self._fly(self.planner.best, position, to_goal=True)
         else:
-            reason = "no path"
-            self.path_cells = self._evasion(start)
-            if self.path_cells is None:
-                self.waypoints = None
+            decision, reason = ("blocked" if had_plan else "none"), "no path"
+            cells = self._evasion(start)
+            if cells is None:
+                self.path_cells, self._path_to_goal, self.waypoints = None, False, None
                 self.follower.hold(position)
             else:
-                xy = self.frame.cell_to_world(prune(self.grid, self.path_cells))
-                self.waypoints = np.column_stack([xy, np.full(len(xy), self.altitude)])
-                self.follower.set_path(self.waypoints, position)
+                self._fly(cells, position, to_goal=False)
         wp_n = 0 if self.waypoints is None else len(self.waypoints)
-        return Replan(round(t, 4), reason, n, seconds, length, wp_n)
+        return Replan(round(t, 4), reason, n, seconds, length, wp_n, decision)
+
+    def _evade_command(self, pos: np.ndarray, vel: np.ndarray, target: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Acceleration (m/s^2, (3,)) flying the horizontal velocity ``target`` at the cruise altitude."""
+        out[0] = EVADE_GAIN * (target[0] - vel[0])
+        out[1] = EVADE_GAIN * (target[1] - vel[1])
+        norm = math.hypot(out[0], out[1])
+        if norm > self.spec.vehicle.max_accel:
+            out[:2] *= self.spec.vehicle.max_accel / norm
+        out[:2] += vel[:2] * (self.vehicle.drag / self.vehicle.mass)
+        g = self._gains
+        out[2] = g.kp * (self.altitude - pos[2]) - g.kd * vel[2] + vel[2] * (self.vehicle.drag / self.vehicle.mass)
+        return out
 
     # -- the loop -----------------------------------------------------------
     def run(self, max_time: float | None = None, progress: Callable[[float, float], None] | None = None) -> tuple[MissionResult, FlightLog]:
@@ -380,8 +568,8 @@ class Mission:
         ``progress(t, limit)`` is called about once per simulated second.
         """
         limit = float(self.spec.mission.time_limit if max_time is None else max_time)
-        if not limit > 0:
-            raise ValueError(f"max_time must be positive seconds, got {limit}")
+        if not (math.isfinite(limit) and limit > 0):
+            raise ValueError(f"max_time must be positive, finite seconds, got {limit}")
         dt = 1.0 / CONTROL_HZ
         substeps = PHYSICS_HZ // CONTROL_HZ
         dt_phys = 1.0 / PHYSICS_HZ
@@ -393,6 +581,7 @@ class Mission:
         )
         drag_over_m = self.vehicle.drag / self.vehicle.mass
         ff = np.zeros(3)
+        u_evade = np.zeros(3)
         period = self.spec.sensor.period
         steps_per_scan = max(1, int(round(period / dt)))
         steps_per_watch = max(1, int(round(WATCH_PERIOD / dt)))
@@ -402,13 +591,14 @@ class Mission:
         tol = self.spec.mission.goal_tolerance
         distance = 0.0
         min_clear, min_to = float("inf"), ""
-        arrived, reason = False, ""
+        arrived, reason, outcome = False, "", "timeout"
         frames = 0
         was_active = self.scene.active.copy()
         switches = self.scene.switches
         clear_buf = np.empty(n_obs)
         ambushed = np.zeros(n_obs, dtype=bool)
         ambush_reach = self.spec.vehicle.cruise_speed * AMBUSH_REACTION
+        evading = False
         wall0 = time.perf_counter()
         pos, vel = self.vehicle.read_state()
         self.pid.reset(pos.copy())
@@ -417,21 +607,41 @@ class Mission:
         k = 0
         t = 0.0
         next_progress = 1.0
+        trigger = ""
         for k in range(n_steps):
             t = k * dt
             pos, vel = self.vehicle.read_state()
-            if k >= next_scan:
-                log.replans.append(self._sense_and_plan(t, pos.copy()))
+            if k >= next_scan and not evading:
+                log.replans.append(self._sense_and_plan(t, pos.copy(), trigger))
+                next_scan, trigger = k + steps_per_scan, ""
+            elif k >= next_scan:
+                self._sense(t, pos)  # keep sensing while evading; plan once clear
                 next_scan = k + steps_per_scan
-            elif k % steps_per_watch == 0 and self._watch(pos):
+            elif k % steps_per_watch == 0 and not evading and self._watch(pos):
                 # A newly occupied cell on the way: scan and replan now, and
                 # start a new sensing period from here.
                 log.replans.append(self._sense_and_plan(t, pos.copy(), trigger="watch"))
                 next_scan = k + steps_per_scan
             sp = self.follower.update(pos, vel)
-            np.multiply(sp.velocity, drag_over_m, out=ff)
-            ff += sp.acceleration
-            u = self.pid.update(sp.position, pos, sp.velocity, ff)
+            target = None if self.safety is None else self.safety.check(t, pos, vel, sp.velocity, self.tracker, evading)
+            if target is not None:
+                if not evading:
+                    evading = True
+                    log.evades.append([round(t, 4), None])
+                u = self._evade_command(pos, vel, target, u_evade)
+            else:
+                if evading:
+                    # Clear again: fly on from here, replanning at once.
+                    evading = False
+                    log.evades[-1][1] = round(t, 4)
+                    self.pid.reset(pos.copy())
+                    self.follower.hold(pos.copy())
+                    log.replans.append(self._sense_and_plan(t, pos.copy(), trigger="evade"))
+                    next_scan = k + steps_per_scan
+                    sp = self.follower.update(pos, vel)
+                np.multiply(sp.velocity, drag_over_m, out=ff)
+                ff += sp.acceleration
+                u = self.pid.update(sp.position, pos, sp.velocity, ff)
             self.vehicle.command(u)
             self.vehicle.update_attitude()
             for s in range(substeps):
@@ -473,26 +683,31 @@ class Mission:
                 progress(t + dt, limit)
                 next_progress += 1.0
             if min_clear <= 0.0:
-                reason = f"collision with {min_to} at t = {t + dt:.2f} s"
+                reason, outcome = f"collision with {min_to} at t = {t + dt:.2f} s", "collision"
                 break
             if math.hypot(pos[0] - self.goal_xy[0], pos[1] - self.goal_xy[1]) <= tol:
-                arrived = True
+                arrived, outcome = True, "arrived"
                 reason = f"reached the goal within {tol:g} m"
                 break
         else:
             why = log.replans[-1].reason if log.replans else ""
             reason = f"time limit of {limit:g} s reached" + (" with no path to the goal" if why == "no path" else "")
+        if evading:
+            log.evades[-1][1] = round(t + dt, 4)
         n = k + 1
         for name in ("t", "position", "velocity", "setpoint", "clearance"):
             setattr(log, name, getattr(log, name)[:n])
         wall = time.perf_counter() - wall0
         plan_s = sum(r.seconds for r in log.replans)
+        decisions = [r.decision for r in log.replans]
         result = MissionResult(
             world=self.spec.name, planner=self.planner_name, seed=self.seed, arrived=arrived, reason=reason,
             flight_time=float(log.t[-1]), distance=distance, replans=len(log.replans), min_clearance=min_clear,
             min_clearance_to=min_to, planning_seconds=plan_s, wall_seconds=wall,
             max_period_planning=max((r.seconds for r in log.replans), default=0.0), frames=frames,
-            ambushes=len(log.ambushes),
+            ambushes=len(log.ambushes), outcome=outcome, reversals=route_reversals(log.position, dt),
+            evades=len(log.evades), kept=decisions.count("kept"), switched=decisions.count("switched"),
+            blocked=decisions.count("blocked"), nominal=self.nominal,
         )
         return result, log
 
@@ -547,6 +762,12 @@ class Mission:
         self.close()
 
 
+def _polyline_length(cells: np.ndarray) -> float:
+    """Length (cells) of the straight segments through ``cells`` (m, 2)."""
+    d = np.diff(np.asarray(cells, dtype=float), axis=0)
+    return float(np.hypot(d[:, 0], d[:, 1]).sum())
+
+
 def _warm_up(name: str, params: dict) -> None:
     """Load (or compile) the numba kernels of the flight on a 6 x 6 grid, so
     that the first replan's time is the planner's, not the JIT's."""
@@ -560,11 +781,11 @@ def _warm_up(name: str, params: dict) -> None:
     astar(grid, (0, 0), (5, 5))
 
 
-def save_log(path: str | Path, result: MissionResult, log: FlightLog) -> Path:
-    """Write the log as JSON; returns the path."""
+def save_log(path: str | Path, result: MissionResult, log: FlightLog, meta: dict[str, Any] | None = None) -> Path:
+    """Write the log as JSON (``meta``, e.g. :attr:`Mission.meta`, merged in); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(log.to_json(result)))
+    tmp.write_text(json.dumps(log.to_json(result, meta)))
     tmp.replace(path)  # never a half-written log
     return path

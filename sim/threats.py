@@ -4,7 +4,8 @@ Pure functions of time (seconds), no pybullet: the scene asks them where
 each threat is and whether it is active, and moves its kinematic bodies
 there. A path is followed at constant speed from its first point at t = 0;
 ``loop`` closes the polyline (last point back to the first), ``pingpong``
-turns around at both ends.
+turns around at both ends; ``phase`` (a drawn scenario's) is the arc length
+already run at t = 0.
 """
 
 from __future__ import annotations
@@ -31,20 +32,7 @@ def path_position(path: PathSpec, t: float | np.ndarray) -> np.ndarray:
     ndarray
         Shape (2,) for a scalar ``t``, (m, 2) for an array; metres.
     """
-    pts = path.array
-    if path.mode == "loop":
-        pts = np.vstack([pts, pts[:1]])
-    seg = np.hypot(*np.diff(pts, axis=0).T)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    length = cum[-1]
-    s = np.maximum(np.asarray(t, dtype=float), 0.0) * path.speed
-    if path.mode == "loop":
-        s = np.mod(s, length)
-    else:
-        # Back and forth: the arc length folds over a cycle of 2 * length.
-        s = length - np.abs(np.mod(s, 2.0 * length) - length)
-    out = np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=-1)
-    return out
+    return path.position(t)
 
 
 def missile_position(missile: MissileSpec, t: float) -> np.ndarray:

@@ -18,8 +18,28 @@ Schema (every table but ``[world]`` is optional; defaults in brackets)::
                    cell), margin [0.25] (inflation beyond the vehicle
                    radius), dropout [0.0] (fraction of rays lost)
     [planner]      name ["pdaco"], iterations_per_period [30],
+                   switch_margin [0.05] (plan commitment: a replan's new
+                   path replaces the still-valid current one only when it
+                   is shorter by this fraction),
                    [planner.params] free-form keyword arguments for
                    ``make_planner``
+    [scenario]     the ranges a seed draws one scenario from (see
+                   worlds/scenario.py; every key defaults to "no draw"):
+                   start_jitter [0] and goal_jitter [0] (m, radius of a
+                   uniform disk), speed_scale [[1, 1]] (factor on every
+                   missile and mover speed), phase [[0, 0]] (fraction of
+                   its cycle each missile and mover has run at t = 0),
+                   path_offset [0] (m, radius of a random shift of each
+                   missile and mover path: lanes), radar_shift [0] (m,
+                   radius of a random shift of each [[radar]]),
+                   appear_shift [[0, 0]] (s, added to each [[radar]]'s
+                   appear and disappear times), duration_scale [[1, 1]]
+                   (factor on each finite radar duration), box_jitter [0]
+                   (fraction: each building side times 1 + U(-j, j)),
+                   radar_fields [true] (redraw every [[radar_field]] from
+                   the scenario seed), keep_clear [10] and
+                   route_clearance [2] (m: the pop-up rule of
+                   [[radar_field]] applied to shifted [[radar]]s)
     [[box]]        name, center = [x, y], size = [sx, sy], height (m, the
                    box stands on the ground from z = 0 to z = height)
     [[missile]]    name, radius (kill radius), speed, path = [[x, y], ...]
@@ -97,17 +117,48 @@ class PathSpec:
     """A polyline followed at constant speed.
 
     ``points`` shape (n, 2) as tuples, metres, n >= 2; ``speed`` m/s;
-    ``mode`` "loop" (closed) or "pingpong" (back and forth).
+    ``mode`` "loop" (closed) or "pingpong" (back and forth); ``phase`` the
+    arc length (m) already run at t = 0 (0 in a world file; a drawn
+    scenario sets it).
     """
 
     points: tuple[tuple[float, float], ...]
     speed: float
     mode: str = "loop"
+    phase: float = 0.0
 
     @property
     def array(self) -> np.ndarray:
         """(n, 2) float array of the waypoints."""
         return np.asarray(self.points, dtype=float)
+
+    @property
+    def cycle(self) -> float:
+        """Arc length (m) of one cycle: the closed polyline (loop) or there and back (pingpong)."""
+        pts = self.array
+        if self.mode == "loop":
+            pts = np.vstack([pts, pts[:1]])
+        length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+        return length if self.mode == "loop" else 2.0 * length
+
+    def position(self, t: float | np.ndarray) -> np.ndarray:
+        """Position on the path at time(s) ``t`` (s; negative times hold the t = 0 point).
+
+        Returns shape (2,) for a scalar ``t``, (m, 2) for an array of m times; metres.
+        """
+        pts = self.array
+        if self.mode == "loop":
+            pts = np.vstack([pts, pts[:1]])
+        seg = np.hypot(*np.diff(pts, axis=0).T)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        length = cum[-1]
+        s = np.maximum(np.asarray(t, dtype=float), 0.0) * self.speed + self.phase
+        if self.mode == "loop":
+            s = np.mod(s, length)
+        else:
+            # Back and forth: the arc length folds over a cycle of 2 * length.
+            s = length - np.abs(np.mod(s, 2.0 * length) - length)
+        return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -139,6 +190,7 @@ class RadarSpec:
     radius: float
     appear: float = 0.0
     disappear: float = math.inf
+    field: str = ""  # the [[radar_field]] that generated it ("" for an explicit [[radar]])
 
 
 @dataclass(frozen=True)
@@ -173,6 +225,7 @@ class PlannerSpec:
 
     name: str = "pdaco"
     iterations_per_period: int = 30
+    switch_margin: float = 0.05
     params: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}), hash=False)
 
 
@@ -195,6 +248,29 @@ class MissionSpec:
     time_limit: float = 120.0
     seed: int = 0
     goal_tolerance: float = 1.0
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """The ranges a seed draws one scenario from (worlds/scenario.py).
+
+    Distances m, times s; ``(lo, hi)`` pairs are uniform ranges. The
+    defaults draw nothing: a world without a ``[scenario]`` table flies the
+    same threats on every seed.
+    """
+
+    start_jitter: float = 0.0
+    goal_jitter: float = 0.0
+    speed_scale: tuple[float, float] = (1.0, 1.0)
+    phase: tuple[float, float] = (0.0, 0.0)
+    path_offset: float = 0.0
+    radar_shift: float = 0.0
+    appear_shift: tuple[float, float] = (0.0, 0.0)
+    duration_scale: tuple[float, float] = (1.0, 1.0)
+    box_jitter: float = 0.0
+    radar_fields: bool = True
+    keep_clear: float = 10.0
+    route_clearance: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -233,6 +309,9 @@ class WorldSpec:
     planner: PlannerSpec = PlannerSpec()
     vehicle: VehicleSpec = VehicleSpec()
     mission: MissionSpec = MissionSpec()
+    scenario: ScenarioSpec = ScenarioSpec()
+    #: the seed this spec was drawn with (None: the file's nominal values)
+    drawn_seed: int | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -333,7 +412,7 @@ def _rect_distance(p: tuple[float, float], rect: tuple[float, float, float, floa
 
 _TOP = {
     "world": "table", "vehicle": "table", "mission": "table", "sensor": "table",
-    "planner": "table", "box": "array", "missile": "array", "mover": "array",
+    "planner": "table", "scenario": "table", "box": "array", "missile": "array", "mover": "array",
     "radar": "array", "radar_field": "array",
 }
 _KEYS = {
@@ -341,7 +420,10 @@ _KEYS = {
     "vehicle": {"radius", "mass", "cruise_speed", "max_speed", "max_accel", "altitude"},
     "mission": {"time_limit", "seed", "goal_tolerance"},
     "sensor": {"range", "period", "samples", "margin", "dropout"},
-    "planner": {"name", "iterations_per_period", "params"},
+    "planner": {"name", "iterations_per_period", "switch_margin", "params"},
+    "scenario": {"start_jitter", "goal_jitter", "speed_scale", "phase", "path_offset", "radar_shift",
+                 "appear_shift", "duration_scale", "box_jitter", "radar_fields", "keep_clear",
+                 "route_clearance"},
     "box": {"name", "center", "size", "height"},
     "missile": {"name", "radius", "speed", "path", "mode", "altitude"},
     "mover": {"name", "size", "height", "speed", "path", "mode"},
@@ -497,8 +579,10 @@ class _Parser:
 
         vehicle = self.vehicle(self.table(data, "vehicle"), (z_min, z_max))
         mission = self.mission(self.table(data, "mission"))
+        self.mission_time = mission.time_limit
         sensor = self.sensor(self.table(data, "sensor"))
         planner = self.planner(self.table(data, "planner"))
+        scenario = self.scenario(self.table(data, "scenario"))
 
         names: set[str] = set()
 
@@ -544,7 +628,7 @@ class _Parser:
         for i, (where, t) in enumerate(self.tables(data, "radar_field")):
             f = self.radar_field(where, t, i, mission.seed)
             fields.append(f)
-            for r in _expand_field(f, start, goal, vehicle.cruise_speed):
+            for r in expand_field(f, start, goal, vehicle.cruise_speed):
                 if r.name in names:
                     raise self.fail(where, f"generated radar name '{r.name}' clashes with another name; "
                                            f"set a different 'name' for the field")
@@ -560,8 +644,11 @@ class _Parser:
             extent=self.extent, cell_size=cell, altitude=(z_min, z_max), start=start, goal=goal,
             boxes=tuple(boxes), missiles=tuple(missiles), movers=tuple(movers), radars=tuple(radars),
             radar_fields=tuple(fields), sensor=sensor, planner=planner, vehicle=vehicle, mission=mission,
+            scenario=scenario,
         )
-        self.check_endpoints(spec)
+        problem = endpoint_problem(spec)
+        if problem:
+            raise self.fail("[world]", problem)
         return spec
 
     def path(self, where: str, t: Mapping[str, Any]) -> PathSpec:
@@ -628,10 +715,50 @@ class _Parser:
         params = t.get("params", {})
         if not isinstance(params, dict):
             raise self.fail(W, f"key 'params' must be a table ([planner.params]), got {type(params).__name__}")
+        margin = self.number(W, t, "switch_margin", 0.05, nonneg=True)
+        if margin >= 1.0:
+            raise self.fail(W, f"key 'switch_margin' must be a fraction in [0, 1), got {margin:g}")
         return PlannerSpec(
             name=self.string(W, t, "name", "pdaco"),
             iterations_per_period=self.integer(W, t, "iterations_per_period", 30, minimum=1),
+            switch_margin=margin,
             params=MappingProxyType(dict(params)),
+        )
+
+    def scenario(self, t: Mapping[str, Any]) -> ScenarioSpec:
+        W = "[scenario]"
+        d = ScenarioSpec()
+
+        def fraction_pair(key: str, default: tuple[float, float], hi: float) -> tuple[float, float]:
+            lo_v, hi_v = self.interval(W, t, key, default, nonneg=True)
+            if hi_v > hi:
+                raise self.fail(W, f"key '{key}' = [{lo_v:g}, {hi_v:g}] must lie in [0, {hi:g}]")
+            return (lo_v, hi_v)
+
+        radar_fields = t.get("radar_fields", d.radar_fields)
+        if not isinstance(radar_fields, bool):
+            raise self.fail(W, f"key 'radar_fields' must be true or false, got {radar_fields!r}")
+        scale = self.interval(W, t, "speed_scale", d.speed_scale, positive=True)
+        dur = self.interval(W, t, "duration_scale", d.duration_scale, positive=True)
+        for key, (lo_v, hi_v) in (("speed_scale", scale), ("duration_scale", dur)):
+            if hi_v > 10.0 or lo_v < 0.1:
+                raise self.fail(W, f"key '{key}' = [{lo_v:g}, {hi_v:g}] must lie in [0.1, 10]")
+        shift = self.interval(W, t, "appear_shift", d.appear_shift)
+        if max(abs(shift[0]), abs(shift[1])) > self.mission_time:
+            raise self.fail(W, f"key 'appear_shift' = [{shift[0]:g}, {shift[1]:g}] s must stay within "
+                               f"the time limit ({self.mission_time:g} s) either way")
+        size = max(self.extent)
+        lengths = {}
+        for key in ("start_jitter", "goal_jitter", "path_offset", "radar_shift", "keep_clear", "route_clearance"):
+            lengths[key] = self.number(W, t, key, getattr(d, key), nonneg=True)
+            if lengths[key] > size:
+                raise self.fail(W, f"key '{key}' = {lengths[key]:g} m is larger than the world ({size:g} m)")
+        box_jitter = self.number(W, t, "box_jitter", d.box_jitter, nonneg=True)
+        if box_jitter >= 1.0:
+            raise self.fail(W, f"key 'box_jitter' must be a fraction in [0, 1), got {box_jitter:g}")
+        return ScenarioSpec(
+            speed_scale=scale, phase=fraction_pair("phase", d.phase, 1.0), appear_shift=shift,
+            duration_scale=dur, box_jitter=box_jitter, radar_fields=radar_fields, **lengths,
         )
 
     def radar_field(self, where: str, t: Mapping[str, Any], i: int, seed: int) -> RadarFieldSpec:
@@ -659,26 +786,27 @@ class _Parser:
             seed=self.integer(where, t, "seed", seed, minimum=0),
         )
 
-    def check_endpoints(self, spec: WorldSpec) -> None:
-        """Start and goal must be clear of every obstacle present at t = 0 (by the vehicle radius)."""
-        r = spec.vehicle.radius
-        for key, p in (("start", spec.start), ("goal", spec.goal)):
-            for b in spec.boxes:
-                if b.height > spec.altitude[0] and _rect_distance(p, b.bounds) <= r:
-                    raise self.fail("[world]", f"'{key}' ({p[0]:g}, {p[1]:g}) is inside box '{b.name}' "
-                                               f"(or within the vehicle radius {r:g} m of it); move it")
-            for m in spec.movers:
-                if _rect_distance(p, _rect(m.path.points[0], m.size)) <= r:
-                    raise self.fail("[world]", f"'{key}' ({p[0]:g}, {p[1]:g}) is inside mover '{m.name}' "
-                                               f"at t = 0; move it")
-            for m in spec.missiles:
-                if math.dist(p, m.path.points[0]) <= m.radius + r:
-                    raise self.fail("[world]", f"'{key}' ({p[0]:g}, {p[1]:g}) is inside missile '{m.name}' "
-                                               f"at t = 0; move it")
-            for rd in spec.radars:
-                if rd.appear <= 0.0 < rd.disappear and math.dist(p, rd.position) <= rd.radius + r:
-                    raise self.fail("[world]", f"'{key}' ({p[0]:g}, {p[1]:g}) is inside radar '{rd.name}' "
-                                               f"active at t = 0; move it")
+
+
+def endpoint_problem(spec: WorldSpec) -> str:
+    """Why start or goal is not clear of every obstacle present at t = 0
+    (by the vehicle radius), or "" when both are clear."""
+    r = spec.vehicle.radius
+    for key, p in (("start", spec.start), ("goal", spec.goal)):
+        for b in spec.boxes:
+            if b.height > spec.altitude[0] and _rect_distance(p, b.bounds) <= r:
+                return (f"'{key}' ({p[0]:g}, {p[1]:g}) is inside box '{b.name}' "
+                        f"(or within the vehicle radius {r:g} m of it); move it")
+        for m in spec.movers:
+            if _rect_distance(p, _rect(tuple(m.path.position(0.0)), m.size)) <= r:
+                return f"'{key}' ({p[0]:g}, {p[1]:g}) is inside mover '{m.name}' at t = 0; move it"
+        for m in spec.missiles:
+            if math.dist(p, m.path.position(0.0)) <= m.radius + r:
+                return f"'{key}' ({p[0]:g}, {p[1]:g}) is inside missile '{m.name}' at t = 0; move it"
+        for rd in spec.radars:
+            if rd.appear <= 0.0 < rd.disappear and math.dist(p, rd.position) <= rd.radius + r:
+                return f"'{key}' ({p[0]:g}, {p[1]:g}) is inside radar '{rd.name}' active at t = 0; move it"
+    return ""
 
 
 def nominal_position(start: tuple[float, float], goal: tuple[float, float], speed: float,
@@ -694,6 +822,23 @@ def nominal_position(start: tuple[float, float], goal: tuple[float, float], spee
     return (start[0] + f * (goal[0] - start[0]), start[1] + f * (goal[1] - start[1]))
 
 
+def pops_up_on_route(position: tuple[float, float], radius: float, appear: float, start: tuple[float, float],
+                     goal: tuple[float, float], cruise_speed: float, keep_clear: float,
+                     route_clearance: float) -> bool:
+    """The pop-up rule that keeps ambushes rare: True when a radar disk (m)
+    appearing at ``appear`` (s) comes within ``keep_clear`` of start or goal,
+    or within ``route_clearance`` of the stretch of the straight route where
+    a vehicle making between a third of and full cruise speed of progress
+    can be when it switches on (detours slow real flights down)."""
+    if min(math.dist(position, start), math.dist(position, goal)) - radius < keep_clear:
+        return True
+    if appear <= 0.0:
+        return False  # up from the start: the planner sees it before it flies
+    near = nominal_position(start, goal, cruise_speed / 3.0, appear)
+    far = nominal_position(start, goal, cruise_speed, appear)
+    return _segment_distance(position, near, far) - radius < route_clearance
+
+
 def _segment_distance(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
     """Distance (m) from point p to the segment a-b."""
     ax, ay = b[0] - a[0], b[1] - a[1]
@@ -702,7 +847,7 @@ def _segment_distance(p: tuple[float, float], a: tuple[float, float], b: tuple[f
     return math.dist(p, (a[0] + u * ax, a[1] + u * ay))
 
 
-def _expand_field(f: RadarFieldSpec, start: tuple[float, float], goal: tuple[float, float],
+def expand_field(f: RadarFieldSpec, start: tuple[float, float], goal: tuple[float, float],
                   cruise_speed: float) -> list[RadarSpec]:
     """Draw ``f.count`` radars deterministically from ``f.seed`` by rejection sampling.
 
@@ -720,13 +865,11 @@ def _expand_field(f: RadarFieldSpec, start: tuple[float, float], goal: tuple[flo
         disappear = appear + float(rng.uniform(*f.duration)) if f.duration is not None else math.inf
         if min(math.dist((x, y), start), math.dist((x, y), goal)) - radius < f.keep_clear:
             continue
-        # Keep clear of the stretch of the straight route where a vehicle making
-        # between a third of cruise speed and cruise speed of progress can be
-        # when the radar switches on (detours slow real flights down).
         near = nominal_position(start, goal, cruise_speed / 3.0, appear)
         far = nominal_position(start, goal, cruise_speed, appear)
         if _segment_distance((x, y), near, far) - radius < f.route_clearance:
             continue
         out.append(RadarSpec(f"{f.name}_{len(out) + 1}", (round(x, 3), round(y, 3)), round(radius, 3),
-                             round(appear, 3), round(disappear, 3) if math.isfinite(disappear) else math.inf))
+                             round(appear, 3), round(disappear, 3) if math.isfinite(disappear) else math.inf,
+                             field=f.name))
     return out

@@ -1,0 +1,48 @@
+"""Measures of a flown trajectory that a summary reports (no pybullet).
+
+A *route reversal* is the vehicle turning back on itself: its heading over
+the ``window`` seconds after a moment points more than ``angle`` degrees
+away from its heading over the ``window`` seconds before it, both while it
+travelled at least ``min_speed`` on average. Turns around a corner (90
+degrees) are not reversals; a U-turn in a street, flying east then west, or
+a retreat from a threat are. Detections closer than ``merge`` seconds count
+once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def route_reversals(positions: np.ndarray, dt: float, window: float = 1.5, angle: float = 135.0,
+                    min_speed: float = 0.5, merge: float = 4.0) -> int:
+    """Count route reversals of a flown trajectory.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (k, 2) or (k, 3)
+        Positions sampled every ``dt`` seconds, metres (z ignored).
+    dt : float
+        Sample period, seconds.
+    window, min_speed, angle, merge
+        Seconds, m/s, degrees, seconds (see the module docstring).
+
+    Returns
+    -------
+    int
+    """
+    p = np.asarray(positions, dtype=float)[:, :2]
+    w = max(1, int(round(window / dt)))
+    if len(p) < 2 * w + 1:
+        return 0
+    before = p[w:-w] - p[:-2 * w]
+    after = p[2 * w:] - p[w:-w]
+    nb = np.hypot(before[:, 0], before[:, 1])
+    na = np.hypot(after[:, 0], after[:, 1])
+    moving = (nb >= min_speed * window) & (na >= min_speed * window)
+    cos = np.einsum("ij,ij->i", before, after) / np.maximum(nb * na, 1e-12)
+    hits = np.flatnonzero(moving & (cos < np.cos(np.radians(angle))))
+    if len(hits) == 0:
+        return 0
+    gap = max(1, int(round(merge / dt)))
+    return int(1 + np.count_nonzero(np.diff(hits) > gap))

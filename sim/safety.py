@@ -1,0 +1,288 @@
+"""The reactive layer under the planner: predicted contact -> evasive command.
+
+Mobile robots keep two layers of decision: a global planner that proposes
+a route, and under it a reactive layer that keeps the vehicle out of
+contact whatever the plan says. This module is that layer, and it reads
+only what the sensor saw (never the world file's truth):
+
+- :class:`ThreatTracker` takes every full scan and finds the *fronts* of
+  moving threats: cells occupied now but free at an earlier scan at least
+  ``baseline`` seconds old (both observed). For each 8-connected group of
+  such cells the velocity is the front's advance (its largest distance from
+  the old occupancy, as in sim/prediction.py, capped) along the mean offset
+  of its cells from their nearest old occupied cell. A group farther from
+  every old footprint than a threat can move appeared (a radar popping up)
+  and gets no velocity. A slow threat crosses a cell boundary only every
+  few scans, so fronts are remembered for ``memory`` seconds, each
+  extrapolated from the time it was seen.
+- :class:`SafetyMonitor` runs every control step. It predicts the next
+  ``horizon`` seconds of the motion the follower asks for (a double
+  integrator reaching the commanded velocity at the acceleration limit)
+  and, when that motion comes within ``clearance`` of a predicted front, it
+  scores candidate manoeuvres (brake, and a move at cruise speed in each of
+  16 directions: side-steps away from the threat's motion, retreat along
+  the way it came) by their least predicted clearance to the fronts and to
+  the sensed static occupancy, and returns the best one's velocity. The
+  mission then overrides the follower, logs an ``evade`` event and replans
+  when the danger is over.
+
+Units: metres, seconds; positions are world (x, y).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+from scipy import ndimage
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+class ThreatTracker:
+    """Fronts of moving threats with velocities, from consecutive scans.
+
+    Parameters
+    ----------
+    origin : (x0, y0)
+        World coordinates of cell (0, 0)'s lower-left corner, metres.
+    cell : float
+        Cell width, metres.
+    max_speed : float
+        Cap on an estimated threat speed, m/s.
+    baseline : float
+        Seconds between the scans compared (shorter gaps make a one-cell
+        advance read as a high speed).
+    memory : float
+        Seconds a front is remembered after it was seen.
+
+    Attributes
+    ----------
+    points : ndarray, shape (m, 2)
+        World positions (m) of the remembered front cells when they were seen.
+    velocities : ndarray, shape (m, 2)
+        Their estimated velocities, m/s.
+    times : ndarray, shape (m,)
+        When each was seen, seconds.
+    """
+
+    def __init__(self, origin: tuple[float, float], cell: float, max_speed: float, baseline: float = 0.9,
+                 memory: float = 2.0):
+        if not (cell > 0 and max_speed >= 0 and baseline > 0 and memory >= 0):
+            raise ValueError(f"need cell > 0, max_speed >= 0, baseline > 0, memory >= 0; "
+                             f"got {cell}, {max_speed}, {baseline}, {memory}")
+        self.origin = (float(origin[0]), float(origin[1]))
+        self.cell = float(cell)
+        self.max_speed = float(max_speed)
+        self.baseline = float(baseline)
+        self.memory = float(memory)
+        self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=8)
+        self._fronts: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
+        self.points = np.zeros((0, 2))
+        self.velocities = np.zeros((0, 2))
+        self.times = np.zeros(0)
+
+    def update(self, raw: np.ndarray, seen: np.ndarray, t: float) -> None:
+        """Take a full scan: ``raw`` and ``seen`` (rows, cols) bool, at ``t`` seconds."""
+        ref = None
+        for snap in reversed(self._history):
+            if t - snap[0] >= self.baseline:
+                ref = snap
+                break
+        self._history.append((float(t), raw.copy(), seen.copy()))
+        while self._fronts and t - self._fronts[0][0] > self.memory:
+            self._fronts.popleft()
+        if ref is not None:
+            found = self._detect(raw, seen, t, *ref)
+            if found is not None:
+                self._fronts.append((float(t),) + found)
+        if self._fronts:
+            self.points = np.concatenate([f[1] for f in self._fronts])
+            self.velocities = np.concatenate([f[2] for f in self._fronts])
+            self.times = np.concatenate([np.full(len(f[1]), f[0]) for f in self._fronts])
+        else:
+            self.points, self.velocities, self.times = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0)
+
+    def _detect(self, raw: np.ndarray, seen: np.ndarray, t: float, t0: float, old: np.ndarray,
+                old_seen: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """(points (m, 2) m, velocities (m, 2) m/s) of the bodies that moved since ``t0``, or None.
+
+        A body is an 8-connected group of occupied cells holding cells that
+        moved in; it moved (rather than appeared) when cells were vacated
+        near it, within what a threat covers in the time between the scans.
+        """
+        both = seen & old_seen
+        new = raw & ~old & both
+        if not new.any() or not old.any():
+            return None
+        dt = t - t0
+        vacated = old & ~raw & both
+        reach = self.max_speed * dt / self.cell + 1.5  # cells, with rasterization slack
+        dist, idx = ndimage.distance_transform_edt(~old, return_indices=True)
+        bodies, _ = ndimage.label(raw, structure=_EIGHT)
+        rows, cols = np.nonzero(new)
+        pts, vels = [], []
+        for body in np.unique(bodies[rows, cols]):
+            sel = bodies[rows, cols] == body
+            r, c = rows[sel], cols[sel]
+            front = float(dist[r, c].max())
+            if front > reach:
+                continue  # farther from every old footprint than a threat moves: appeared
+            slc = ndimage.find_objects((bodies == body).astype(np.int8))[0]
+            pad = int(math.ceil(reach))
+            win = tuple(slice(max(0, sl.start - pad), sl.stop + pad) for sl in slc)
+            if not vacated[win].any():
+                continue  # nothing left its place nearby: it appeared (a radar popping up)
+            off = np.stack([r - idx[0][r, c], c - idx[1][r, c]], axis=1).astype(float).mean(axis=0)
+            norm = math.hypot(off[0], off[1])
+            if norm == 0:
+                continue
+            speed = min(front * self.cell / dt, self.max_speed)
+            v = np.array([off[1], off[0]]) * (speed / norm)  # (x east, y north) m/s
+            br, bc = np.nonzero(bodies[win] == body)
+            br, bc = br + win[0].start, bc + win[1].start
+            pts.append(np.stack([self.origin[0] + (bc + 0.5) * self.cell, self.origin[1] + (br + 0.5) * self.cell], axis=1))
+            vels.append(np.broadcast_to(v, (len(br), 2)))
+        if not pts:
+            return None
+        return np.concatenate(pts), np.concatenate(vels)
+
+    def predicted(self, t: float) -> np.ndarray:
+        """(m, 2) front positions extrapolated to time ``t`` (s), metres."""
+        return self.points + self.velocities * np.maximum(0.0, t - self.times)[:, None]
+
+
+class SafetyMonitor:
+    """Predicts contact over a short horizon and picks an evasive velocity.
+
+    Parameters
+    ----------
+    clearance : float
+        Least distance (m) kept between the vehicle's centre and a front
+        cell's centre: vehicle radius plus half a cell's diagonal plus a margin.
+    horizon : float
+        Seconds looked ahead.
+    accel : float
+        Acceleration limit of the manoeuvres, m/s^2.
+    speed : float
+        Speed of the evasive moves, m/s.
+    vehicle_radius : float
+        Metres, for the clearance to static obstacles.
+    samples : int
+        Time samples over the horizon.
+    """
+
+    def __init__(self, clearance: float, horizon: float, accel: float, speed: float, vehicle_radius: float,
+                 samples: int = 12):
+        if not (clearance > 0 and horizon > 0 and accel > 0 and speed > 0 and vehicle_radius > 0 and samples >= 2):
+            raise ValueError("safety monitor: clearance, horizon, accel, speed and vehicle_radius must be positive")
+        self.clearance = float(clearance)
+        self.horizon = float(horizon)
+        self.accel = float(accel)
+        self.speed = float(speed)
+        self.radius = float(vehicle_radius)
+        self.taus = np.linspace(horizon / samples, horizon, samples)
+        a = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
+        self._dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
+        self._static: np.ndarray | None = None
+        self._frame: tuple[float, float, float] = (0.0, 0.0, 1.0)
+        self.reach = speed * horizon + 2.0 * clearance
+        #: metres an evasive move keeps beyond ``clearance`` when it can
+        self.buffer = 0.5
+
+    def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float) -> None:
+        """Take the sensed occupancy (rows, cols) bool: a distance map (m) to it, once per scan."""
+        if occupied.any():
+            self._static = ndimage.distance_transform_edt(~occupied) * cell - 0.5 * cell - self.radius
+        else:
+            self._static = np.full(occupied.shape, np.inf)
+        self._frame = (float(origin[0]), float(origin[1]), float(cell))
+
+    def _trajectories(self, p: np.ndarray, v: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """(k, n, 2) positions over ``taus`` when velocity ``v`` is driven to each of ``targets`` (k, 2)."""
+        dv = targets - v  # (k, 2)
+        mag = np.hypot(dv[:, 0], dv[:, 1])
+        t_acc = mag / self.accel  # time to reach the target velocity
+        u = dv / np.where(mag > 0, mag, 1.0)[:, None]
+        tau = self.taus[None, :]
+        ta = np.minimum(tau, t_acc[:, None])  # (k, n)
+        # Accelerate at the limit until the target velocity (reached at t_acc), then hold it.
+        coast = np.maximum(tau - t_acc[:, None], 0.0)
+        disp = (v[None, None, :] * tau[..., None] + 0.5 * self.accel * u[:, None, :] * ta[..., None] ** 2
+                + dv[:, None, :] * coast[..., None])
+        return p[None, None, :] + disp
+
+    def _threat_clear(self, traj: np.ndarray, tracker: ThreatTracker, t: float) -> np.ndarray:
+        """(k,) least distance (m) minus ``clearance`` from each trajectory to the predicted fronts."""
+        ahead = (t - tracker.times)[None, :] + self.taus[:, None]  # (n, m)
+        pred = tracker.points[None, :, :] + tracker.velocities[None, :, :] * ahead[..., None]  # (n, m, 2)
+        d = np.hypot(traj[:, :, None, 0] - pred[None, :, :, 0], traj[:, :, None, 1] - pred[None, :, :, 1])
+        return d.min(axis=(1, 2)) - self.clearance
+
+    def _static_clear(self, traj: np.ndarray) -> np.ndarray:
+        """(k,) least clearance (m) of each trajectory to the sensed static occupancy."""
+        if self._static is None:
+            return np.full(len(traj), np.inf)
+        x0, y0, cell = self._frame
+        rows, cols = self._static.shape
+        r = np.clip(((traj[..., 1] - y0) / cell).astype(int), 0, rows - 1)
+        c = np.clip(((traj[..., 0] - x0) / cell).astype(int), 0, cols - 1)
+        outside = (traj[..., 0] < x0) | (traj[..., 1] < y0) | (traj[..., 0] > x0 + cols * cell) | (traj[..., 1] > y0 + rows * cell)
+        val = np.where(outside, -1.0, self._static[r, c])
+        return val[:, 2:].min(axis=1) if val.shape[1] > 2 else val.min(axis=1)
+
+    def check(self, t: float, position: np.ndarray, velocity: np.ndarray, command: np.ndarray,
+              tracker: ThreatTracker, evading: bool = False) -> np.ndarray | None:
+        """None when the commanded motion keeps clear of every front, else the evasive velocity.
+
+        Parameters
+        ----------
+        t : float
+            Now, seconds.
+        position, velocity : ndarray, shape (2,) or (3,)
+            The vehicle (x, y used), m and m/s.
+        command : ndarray, shape (2,) or (3,)
+            The velocity the follower asks for, m/s.
+        tracker : ThreatTracker
+        evading : bool
+            Whether the last step evaded: then the commanded motion must keep
+            half the buffer before control goes back to it (no chattering).
+
+        Returns
+        -------
+        ndarray, shape (2,), or None
+            The horizontal velocity (m/s) to fly instead.
+        """
+        if len(tracker.points) == 0:
+            return None
+        p = np.asarray(position[:2], dtype=float)
+        now = tracker.predicted(t)
+        near = np.hypot(now[:, 0] - p[0], now[:, 1] - p[1]) < self.reach + np.hypot(*tracker.velocities.T) * self.horizon
+        if not near.any():
+            return None
+        sub = _Subset(tracker, near)
+        v = np.asarray(velocity[:2], dtype=float)
+        cmd = np.asarray(command[:2], dtype=float).reshape(1, 2)
+        if self._threat_clear(self._trajectories(p, v, cmd), sub, t)[0] >= (0.5 * self.buffer if evading else 0.0):
+            return None
+        targets = np.vstack([cmd, np.zeros((1, 2)), self.speed * self._dirs])
+        traj = self._trajectories(p, v, targets)
+        score = np.minimum(self._threat_clear(traj, sub, t), self._static_clear(traj))
+        # Of the moves that keep a buffer, the one nearest the commanded
+        # velocity; with none, the one that keeps the most.
+        good = np.flatnonzero(score >= self.buffer)
+        if len(good) == 0:
+            return targets[int(np.argmax(score))].copy()
+        return targets[good[int(np.argmin(np.hypot(*(targets[good] - cmd).T)))]].copy()
+
+
+class _Subset:
+    """The fronts of a tracker restricted to a mask (same attribute names)."""
+
+    __slots__ = ("points", "velocities", "times")
+
+    def __init__(self, tracker: ThreatTracker, mask: np.ndarray):
+        self.points = tracker.points[mask]
+        self.velocities = tracker.velocities[mask]
+        self.times = tracker.times[mask]

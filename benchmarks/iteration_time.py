@@ -8,12 +8,20 @@ Square random maps at 25 % obstacles, start (0, 0), goal at the far corner,
    Table 1 beside ours (their machine and MATLAB);
 2. a D* Lite repair after 5 changed cells on 100 x 100;
 3. PDACO's and ACO's gap to the A* optimum after 100 iterations, median
-   over seeds.
+   over seeds;
+4. the dynamic regime at 100 x 100 (the paper benchmark's change sequence,
+   8 periods of 30 iterations): mean ms per iteration over the whole run,
+   with the machine otherwise idle and with one core kept busy by a
+   process this benchmark starts and stops itself (``while True: pass``),
+   for the single-threaded colony (the default) and the threaded walk
+   (``parallel=True``, numba's default thread count).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -25,6 +33,7 @@ from planning.changes import random_grid
 from planning.grid import Grid
 from planning.search import DStarLite, astar
 
+from benchmarks.colony_ablation import dynamic_problem, dynamic_run, seeds_for, warm_up
 from benchmarks.timing import ms_per_iteration
 
 SIZES = (10, 20, 50, 100)
@@ -33,7 +42,44 @@ PAPER_MS = {
     "pdaco": (3.2, 24.3, 655.2, 9192.7),
     "aco": (2.6, 18.2, 601.3, 8237.6),
     "astar": (None, None, None, None),
+    "pdaco-plus": (None, None, None, None),
+    "theta-star": (None, None, None, None),
 }
+#: Dynamic-regime rows: label -> (planner, parameters).
+DYNAMIC_ROWS = {
+    "pdaco (single-threaded, default)": ("pdaco", {}),
+    "pdaco, parallel=True (numba threads)": ("pdaco", {"parallel": True}),
+    "pdaco-plus": ("pdaco-plus", {}),
+}
+
+
+@contextlib.contextmanager
+def busy_core():
+    """Keep one core busy with a spinning Python process for the duration of the block."""
+    proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.5)  # let it reach the spin
+        yield proc.pid
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def dynamic_ms(name: str, params: dict, seeds: list[int], size: int = 100, periods: int = 8) -> list[float]:
+    """Mean ms per iteration of a whole dynamic run, one value per seed."""
+    out = []
+    for seed in seeds:
+        out.append(dynamic_run(name, params, size, seed, periods, problem=dynamic_problem(size, seed, periods))["ms"])
+    return out
+
+
+def _med_iqr(x: list[float]) -> str:
+    q = np.quantile(np.asarray(x), [0.5, 0.25, 0.75])
+    return f"{q[0]:.2f} [{q[1]:.2f}, {q[2]:.2f}]"
 
 
 def problem(size: int, seed: int) -> tuple[Grid, tuple[int, int], tuple[int, int]]:
@@ -83,7 +129,7 @@ def dstar_repair_ms(near_start: bool, size: int = 100, changed: int = 5, repeats
 def gap_after(name: str, size: int, seeds: int, iterations: int) -> float:
     """Median over seeds of the gap (%) to the A* optimum after ``iterations``."""
     gaps = []
-    for seed in range(seeds):
+    for seed in seeds_for(seeds):
         grid, start, goal = problem(size, seed)
         p = make_planner(name, seed=seed)
         p.reset(grid, start, goal)
@@ -98,10 +144,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=100, help="timed iterations of a fresh run per cell of the table")
     ap.add_argument("--seeds", type=int, default=20, help="seeds for the gap table")
     ap.add_argument("--iterations", type=int, default=100, help="iterations before the gap is read")
+    ap.add_argument("--dynamic-seeds", type=int, default=5, help="seeds for the dynamic idle/busy table")
     ap.add_argument("--out", type=Path, default=Path("results"))
     a = ap.parse_args(argv)
-    if a.repeats < 1 or a.seeds < 1 or a.iterations < 1:
-        print("error: --repeats, --seeds and --iterations must be at least 1", file=sys.stderr)
+    if a.repeats < 1 or a.seeds < 1 or a.iterations < 1 or a.dynamic_seeds < 1:
+        print("error: --repeats, --seeds, --iterations and --dynamic-seeds must be at least 1", file=sys.stderr)
         return 2
     out = []
 
@@ -115,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     emit()
     emit("| method | " + " | ".join(f"{s}x{s} ours | {s}x{s} paper" for s in SIZES) + " |")
     emit("|---|" + "---|---|" * len(SIZES))
-    for name in ("pdaco", "aco", "astar"):
+    for name in ("pdaco", "aco", "astar", "pdaco-plus", "theta-star"):
         cells = []
         for size, paper in zip(SIZES, PAPER_MS[name]):
             grid, start, goal = problem(size, 0)
@@ -133,8 +180,24 @@ def main(argv: list[str] | None = None) -> int:
     emit()
     emit("| method | " + " | ".join(f"{s}x{s}" for s in SIZES) + " |")
     emit("|---|" + "---|" * len(SIZES))
-    for name in ("pdaco", "aco"):
+    for name in ("pdaco", "aco", "pdaco-plus"):
         emit(f"| {name} | " + " | ".join(f"{gap_after(name, s, a.seeds, a.iterations):.2f}" for s in SIZES) + " |")
+    emit()
+    emit("## Dynamic regime, 100x100: mean ms per iteration over a whole run (8 periods of 30 iterations)")
+    emit()
+    emit(f"Median [IQR] over {a.dynamic_seeds} seeds (maps and change sequences of benchmarks.paper); "
+         "busy: one other process spinning on one core, started and stopped by this benchmark.")
+    emit()
+    emit("| colony | idle | one core busy | busy / idle (median) |")
+    emit("|---|---:|---:|---:|")
+    dseeds = seeds_for(a.dynamic_seeds, base=4_127_913)
+    warm_up(DYNAMIC_ROWS)
+    for label, (name, params) in DYNAMIC_ROWS.items():
+        idle = dynamic_ms(name, params, dseeds)
+        with busy_core():
+            busy = dynamic_ms(name, params, dseeds)
+        ratio = float(np.median(np.asarray(busy) / np.asarray(idle)))
+        emit(f"| {label} | {_med_iqr(idle)} | {_med_iqr(busy)} | {ratio:.2f} |")
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "iteration_time.md").write_text("\n".join(out) + "\n")
     return 0

@@ -7,7 +7,14 @@
 Writes ``table1.md`` (ms per iteration beside the paper's), ``fig7.png``
 (static convergence at 20 x 20), ``fig9.png`` (change periods) and
 ``summary.md`` (gap to the A* optimum per period with 95 % intervals over
-seeds, and a paired PDACO-versus-ACO comparison with a Wilcoxon test).
+seeds, a paired PDACO-versus-ACO comparison with a Wilcoxon test, and the
+static paths pruned by line of sight against the Theta* any-angle length).
+
+The static experiment runs PDACO twice: with eq. 5's T = 30 (the change
+period of the dynamic experiment; past t = T sigma is held), and with T =
+the run's length ("PDACO (T = run)"), the reading of the paper's "the
+dynamic diffusion factor will increase with the increase of iteration
+time" over the whole static run.
 
 Maps: obstacles independently at 25 % density, start (0, 0) and goal
 (n-1, n-1) kept free, resampled until solvable; seed s gives the same map
@@ -37,8 +44,12 @@ from planning.changes import dynamic_sequence, random_grid
 from planning.grid import Grid
 from planning.search import astar
 
-LABELS = {"pdaco": "PDACO", "aco": "ACO", "pso": "PSO", "qlearning": "Q-learning", "rrt": "RRT", "astar": "A*"}
-COLOURS = {"pdaco": "tab:red", "aco": "tab:green", "pso": "tab:blue", "qlearning": "tab:purple", "rrt": "black"}
+LABELS = {"pdaco": "PDACO", "aco": "ACO", "pso": "PSO", "qlearning": "Q-learning", "rrt": "RRT", "astar": "A*",
+          "pdaco-plus": "PDACO-plus", "theta-star": "Theta*", "pdaco-trun": "PDACO (T = run)"}
+COLOURS = {"pdaco": "tab:red", "aco": "tab:green", "pso": "tab:blue", "qlearning": "tab:purple", "rrt": "black",
+           "pdaco-plus": "tab:orange", "theta-star": "tab:grey", "pdaco-trun": "tab:brown"}
+#: Static-experiment pseudo-method: PDACO with eq. 5's T equal to the run's length.
+T_RUN = "pdaco-trun"
 #: The paper's Table 1 (ms per iteration at 10, 20, 50, 100 cells square).
 PAPER_TABLE1 = {
     "pdaco": (3.2, 24.3, 655.2, 9192.7),
@@ -57,15 +68,15 @@ class Config:
     seeds: int = 10
     density: float = 0.25
     table_sizes: tuple[int, ...] = PAPER_SIZES
-    table_methods: tuple[str, ...] = ("pdaco", "aco", "pso", "qlearning", "rrt", "astar")
+    table_methods: tuple[str, ...] = ("pdaco", "aco", "pso", "qlearning", "rrt", "astar", "pdaco-plus", "theta-star")
     table_iterations: int = 80
     static_size: int = 20
     static_iterations: int = 80
-    static_methods: tuple[str, ...] = ("pdaco", "aco", "pso", "qlearning", "rrt")
+    static_methods: tuple[str, ...] = ("pdaco", T_RUN, "aco", "pso", "qlearning", "rrt", "pdaco-plus")
     dynamic_sizes: tuple[int, ...] = (20, 50)
     dynamic_periods: int = 8
     period: int = 30
-    dynamic_methods: tuple[str, ...] = ("pdaco", "aco", "pso", "rrt", "qlearning")
+    dynamic_methods: tuple[str, ...] = ("pdaco", "aco", "pso", "rrt", "qlearning", "pdaco-plus")
     early: int = 5
     jobs: int = 2
     extra: dict = field(default_factory=dict)
@@ -86,24 +97,42 @@ def paper_map(n: int, seed: int, density: float = 0.25) -> Grid:
     return random_grid(n, n, density, rng, protected=[(0, 0), (n - 1, n - 1)], solvable=True, max_tries=1000)
 
 
-def _planner(method: str, seed: int, period: int):
-    params = {"period": period} if method == "pdaco" else {}
+#: Planners whose eq. 5 takes the change period T.
+_DIFFUSING = ("pdaco", "pdaco-plus")
+
+
+def _planner(method: str, seed: int, period: int, run_length: int | None = None):
+    """The method's planner; ``T_RUN`` is PDACO with T = ``run_length`` (the static run's iterations)."""
+    if method == T_RUN:
+        if run_length is None:
+            raise ValueError(f"{T_RUN} is a static-experiment variant: it needs the run's length")
+        return make_planner("pdaco", seed=seed, period=run_length)
+    params = {"period": period} if method in _DIFFUSING else {}
     return make_planner(method, seed=seed, **params)
 
 
 # -- tasks (top level so worker processes can run them) ------------------------------
 def run_static(method: str, seed: int, n: int, iterations: int, density: float, period: int) -> dict:
-    """Fig. 7 run: best length so far after each iteration (cells) and the optimum."""
+    """Fig. 7 run: best length so far after each iteration (cells), the optimum, and
+    the final path pruned by line of sight against Theta*'s any-angle length."""
+    from planning.smoothing import prune
+    from planning.theta_star import theta_star
+
     grid = paper_map(n, seed, density)
     goal = (n - 1, n - 1)
     opt = astar(grid, (0, 0), goal)[1]
-    p = _planner(method, seed, period)
+    p = _planner(method, seed, period, iterations)
     p.reset(grid, (0, 0), goal)
     best = np.empty(iterations)
     for i in range(iterations):
         p.iterate()
         best[i] = p.best_length
-    return {"method": method, "seed": seed, "opt": opt, "best": best}
+    pruned = float("inf")
+    if p.best is not None:
+        w = prune(grid, p.best)
+        pruned = float(np.sum(np.hypot(*np.diff(w, axis=0).T)))
+    theta = theta_star(grid, (0, 0), goal)["any_angle_length"]
+    return {"method": method, "seed": seed, "opt": opt, "best": best, "pruned": pruned, "theta": theta}
 
 
 def run_dynamic(method: str, seed: int, n: int, periods: int, period: int, density: float) -> dict:
@@ -164,7 +193,7 @@ def table1(cfg: Config) -> tuple[dict[str, dict[int, float]], str]:
     with Progress(len(cells), "table1") as bar:
         for m, n in cells:
             grid = paper_map(n, 0, cfg.density)
-            params = {"period": cfg.period} if m == "pdaco" else {}
+            params = {"period": cfg.period} if m in _DIFFUSING else {}
             ms[m][n] = ms_per_iteration(m, grid, (0, 0), (n - 1, n - 1), cfg.table_iterations, 0, **params)[0]
             bar.update()
     head = "| Method | " + " | ".join(f"{n}x{n} ours | {n}x{n} paper" for n in cfg.table_sizes) + " |"
@@ -342,6 +371,36 @@ def _fmt(m: float, lo: float, hi: float, n: int, total: int) -> str:
     return s + (f" ({total - n} no path)" if n < total else "")
 
 
+def _static_extras(static: list[dict], cfg: Config) -> list[str]:
+    """The T = run length against T = 30 comparison, and pruned paths against Theta*."""
+    out: list[str] = []
+    by = {m: sorted((r for r in static if r["method"] == m), key=lambda r: r["seed"]) for m in cfg.static_methods}
+    K = cfg.static_iterations
+    if "pdaco" in by and T_RUN in by:
+        a = np.array([gap_pct(r["best"][-1], r["opt"]) for r in by[T_RUN]])
+        b = np.array([gap_pct(r["best"][-1], r["opt"]) for r in by["pdaco"]])
+        s = paired(a, b)
+        out += ["", f"PDACO with T = the run's length ({K}) against T = {cfg.period} (held past T), gap after "
+                f"{K} iterations, paired over seeds (a win is a lower gap for T = {K}): "
+                f"{s['wins']} wins, {s['losses']} losses, {s['ties']} ties, median difference {s['median']:+.2f} "
+                f"points, Wilcoxon p = {s['p']:.3g}."]
+    out += ["", f"### Final static paths pruned by line of sight, against the Theta* any-angle length "
+            f"(gap %, median [IQR] over seeds; Theta* itself is {_theta_vs_astar(static)} below A*)", "",
+            "| Method | pruned gap to Theta* |", "|---|---:|"]
+    for m, runs in by.items():
+        g = np.array([gap_pct(r["pruned"], r["theta"]) for r in runs])
+        q = _q(g, 0.5), _q(g, 0.25), _q(g, 0.75)
+        cell = "no path" if not np.isfinite(q[0]) else f"{q[0]:.2f} [{q[1]:.2f}, {q[2]:.2f}]"
+        out.append(f"| {LABELS[m]} | {cell} |")
+    return out
+
+
+def _theta_vs_astar(static: list[dict]) -> str:
+    seen = {r["seed"]: (r["theta"], r["opt"]) for r in static}
+    g = np.array([100.0 * (1.0 - t / o) for t, o in seen.values()])
+    return f"a median {np.median(g):.2f} %"
+
+
 def summary(static: list[dict], dynamic: list[dict], cfg: Config) -> str:
     """Markdown: static gaps, per-period gaps with 95 % intervals, paired PDACO vs ACO."""
     T, P, E = cfg.period, cfg.dynamic_periods, cfg.early
@@ -366,6 +425,7 @@ def summary(static: list[dict], dynamic: list[dict], cfg: Config) -> str:
             g = np.array([gap_pct(r["best"][k - 1], r["opt"]) for r in runs])
             cells.append(_fmt(*mean_ci(g), len(runs)))
         out.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
+    out += _static_extras(static, cfg)
     out += ["", f"## Dynamic (Fig. 9): {P} periods of {T} iterations", ""]
     for n in cfg.dynamic_sizes:
         out += [f"### {n}x{n}: gap at the end of each period", ""]

@@ -25,8 +25,8 @@ longer than A*'s optimum, which plain Theta* does not promise. One A* search
 polyline is no longer than it (triangle inequality), and the shorter of the
 two polylines is returned (``used_astar`` says which; it is rare).
 
-Theta* is one-shot: every iteration recomputes the same answer (cached
-until the grid or start changes).
+Theta* is one-shot: every iteration is one full search (as A*'s) and gives
+the same answer on the same grid.
 """
 
 from __future__ import annotations
@@ -105,19 +105,12 @@ class ThetaStarPlanner(Planner):
         self.waypoints: np.ndarray | None = None
         self.any_angle_length = float("inf")
         self.used_astar = False
-        self._cache: tuple | None = None
 
     def _reset(self) -> None:
-        self._cache = None
-
-    def _changed(self, old_grid: Grid) -> None:
-        self._cache = None
+        pass
 
     def _iterate(self) -> np.ndarray | None:
-        key = (id(self.grid), self.start, self.goal)
-        if self._cache is None or self._cache[0] != key:
-            self._cache = (key, theta_star(self.grid, self.start, self.goal, self.astar_guard))
-        res = self._cache[1]
+        res = theta_star(self.grid, self.start, self.goal, self.astar_guard)
         if res is None:
             self.waypoints, self.any_angle_length, self.used_astar = None, float("inf"), False
             return None

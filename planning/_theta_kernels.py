@@ -193,19 +193,41 @@ def polyline_length(points, cols):
 
 @njit(cache=True)
 def trace_polyline(allowed, waypoints):
-    """The cells (flat) crossed by a polyline whose segments are all in line of
-    sight, start included; an empty array if a segment is not."""
-    rows, cols = allowed.shape[0], allowed.shape[1]
+    """The cells (flat) of a polyline whose segments are all in line of sight,
+    start included; an empty array if a segment is not.
+
+    Each segment's crossed cells (its supercover traversal) are taken in
+    order, and two orthogonal steps that turn are merged into the diagonal
+    between their ends wherever that move is allowed, so the path stays a
+    valid 8-connected one inside the supercover, passes through every
+    waypoint, and does not staircase along oblique segments.
+    """
+    cols = allowed.shape[1]
     total = 1
     for i in range(waypoints.shape[0] - 1):
         a, b = waypoints[i], waypoints[i + 1]
         total += abs(a // cols - b // cols) + abs(a % cols - b % cols)
     out = np.empty(total, np.int64)
+    seg = np.empty(total, np.int64)
     out[0] = waypoints[0]
     n = 1
     for i in range(waypoints.shape[0] - 1):
         a, b = waypoints[i], waypoints[i + 1]
-        n = trace(allowed, a // cols, a % cols, b // cols, b % cols, out, n)
-        if n < 0:
+        seg[0] = a
+        m = trace(allowed, a // cols, a % cols, b // cols, b % cols, seg, 1)
+        if m < 0:
             return np.empty(0, np.int64)
+        j = 0
+        while j < m - 1:
+            if j + 2 <= m - 1:
+                p, q = seg[j], seg[j + 2]
+                dr, dc = q // cols - p // cols, q % cols - p % cols
+                if abs(dr) == 1 and abs(dc) == 1 and allowed[p // cols, p % cols, _DIR[(dr + 1) * 3 + dc + 1]]:
+                    out[n] = q
+                    n += 1
+                    j += 2
+                    continue
+            out[n] = seg[j + 1]
+            n += 1
+            j += 1
     return out[:n]

@@ -15,9 +15,11 @@ What it returns:
   and goal included, string-pulled (each point joined to the farthest later
   one it sees);
 - ``any_angle_length``: its Euclidean length in cells;
-- ``best`` (the protocol's path): the cells the polyline crosses, in order,
-  a valid 8-connected path (its supercover traversal), whose ``best_length``
-  is the usual 8-move length and so never below A*'s.
+- ``best`` (the protocol's path): the cells the polyline crosses, in order
+  (its supercover traversal), with two orthogonal steps merged into a
+  diagonal where that move is allowed: a valid 8-connected path inside the
+  supercover through every waypoint, whose ``best_length`` is the usual
+  8-move length and so never below A*'s.
 
 Guarantee (``astar_guard=True``, default): the any-angle length is never
 longer than A*'s optimum, which plain Theta* does not promise. One A* search

@@ -23,8 +23,8 @@ the world and the sha256 of its file's bytes, the planner and its full
 parameters (JSON), the scenario seed, dropout, nominal, the time limit and
 whether the mission draws scenarios. A changed world file or planner default
 therefore flies again instead of being mistaken for done. Provenance per
-row: project version, git commit (None outside a checkout), date, host,
-Python and numpy versions.
+row: project version, git commit (None outside a checkout) and whether the
+tree had uncommitted edits, date, host, Python and numpy versions.
 
 The summary per world and planner (``summary.md`` beside the CSV, printed
 too): arrival, collisions, ambushes and time-outs as counts with Wilson 95 %
@@ -99,7 +99,7 @@ OUTCOME_COLUMNS: tuple[str, ...] = (
     "iterations", "planning_seconds", "wall_seconds", "planning_share", "max_period_planning",
 )
 #: Where the row comes from.
-PROVENANCE_COLUMNS: tuple[str, ...] = ("world_file", "version", "commit", "date", "host", "python", "numpy")
+PROVENANCE_COLUMNS: tuple[str, ...] = ("world_file", "version", "commit", "dirty", "date", "host", "python", "numpy")
 COLUMNS: tuple[str, ...] = KEY_COLUMNS + OUTCOME_COLUMNS + PROVENANCE_COLUMNS + ("error",)
 #: Columns that depend on the machine or the moment, not on the key.
 VOLATILE_COLUMNS: frozenset[str] = frozenset(
@@ -123,7 +123,7 @@ def file_sha256(path: str | Path) -> str:
 
 def git_commit(root: str | Path = ROOT) -> str | None:
     """HEAD of the git checkout at ``root``; None when ``root`` is not the top
-    of a checkout or git is missing."""
+    of a checkout or git is missing (see :func:`git_dirty` for uncommitted edits)."""
     try:
         top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel", "HEAD"],
                              capture_output=True, text=True, timeout=10)
@@ -137,14 +137,28 @@ def git_commit(root: str | Path = ROOT) -> str | None:
     return lines[1]
 
 
+def git_dirty(root: str | Path = ROOT) -> bool | None:
+    """Whether tracked files of the checkout at ``root`` differ from HEAD (a
+    row's commit then does not name the code that flew it); None without a checkout."""
+    if git_commit(root) is None:
+        return None
+    try:
+        st = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                            capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return bool(st.stdout.strip()) if st.returncode == 0 else None
+
+
 @functools.lru_cache(maxsize=1)
 def provenance() -> dict[str, str | None]:
-    """Project version, git commit, host, Python and numpy versions of this process."""
+    """Project version, git commit (and whether the tree has uncommitted edits), host,
+    Python and numpy versions of this process."""
     try:
         version: str | None = importlib.metadata.version("pdaco-testbed")
     except importlib.metadata.PackageNotFoundError:
         version = None
-    return {"version": version, "commit": git_commit(), "host": platform.node() or None,
+    return {"version": version, "commit": git_commit(), "dirty": git_dirty(), "host": platform.node() or None,
             "python": platform.python_version(), "numpy": np.__version__}
 
 
@@ -678,7 +692,8 @@ def write_summary(rows: Sequence[Mapping[str, str]], path: str | Path, command: 
     drawn = {r["scenario_drawn"] for r in rows}
     notes = [
         f"{len(rows)} flights, {seed_text}; project version {_span(rows, 'version')}, commit "
-        f"{_span(rows, 'commit')}, {_span(rows, 'date')}, host {_span(rows, 'host')}, Python "
+        f"{_span(rows, 'commit')}{' (with uncommitted edits)' if any(r['dirty'] == 'True' for r in rows) else ''}, "
+        f"{_span(rows, 'date')}, host {_span(rows, 'host')}, Python "
         f"{_span(rows, 'python')}, numpy {_span(rows, 'numpy')}.",
         "Scenarios drawn from each seed (world file ranges)." if drawn == {"True"} else
         "Scenarios: the world files' nominal values (this mission does not draw scenarios from the seed; "

@@ -64,6 +64,7 @@ def test_quick_arena_writes_one_row_per_flight_with_provenance(short_run):
         assert r["host"] and r["version"] not in ("",)
         assert datetime.datetime.fromisoformat(r["date"]).tzinfo is not None
         assert r["commit"] == "None" or len(r["commit"]) == 40
+        assert r["dirty"] in (("None",) if r["commit"] == "None" else ("True", "False"))
         assert float(r["flight_time"]) > 0 and float(r["distance"]) > 0
         assert 0 <= float(r["planning_share"]) <= 1
         assert int(r["backtracks"]) >= 0
@@ -216,12 +217,12 @@ def test_outcome_and_provenance_helpers(tmp_path):
     assert arena.outcome_of(R()) == "timeout"
     R.outcome = "arrived"
     assert arena.outcome_of(R()) == "arrived"
-    assert arena.git_commit(tmp_path) is None
+    assert arena.git_commit(tmp_path) is None and arena.git_dirty(tmp_path) is None
     f = tmp_path / "w.toml"
     f.write_bytes(b"abc")
     assert arena.file_sha256(f) == hashlib.sha256(b"abc").hexdigest()
     p = arena.provenance()
-    assert set(p) == {"version", "commit", "host", "python", "numpy"}
+    assert set(p) == {"version", "commit", "dirty", "host", "python", "numpy"}
 
 
 # -- bad input -----------------------------------------------------------------------------

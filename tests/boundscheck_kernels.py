@@ -15,6 +15,7 @@ import sys
 import numpy as np
 from numba import njit
 
+from planning.api import PLANNERS as REGISTRY
 from planning.api import make_planner
 from planning.changes import random_grid
 from planning.grid import Grid, is_valid_path
@@ -30,6 +31,8 @@ PLANNERS = {
     "qlearning": [{}, {"max_steps": 1, "shaping": 0.0}, {"epsilon": 1.0, "epsilon_min": 1.0}],
     "rrt": [{}, {"n_trees": 1, "step": 0.01, "max_nodes": 2, "goal_bias": 0.0}, {"step": 100.0, "goal_bias": 0.9}],
 }
+# Planners registered since: their defaults.
+PLANNERS.update({name: [{}] for name in REGISTRY if name not in PLANNERS})
 
 
 @njit

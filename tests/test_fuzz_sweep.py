@@ -67,6 +67,11 @@ BAD_FILES: list[tuple[str, str]] = [
     ('[planners.x]\nname = "pdaco"\nparams = { no_such = 1 }\n', "no_such"),
     ('[planners.x]\nname = "pdaco"\nparams = { n_ants = { a = 1 } }\n', "nested"),
     ('[planners.x]\nname = "pdaco"\nparams = { n_ants = [1, 2] }\n', "number, string or boolean"),
+    # The NaN examples (a sweep then reported 100 % success): refused before any run.
+    ('[planners.x]\nname = "pdaco"\nparams = { alpha = nan }\n', "alpha must be a finite number"),
+    ('[planners.x]\nname = "pdaco"\nparams = { beta = inf }\n', "beta"),
+    ('[planners.x]\nname = "pdaco"\nparams = { c = nan }\n', "c "),
+    ('[planners.x]\nname = "aco"\nparams = { q = inf }\n', "q "),
     ('[planners.x]\nname = "pso"\nparams = { w = nan }\n', "w must be a finite number"),
     ('[planners.x]\nname = "pso"\nparams = { n_particles = 2.7 }\n', "n_particles must be an integer"),
     ('[planners.x]\nname = "pso"\nparams = { c1 = inf }\n', "c1"),

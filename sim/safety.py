@@ -79,6 +79,7 @@ class ThreatTracker:
         self.memory = float(memory)
         self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=8)
         self._fronts: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
+        self._ever_free: np.ndarray | None = None  # cells once seen free: not part of a building
         self.points = np.zeros((0, 2))
         self.velocities = np.zeros((0, 2))
         self.times = np.zeros(0)
@@ -90,6 +91,9 @@ class ThreatTracker:
             if t - snap[0] >= self.baseline:
                 ref = snap
                 break
+        if self._ever_free is None:
+            self._ever_free = np.zeros(raw.shape, dtype=bool)
+        self._ever_free |= seen & ~raw
         self._history.append((float(t), raw.copy(), seen.copy()))
         while self._fronts and t - self._fronts[0][0] > self.memory:
             self._fronts.popleft()
@@ -108,8 +112,8 @@ class ThreatTracker:
                 old_seen: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """(points (m, 2) m, velocities (m, 2) m/s) of the bodies that moved since ``t0``, or None.
 
-        A body is an 8-connected group of occupied cells holding cells that
-        moved in; it moved (rather than appeared) when cells were vacated
+        A body is an 8-connected group of occupied cells, once seen free,
+        holding cells that moved in; it moved (rather than appeared) when cells were vacated
         near it, within what a threat covers in the time between the scans.
         """
         both = seen & old_seen
@@ -120,7 +124,9 @@ class ThreatTracker:
         vacated = old & ~raw & both
         reach = self.max_speed * dt / self.cell + 1.5  # cells, with rasterization slack
         dist, idx = ndimage.distance_transform_edt(~old, return_indices=True)
-        bodies, _ = ndimage.label(raw, structure=_EIGHT)
+        # A body holds only cells once seen free, so a threat passing a building
+        # does not lend the building its velocity.
+        bodies, _ = ndimage.label(raw & self._ever_free, structure=_EIGHT)
         rows, cols = np.nonzero(new)
         pts, vels = [], []
         for body in np.unique(bodies[rows, cols]):
@@ -194,7 +200,8 @@ class SafetyMonitor:
     def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float) -> None:
         """Take the sensed occupancy (rows, cols) bool: a distance map (m) to it, once per scan."""
         if occupied.any():
-            self._static = ndimage.distance_transform_edt(~occupied) * cell - 0.5 * cell - self.radius
+            # Conservative: the vehicle may be anywhere in its cell, the obstacle fill its own.
+            self._static = (ndimage.distance_transform_edt(~occupied) - 1.0) * cell - self.radius
         else:
             self._static = np.full(occupied.shape, np.inf)
         self._frame = (float(origin[0]), float(origin[1]), float(cell))

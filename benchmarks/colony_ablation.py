@@ -44,10 +44,12 @@ SIZES = (20, 50, 100)
 PERIOD = 30
 
 #: label -> (planner, parameters). "+ x": the paper's PDACO with option x;
-#: "plus - x": pdaco-plus without it.
+#: "plus - x": pdaco-plus without it. ``period="run"``: eq. 5's T is the
+#: static run's length (static regime only).
 VARIANTS: dict[str, tuple[str, dict]] = {
     "aco (paper)": ("aco", {}),
     "pdaco (paper)": ("pdaco", {}),
+    "pdaco (paper), T = run length": ("pdaco", {"period": "run"}),
     "pdaco + heuristic=cost-to-go": ("pdaco", {"heuristic": "cost-to-go"}),
     "pdaco + heuristic=detour": ("pdaco", {"heuristic": "detour"}),
     "pdaco + bounds=mmas": ("pdaco", {"bounds": "mmas"}),
@@ -133,7 +135,8 @@ def dynamic_run(name: str, params: dict, n: int, seed: int, periods: int, period
 def warm_up(variants: dict[str, tuple[str, dict]]) -> None:
     """Compile (or load) every kernel the variants use, outside the timings."""
     for name, params in variants.values():
-        dynamic_run(name, params, 12, 1234567, 2, period=3)
+        if params.get("period") != "run":
+            dynamic_run(name, params, 12, 1234567, 2, period=3)
 
 
 def _task(args: tuple) -> dict:
@@ -150,6 +153,13 @@ def _worker_init() -> None:
 
     numba.set_num_threads(1)
     warm_up(VARIANTS)
+
+
+def _params_for(params: dict, regime: str, iterations: int) -> dict:
+    """``period="run"`` becomes the static run's length."""
+    if params.get("period") == "run":
+        return {**params, "period": iterations}
+    return params
 
 
 def median_iqr(x: Sequence[float]) -> tuple[float, float, float]:
@@ -202,8 +212,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"colony_ablation: unknown variant(s) {bad}; known: {list(VARIANTS)}", file=sys.stderr)
         return 2
     seeds = seeds_for(a.seeds)
-    tasks = [(regime, v, *VARIANTS[v], n, s, a.iterations, a.periods)
-             for regime in a.regimes for n in a.sizes for s in seeds for v in labels]
+    tasks = [(regime, v, VARIANTS[v][0], _params_for(VARIANTS[v][1], regime, a.iterations), n, s, a.iterations,
+              a.periods)
+             for regime in a.regimes for n in a.sizes for s in seeds for v in labels
+             if regime == "static" or VARIANTS[v][1].get("period") != "run"]
     rows: list[dict] = []
     with Progress(len(tasks), "ablation") as bar:
         if a.jobs == 1:

@@ -213,8 +213,8 @@ def table1(cfg: Config) -> tuple[dict[str, dict[int, float]], str]:
         f"one {int(cfg.density * 100)} % obstacle map per size (seed 0), start (0, 0), goal (n-1, n-1). "
         "One iteration: a colony pass (ACO/PDACO), a swarm update (PSO), an episode (Q-learning), "
         "a batch of trees (RRT), a full search (A*). "
-        f"Ours: numba on a {os.cpu_count()}-core machine; ACO/PDACO walk their ants in parallel threads, "
-        "the others are single-threaded. Paper: its Table 1 (MATLAB, hardware not stated); "
+        f"Ours: numba on a {os.cpu_count()}-core machine, every method single-threaded (the colonies walk their "
+        "ants one after the other; parallel=True threads them). Paper: its Table 1 (MATLAB, hardware not stated); "
         "A* is not in the paper.\n\n" + head + "\n" + rule + "\n" + "\n".join(rows) + "\n"
     )
     return ms, text

@@ -69,12 +69,29 @@ def busy_core():
             proc.wait()
 
 
-def dynamic_ms(name: str, params: dict, seeds: list[int], size: int = 100, periods: int = 8) -> list[float]:
-    """Mean ms per iteration of a whole dynamic run, one value per seed."""
-    out = []
+def dynamic_ms(name: str, params: dict, seeds: list[int], size: int = 100, periods: int = 8) -> tuple[list[float], list[float]]:
+    """Mean ms per iteration of a whole dynamic run, per seed: (idle, one core busy).
+
+    Idle and busy alternate seed by seed (the same map and changes, the
+    spinning process started before and stopped after each busy run), so a
+    drift of the machine's other load falls on both alike.
+    """
+    idle, busy = [], []
     for seed in seeds:
-        out.append(dynamic_run(name, params, size, seed, periods, problem=dynamic_problem(size, seed, periods))["ms"])
-    return out
+        prob = dynamic_problem(size, seed, periods)
+        idle.append(dynamic_run(name, params, size, seed, periods, problem=prob)["ms"])
+        with busy_core():
+            busy.append(dynamic_run(name, params, size, seed, periods, problem=prob)["ms"])
+    return idle, busy
+
+
+def _load() -> str:
+    try:
+        import os
+
+        return ", ".join(f"{v:.1f}" for v in os.getloadavg()) + f" on {os.cpu_count()} cores"
+    except OSError:
+        return "unknown"
 
 
 def _med_iqr(x: list[float]) -> str:
@@ -186,16 +203,16 @@ def main(argv: list[str] | None = None) -> int:
     emit("## Dynamic regime, 100x100: mean ms per iteration over a whole run (8 periods of 30 iterations)")
     emit()
     emit(f"Median [IQR] over {a.dynamic_seeds} seeds (maps and change sequences of benchmarks.paper); "
-         "busy: one other process spinning on one core, started and stopped by this benchmark.")
+         "busy: one other process spinning on one core, started and stopped by this benchmark around each "
+         "busy run (idle and busy alternate seed by seed). Idle means no spinner: whatever else the machine "
+         f"runs still runs (load average at the start: {_load()}).")
     emit()
     emit("| colony | idle | one core busy | busy / idle (median) |")
     emit("|---|---:|---:|---:|")
     dseeds = seeds_for(a.dynamic_seeds, base=4_127_913)
     warm_up(DYNAMIC_ROWS)
     for label, (name, params) in DYNAMIC_ROWS.items():
-        idle = dynamic_ms(name, params, dseeds)
-        with busy_core():
-            busy = dynamic_ms(name, params, dseeds)
+        idle, busy = dynamic_ms(name, params, dseeds)
         ratio = float(np.median(np.asarray(busy) / np.asarray(idle)))
         emit(f"| {label} | {_med_iqr(idle)} | {_med_iqr(busy)} | {ratio:.2f} |")
     a.out.mkdir(parents=True, exist_ok=True)

@@ -59,6 +59,7 @@ from planning.grid import Grid
 from planning.search import astar, cost_to_go
 from planning.smoothing import prune
 from sim.camera import attach_egl
+from sim.files import atomic_write_text, check_output_path
 from sim.flight_metrics import route_reversals
 from sim.panel import MapPanel
 from sim.prediction import MotionInflator
@@ -69,7 +70,7 @@ from sim.sensor import Sensor
 from sim.threats import threat_states
 from sim.vehicle import Vehicle
 from worlds.scenario import describe, draw, streams
-from worlds.spec import WorldSpec
+from worlds.spec import MAX_TIME, WorldError, WorldSpec
 
 #: Planners whose one iteration is already the optimum: one per period.
 DETERMINISTIC = {"astar", "dijkstra", "dstar-lite", "theta-star"}
@@ -89,6 +90,8 @@ AMBUSH_REACTION = 0.6
 #: The safety layer looks this far ahead (s) and keeps this much (m) beyond
 #: the vehicle radius and half a cell's diagonal from a moving front.
 SAFETY_HORIZON, SAFETY_MARGIN = 1.5, 0.3
+#: Samples the flight log grows by (one minute at the control rate).
+LOG_CHUNK = 60 * CONTROL_HZ
 #: Gain (1/s) of the evasive velocity command.
 EVADE_GAIN = 4.0
 
@@ -220,6 +223,14 @@ class FlightLog:
     ambushes: list[tuple[float, str, float]] = field(default_factory=list)
     evades: list[list] = field(default_factory=list)
 
+    def grow(self, capacity: int) -> None:
+        """Enlarge the sample arrays to ``capacity`` samples, keeping what they hold."""
+        for name in ("t", "position", "velocity", "setpoint", "clearance"):
+            a = getattr(self, name)
+            b = np.full((capacity,) + a.shape[1:], np.inf if name == "clearance" else 0.0, dtype=a.dtype)
+            b[: len(a)] = a
+            setattr(self, name, b)
+
     def to_json(self, result: MissionResult, meta: dict[str, Any] | None = None) -> dict[str, Any]:
         """The log as a JSON-ready dict; ``meta`` (scenario, replay inputs) is merged in."""
 
@@ -319,7 +330,11 @@ class Mission:
         self.planner_params = params
         self.planner: Planner | None = None
         if self.route is None:
-            self.planner = make_planner(name, seed=planner_seed, **params)
+            try:
+                self.planner = make_planner(name, seed=planner_seed, **params)
+            except (ValueError, TypeError) as err:
+                where = f"{spec.source}: [planner.params]" if params else "planner"
+                raise WorldError(f"{where}: {err}") from None
         if iterations is None:
             iterations = 1 if name in DETERMINISTIC else spec.planner.iterations_per_period
         if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 1:
@@ -358,7 +373,7 @@ class Mission:
         if safety:
             self.safety = SafetyMonitor(
                 clearance=v.radius + SAFETY_MARGIN + 0.5 * math.sqrt(2.0) * spec.cell_size,
-                horizon=SAFETY_HORIZON, accel=v.max_accel, speed=v.cruise_speed, vehicle_radius=v.radius,
+                horizon=SAFETY_HORIZON, accel=v.max_accel, speed=v.max_speed, vehicle_radius=v.radius,
             )
         gains = design_gains(BANDWIDTH, DAMPING, v.mass, self.vehicle.drag, CONTROL_HZ)
         self.pid = gains.make_pid(self.accel_limit)
@@ -508,7 +523,7 @@ class Mission:
         self.grid = Grid(occ)
         self._panel_maps = None
         if self.planner is None:  # flying a given route: sensing only
-            if self.waypoints is None:
+            if self.waypoints is None or trigger == "evade":
                 self.waypoints = np.column_stack([self.route, np.full(len(self.route), self.altitude)])
                 self.follower.set_path(self.waypoints, position)
             return Replan(round(t, 4), trigger or "route", 0, 0.0, float("nan"), len(self.waypoints), "kept")
@@ -567,17 +582,20 @@ class Mission:
 
         ``progress(t, limit)`` is called about once per simulated second.
         """
-        limit = float(self.spec.mission.time_limit if max_time is None else max_time)
-        if not (math.isfinite(limit) and limit > 0):
-            raise ValueError(f"max_time must be positive, finite seconds, got {limit}")
+        limit = self.spec.mission.time_limit if max_time is None else max_time
+        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not (0 < limit <= MAX_TIME):
+            raise ValueError(f"max_time must be seconds in (0, {MAX_TIME:g}], got {limit!r}")
+        limit = float(limit)
         dt = 1.0 / CONTROL_HZ
         substeps = PHYSICS_HZ // CONTROL_HZ
         dt_phys = 1.0 / PHYSICS_HZ
         n_steps = int(math.ceil(limit / dt))
         n_obs = len(self.scene.obstacles)
+        # The log grows in chunks (a minute at a time), not preallocated for the whole limit.
+        cap = min(n_steps, LOG_CHUNK)
         log = FlightLog(
-            self.scene.names, np.zeros(n_steps), np.zeros((n_steps, 3)), np.zeros((n_steps, 3)),
-            np.zeros((n_steps, 3)), np.full((n_steps, n_obs), np.inf, dtype=np.float32),
+            self.scene.names, np.zeros(cap), np.zeros((cap, 3)), np.zeros((cap, 3)),
+            np.zeros((cap, 3)), np.full((cap, n_obs), np.inf, dtype=np.float32),
         )
         drag_over_m = self.vehicle.drag / self.vehicle.mass
         ff = np.zeros(3)
@@ -663,6 +681,8 @@ class Mission:
                 was_active[:] = active
             if any_ambush := bool(ambushed.any()):
                 ambushed &= ~(clear > 0.0)
+            if k == len(log.t):
+                log.grow(min(n_steps, k + LOG_CHUNK))
             log.t[k] = t + dt
             log.position[k] = pos
             log.velocity[k] = vel
@@ -783,9 +803,5 @@ def _warm_up(name: str, params: dict) -> None:
 
 def save_log(path: str | Path, result: MissionResult, log: FlightLog, meta: dict[str, Any] | None = None) -> Path:
     """Write the log as JSON (``meta``, e.g. :attr:`Mission.meta`, merged in); returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(log.to_json(result, meta)))
-    tmp.replace(path)  # never a half-written log
-    return path
+    path = check_output_path(path, "log")
+    return atomic_write_text(path, json.dumps(log.to_json(result, meta)), what="log")  # never half-written

@@ -2,20 +2,26 @@
 
 Flies a world closed-loop (sense -> plan -> follow), writes the video
 ``videos/<world>.mp4`` and the flight log ``videos/<world>.json``, and ends
-with a short summary. Exit code 0 on arrival, 1 on a failed mission, 2 on
-bad input.
+with a short summary. ``--seed`` draws one scenario from the world's
+``[scenario]`` ranges (and seeds the planner and the sensor); ``--nominal``
+flies the file's values. ``--replay LOG.json`` flies a logged flight again.
+Exit code 0 on arrival, 1 on a failed mission, 2 on bad input.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from planning.api import PLANNERS
-from sim.mission import Mission, save_log
-from worlds import WorldError, available, load
+from sim.files import atomic_write_text, check_output_path
+from sim.mission import CONTROL_HZ, Mission
+from worlds import WorldError, available, load, loads
+from worlds.spec import MAX_TIME
 
 
 class Progress:
@@ -43,57 +49,156 @@ class Progress:
             self.stream.flush()
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        # One line and exit 2, like every other bad input.
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def parse(argv: list[str] | None) -> argparse.Namespace:
-    ap = argparse.ArgumentParser(prog="python -m sim.run", description=__doc__.splitlines()[0])
-    ap.add_argument("--world", default="battlefield", help=f"a shipped world ({', '.join(available())}) or a TOML path")
+    ap = _Parser(prog="python -m sim.run", description=__doc__.splitlines()[0])
+    ap.add_argument("--world", default=None, help=f"a shipped world ({', '.join(available())}) or a TOML path "
+                                                   "(default battlefield)")
     ap.add_argument("--planner", default=None, help=f"planner name (default: the world's): {', '.join(sorted(PLANNERS))}")
-    ap.add_argument("--seed", type=int, default=None, help="seed of the planner and sensor (default: the world's)")
+    ap.add_argument("--seed", default=None, help="scenario seed, a non-negative integer: draws the world's random "
+                                                 "parts and seeds the planner and sensor (default: the world's)")
+    ap.add_argument("--nominal", action="store_true", help="fly the world file's values (no scenario draw)")
+    ap.add_argument("--replay", type=Path, default=None, help="fly the flight of this JSON log again")
     ap.add_argument("--record", type=Path, default=None, help="MP4 path (default videos/<world>.mp4)")
     ap.add_argument("--log", type=Path, default=None, help="JSON log path (default: beside the video)")
     ap.add_argument("--no-video", action="store_true", help="fly headless, write only the log")
-    ap.add_argument("--max-time", type=float, default=None, help="time limit, simulated seconds (default: the world's)")
-    ap.add_argument("--dropout", type=float, default=None, help="fraction of sensor rays lost per scan")
+    ap.add_argument("--max-time", default=None, help=f"time limit, simulated seconds in (0, {MAX_TIME:g}] "
+                                                     "(default: the world's)")
+    ap.add_argument("--dropout", default=None, help="fraction of sensor rays lost per scan, in [0, 1)")
     ap.add_argument("--camera", default="chase", choices=("chase", "overview"), help="3-D view of the video")
-    ap.add_argument("--fps", type=int, default=24, help="video frames per simulated second")
+    ap.add_argument("--fps", default="24", help=f"video frames per simulated second (1-{CONTROL_HZ})")
     ap.add_argument("--size", default="640x480", help="3-D view size WxH in pixels (the map panel is HxH beside it)")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap.parse_args(argv)
 
 
+def _integer(flag: str, text: str | None, lo: int, hi: int) -> int | None:
+    if text is None:
+        return None
+    try:
+        v = int(text)
+    except ValueError:
+        raise ValueError(f"{flag} must be an integer in [{lo}, {hi}], got {text!r}") from None
+    if not lo <= v <= hi:
+        raise ValueError(f"{flag} must be an integer in [{lo}, {hi}], got {v}")
+    return v
+
+
+def _real(flag: str, text: str | None, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> float | None:
+    if text is None:
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    ok = v == v and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+    if not ok:
+        span = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        raise ValueError(f"{flag} must be a number in {span}, got {text!r}")
+    return v
+
+
+def _read_log(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"--replay {path}: not a readable JSON flight log ({e})") from None
+    need = ("world_text", "world_source", "inputs", "scenario", "result", "max_time")
+    if not isinstance(data, dict) or any(k not in data for k in need):
+        raise ValueError(f"--replay {path}: not a flight log of sim.run with replay data "
+                         f"(needs {', '.join(need)}); logs written before replay existed cannot be replayed")
+    return data
+
+
+def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | None, str, dict | None]:
+    """(spec, Mission keyword arguments, max_time, world text, replayed log) from the flags."""
+    if a.replay is not None:
+        given = [f for f, v in (("--world", a.world), ("--planner", a.planner), ("--seed", a.seed),
+                                ("--dropout", a.dropout), ("--max-time", a.max_time)) if v is not None]
+        if a.nominal:
+            given.append("--nominal")
+        if given:
+            raise ValueError(f"--replay takes the world, planner, seed and settings from the log; drop {', '.join(given)}")
+        old = _read_log(a.replay)
+        spec = loads(old["world_text"], source=old["world_source"])
+        inp = old["inputs"]
+        kw = dict(planner=inp["planner"], seed=inp["seed"], dropout=inp["dropout"],
+                  iterations=inp["iterations"], nominal=inp["nominal"])
+        return spec, kw, old["max_time"], old["world_text"], old
+    spec = load(a.world or "battlefield")
+    text = Path(spec.source).read_text(encoding="utf-8")
+    if a.planner is not None and a.planner.lower().replace("_", "-") not in PLANNERS:
+        raise ValueError(f"unknown planner {a.planner!r}; choose one of {', '.join(sorted(PLANNERS))}")
+    kw = dict(planner=a.planner, seed=_integer("--seed", a.seed, 0, 2**63 - 1),
+              dropout=_real("--dropout", a.dropout, 0.0, 1.0, hi_open=True), nominal=a.nominal)
+    return spec, kw, _real("--max-time", a.max_time, 0.0, MAX_TIME, lo_open=True), text, None
+
+
 def main(argv: list[str] | None = None) -> int:
     a = parse(argv)
     try:
-        spec = load(a.world)
-        if a.planner is not None and a.planner.lower().replace("_", "-") not in PLANNERS:
-            raise ValueError(f"unknown planner {a.planner!r}; choose one of {', '.join(sorted(PLANNERS))}")
-        if a.max_time is not None and not a.max_time > 0:
-            raise ValueError(f"--max-time must be positive seconds, got {a.max_time}")
-        if a.fps < 1:
-            raise ValueError(f"--fps must be at least 1, got {a.fps}")
+        spec, kw, max_time, text, old = _missions_args(a)
+        fps = _integer("--fps", a.fps, 1, CONTROL_HZ)
+        if a.no_video and a.record is not None:
+            raise ValueError("--record and --no-video contradict each other; give one")
         try:
             w, h = (int(v) for v in a.size.lower().split("x"))
         except ValueError:
             raise ValueError(f"--size must look like 640x480, got {a.size!r}") from None
-        video = None if a.no_video else (a.record or Path("videos") / f"{spec.name}.mp4")
-        log_path = a.log or (video.with_suffix(".json") if video else Path("videos") / f"{spec.name}.json")
-        if video is not None:
-            video.parent.mkdir(parents=True, exist_ok=True)
-        mission = Mission(spec, planner=a.planner, seed=a.seed, dropout=a.dropout, record=video, fps=a.fps,
-                          size=(w, h), camera=a.camera)
+        if not (16 <= w <= 4096 and 16 <= h <= 4096):
+            raise ValueError(f"--size must be between 16x16 and 4096x4096 pixels, got {a.size!r}")
+        replaying = old is not None
+        video = None
+        if not a.no_video and not (replaying and a.record is None):
+            video = check_output_path(a.record or Path("videos") / f"{spec.name}.mp4", "--record")
+        log_path = a.log
+        if log_path is None and not replaying:
+            log_path = video.with_suffix(".json") if video else Path("videos") / f"{spec.name}.json"
+        if log_path is not None:
+            log_path = check_output_path(log_path, "--log")
+            if video is not None and log_path.resolve() == video.resolve():
+                raise ValueError(f"--log and --record name the same file {log_path}")
+        mission = Mission(spec, record=video, fps=fps, size=(w, h), camera=a.camera, **kw)
     except (WorldError, ValueError, OSError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    bar = None if a.quiet else Progress(f"{spec.name}/{mission.planner_name}")
+    bar = None if a.quiet else Progress(f"{mission.spec.name}/{mission.planner_name}")
     with mission:
-        result, log = mission.run(a.max_time, progress=bar)
+        if replaying and json.loads(json.dumps(mission.meta["scenario"])) != old["scenario"]:
+            print("error: --replay: this version of the project draws a different scenario from the logged "
+                  "seed; the log cannot be flown again as it was", file=sys.stderr)
+            return 2
+        result, log = mission.run(max_time, progress=bar)
     if bar is not None:
         bar.done()
-    save_log(log_path, result, log)
+    meta = mission.meta | {"world_source": spec.source, "world_text": text,
+                           "max_time": max_time if max_time is not None else mission.spec.mission.time_limit}
+    if log_path is not None:
+        try:
+            atomic_write_text(log_path, json.dumps(log.to_json(result, meta)), what="--log")
+        except (ValueError, OSError) as err:
+            # The flight is done: say so, and where the log could not go.
+            print(result.summary())
+            print(f"error: the log could not be written: {err}", file=sys.stderr)
+            return 2
     print(result.summary())
-    if video is not None:
-        print(f"  video {video} ({result.frames} frames), log {log_path}")
-    else:
-        print(f"  log {log_path}")
+    where = [f"video {video} ({result.frames} frames)"] if video is not None else []
+    where += [f"log {log_path}"] if log_path is not None else []
+    if where:
+        print("  " + ", ".join(where))
+    if replaying:
+        was = old["result"]
+        same = (was["outcome"] == result.outcome and abs(was["flight_time"] - result.flight_time) < 1e-9
+                and abs(was["distance"] - result.distance) < 1e-6)
+        print(f"  replay {'matches' if same else 'DIFFERS FROM'} the log: {was['outcome']}, "
+              f"{was['flight_time']:.3f} s, {was['distance']:.3f} m logged; {result.outcome}, "
+              f"{result.flight_time:.3f} s, {result.distance:.3f} m now")
     return 0 if result.arrived else 1
 
 

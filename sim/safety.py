@@ -19,8 +19,8 @@ only what the sensor saw (never the world file's truth):
   ``horizon`` seconds of the motion the follower asks for (a double
   integrator reaching the commanded velocity at the acceleration limit)
   and, when that motion comes within ``clearance`` of a predicted front, it
-  scores candidate manoeuvres (brake, and a move at cruise speed in each of
-  16 directions: side-steps away from the threat's motion, retreat along
+  scores candidate manoeuvres (brake, and a move at full and half speed in
+  each of 16 directions: side-steps away from the threat's motion, retreat along
   the way it came) by their least predicted clearance to the fronts and to
   the sensed static occupancy, and returns the best one's velocity. The
   mission then overrides the follower, logs an ``evade`` event and replans
@@ -38,6 +38,9 @@ import numpy as np
 from scipy import ndimage
 
 _EIGHT = np.ones((3, 3), dtype=bool)
+#: m/s: a group that grew no faster than this counts as moving even when it
+#: vacated nothing nearby (its back may be hidden in another volume).
+SLOW_THREAT = 4.0
 
 
 class ThreatTracker:
@@ -123,6 +126,7 @@ class ThreatTracker:
         dt = t - t0
         vacated = old & ~raw & both
         reach = self.max_speed * dt / self.cell + 1.5  # cells, with rasterization slack
+        slow = min(self.max_speed, SLOW_THREAT) * dt / self.cell + 1.5
         dist, idx = ndimage.distance_transform_edt(~old, return_indices=True)
         # A body holds only cells once seen free, so a threat passing a building
         # does not lend the building its velocity.
@@ -138,8 +142,12 @@ class ThreatTracker:
             slc = ndimage.find_objects((bodies == body).astype(np.int8))[0]
             pad = int(math.ceil(reach))
             win = tuple(slice(max(0, sl.start - pad), sl.stop + pad) for sl in slc)
-            if not vacated[win].any():
-                continue  # nothing left its place nearby: it appeared (a radar popping up)
+            if not vacated[win].any() and front > slow:
+                # Nothing left its place nearby and it grew faster than a slow
+                # threat moves: it appeared (a radar popping up). A threat
+                # leaving a volume that stays occupied (a missile out of a
+                # radar's cylinder) vacates nothing either, hence the bound.
+                continue
             off = np.stack([r - idx[0][r, c], c - idx[1][r, c]], axis=1).astype(float).mean(axis=0)
             norm = math.hypot(off[0], off[1])
             if norm == 0:
@@ -172,7 +180,7 @@ class SafetyMonitor:
     accel : float
         Acceleration limit of the manoeuvres, m/s^2.
     speed : float
-        Speed of the evasive moves, m/s.
+        Top speed of the evasive moves, m/s (they are tried at it and at half of it).
     vehicle_radius : float
         Metres, for the clearance to static obstacles.
     samples : int
@@ -273,7 +281,7 @@ class SafetyMonitor:
         cmd = np.asarray(command[:2], dtype=float).reshape(1, 2)
         if self._threat_clear(self._trajectories(p, v, cmd), sub, t)[0] >= (0.5 * self.buffer if evading else 0.0):
             return None
-        targets = np.vstack([cmd, np.zeros((1, 2)), self.speed * self._dirs])
+        targets = np.vstack([cmd, np.zeros((1, 2)), self.speed * self._dirs, 0.5 * self.speed * self._dirs])
         traj = self._trajectories(p, v, targets)
         score = np.minimum(self._threat_clear(traj, sub, t), self._static_clear(traj))
         # Of the moves that keep a buffer, the one nearest the commanded

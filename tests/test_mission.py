@@ -30,7 +30,7 @@ def counted_clearance(log) -> np.ndarray:
     c = log.clearance.astype(float).copy()
     for t, name, _ in log.ambushes:
         j = log.names.index(name)
-        k = int(np.searchsorted(log.t, t - 1e-9))
+        k = int(np.searchsorted(log.t, t - 0.01))  # logged times are rounded to 1e-4 s
         clear = np.flatnonzero(c[k:, j] > 0)
         end = k + (clear[0] if len(clear) else len(c) - k)
         c[k:end, j] = np.inf

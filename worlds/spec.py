@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -84,6 +85,13 @@ from typing import Any, Mapping
 import numpy as np
 
 MODES = ("loop", "pingpong")
+#: A world's name becomes file names (videos/<name>.mp4): a safe alphabet only.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+#: Bounds of what this machine flies in reasonable time (cells, bodies, rays).
+MAX_CELLS = 250_000
+MAX_BODIES = 2000
+#: Longest flight, simulated seconds.
+MAX_TIME = 3600.0
 
 
 class WorldError(ValueError):
@@ -451,7 +459,8 @@ class _Parser:
                 raise self.fail(where, f"unknown key '{key}'{extra}")
 
     def number(self, where: str, t: Mapping[str, Any], key: str, default: Any = None, *,
-               positive: bool = False, nonneg: bool = False, required: bool = False) -> float:
+               positive: bool = False, nonneg: bool = False, required: bool = False,
+               minimum: float | None = None, maximum: float | None = None) -> float:
         if key not in t:
             if required or default is None:
                 raise self.fail(where, f"missing required key '{key}'")
@@ -466,10 +475,14 @@ class _Parser:
             raise self.fail(where, f"key '{key}' must be positive, got {v:g}")
         if nonneg and v < 0:
             raise self.fail(where, f"key '{key}' must not be negative, got {v:g}")
+        if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+            lo = "-inf" if minimum is None else f"{minimum:g}"
+            hi = "inf" if maximum is None else f"{maximum:g}"
+            raise self.fail(where, f"key '{key}' must lie in [{lo}, {hi}], got {v:g}")
         return v
 
     def integer(self, where: str, t: Mapping[str, Any], key: str, default: int | None = None, *,
-                minimum: int | None = None) -> int:
+                minimum: int | None = None, maximum: int | None = None) -> int:
         if key not in t:
             if default is None:
                 raise self.fail(where, f"missing required key '{key}'")
@@ -479,6 +492,8 @@ class _Parser:
             raise self.fail(where, f"key '{key}' must be an integer, got {type(v).__name__} {v!r}")
         if minimum is not None and v < minimum:
             raise self.fail(where, f"key '{key}' must be at least {minimum}, got {v}")
+        if maximum is not None and v > maximum:
+            raise self.fail(where, f"key '{key}' must be at most {maximum}, got {v}")
         return v
 
     def string(self, where: str, t: Mapping[str, Any], key: str, default: str | None = None) -> str:
@@ -560,6 +575,9 @@ class _Parser:
         w = self.table(data, "world")
         W = "[world]"
         name = self.string(W, w, "name", Path(self.source).stem)
+        if not NAME_PATTERN.fullmatch(name):
+            raise self.fail(W, f"key 'name' {name!r} must be 1-64 characters of letters, digits, '.', '_' "
+                               f"or '-', starting with a letter or digit (it names the video and log files)")
         description = self.string(W, w, "description", "")
         cell = self.number(W, w, "cell_size", required=True, positive=True)
         self.origin = self.vector(W, w, "origin", 2, (0.0, 0.0))
@@ -569,6 +587,12 @@ class _Parser:
             if abs(n - round(n)) > 1e-6 * max(1.0, n):
                 raise self.fail(W, f"key 'extent' along {axis} ({size:g} m) is not a whole number of "
                                    f"cells of {cell:g} m")
+        rows, cols = (round(self.extent[1] / cell), round(self.extent[0] / cell))
+        if rows * cols > MAX_CELLS:
+            raise self.fail(W, f"{cols} x {rows} = {rows * cols:,} cells (extent / cell_size) is more than the "
+                               f"{MAX_CELLS:,} this testbed plans and senses in real time; use a larger cell_size")
+        if rows < 2 or cols < 2:
+            raise self.fail(W, f"the grid is {cols} x {rows} cells; it needs at least 2 x 2 (lower cell_size)")
         z_min, z_max = self.interval(W, w, "altitude")
         if z_min <= 0 or z_max <= z_min:
             raise self.fail(W, f"key 'altitude' = [{z_min:g}, {z_max:g}] must satisfy 0 < z_min < z_max")
@@ -577,7 +601,7 @@ class _Parser:
         self.inside(W, "start", start)
         self.inside(W, "goal", goal)
 
-        vehicle = self.vehicle(self.table(data, "vehicle"), (z_min, z_max))
+        vehicle = self.vehicle(self.table(data, "vehicle"), (z_min, z_max), cell)
         mission = self.mission(self.table(data, "mission"))
         self.mission_time = mission.time_limit
         sensor = self.sensor(self.table(data, "sensor"))
@@ -649,6 +673,14 @@ class _Parser:
         problem = endpoint_problem(spec)
         if problem:
             raise self.fail("[world]", problem)
+        if mission.goal_tolerance >= math.dist(start, goal):
+            raise self.fail("[mission]", f"key 'goal_tolerance' {mission.goal_tolerance:g} m is not less than the "
+                                         f"start-goal distance {math.dist(start, goal):g} m: the flight would end "
+                                         f"before it starts")
+        bodies = len(boxes) + len(missiles) + len(movers) + len(radars)
+        if bodies > MAX_BODIES:
+            raise self.fail("top level", f"{bodies} bodies (boxes, missiles, movers, radars) is more than the "
+                                         f"{MAX_BODIES} a flight steps in reasonable time")
         return spec
 
     def path(self, where: str, t: Mapping[str, Any]) -> PathSpec:
@@ -672,37 +704,46 @@ class _Parser:
             raise self.fail(where, f"key 'mode' must be one of {', '.join(MODES)}, got '{mode}'")
         return PathSpec(points, self.number(where, t, "speed", positive=True, required=True), mode)
 
-    def vehicle(self, t: Mapping[str, Any], band: tuple[float, float]) -> VehicleSpec:
+    def vehicle(self, t: Mapping[str, Any], band: tuple[float, float], cell: float) -> VehicleSpec:
         W = "[vehicle]"
         alt = self.number(W, t, "altitude", 0.5 * (band[0] + band[1]))
         if not band[0] <= alt <= band[1]:
             raise self.fail(W, f"key 'altitude' {alt:g} must lie in the flight band [{band[0]:g}, {band[1]:g}]")
         v = VehicleSpec(
-            radius=self.number(W, t, "radius", 0.25, positive=True),
-            mass=self.number(W, t, "mass", 1.0, positive=True),
-            cruise_speed=self.number(W, t, "cruise_speed", 5.0, positive=True),
-            max_speed=self.number(W, t, "max_speed", 8.0, positive=True),
-            max_accel=self.number(W, t, "max_accel", 4.0, positive=True),
+            radius=self.number(W, t, "radius", 0.25, positive=True, maximum=5.0),
+            mass=self.number(W, t, "mass", 1.0, minimum=0.01, maximum=100.0),
+            cruise_speed=self.number(W, t, "cruise_speed", 5.0, positive=True, maximum=50.0),
+            max_speed=self.number(W, t, "max_speed", 8.0, positive=True, maximum=50.0),
+            max_accel=self.number(W, t, "max_accel", 4.0, minimum=0.1, maximum=50.0),
             altitude=alt,
         )
         if v.cruise_speed > v.max_speed:
             raise self.fail(W, f"key 'cruise_speed' {v.cruise_speed:g} exceeds 'max_speed' {v.max_speed:g}")
+        # The sphere must fly inside the band (clear of the ground) and pass
+        # where the grid says one cell is free.
+        if not band[0] + v.radius <= alt <= band[1] - v.radius:
+            raise self.fail(W, f"a vehicle of radius {v.radius:g} m at altitude {alt:g} m leaves the flight band "
+                               f"[{band[0]:g}, {band[1]:g}]; the altitude must lie in "
+                               f"[{band[0] + v.radius:g}, {band[1] - v.radius:g}] (widen the band or shrink the radius)")
+        if v.radius > cell:
+            raise self.fail(W, f"a vehicle of radius {v.radius:g} m does not fit a cell of {cell:g} m: the grid "
+                               f"cannot represent where it fits; use cell_size >= {v.radius:g} m")
         return v
 
     def mission(self, t: Mapping[str, Any]) -> MissionSpec:
         W = "[mission]"
         return MissionSpec(
-            time_limit=self.number(W, t, "time_limit", 120.0, positive=True),
-            seed=self.integer(W, t, "seed", 0, minimum=0),
+            time_limit=self.number(W, t, "time_limit", 120.0, positive=True, maximum=MAX_TIME),
+            seed=self.integer(W, t, "seed", 0, minimum=0, maximum=2**63 - 1),
             goal_tolerance=self.number(W, t, "goal_tolerance", 1.0, positive=True),
         )
 
     def sensor(self, t: Mapping[str, Any]) -> SensorSpec:
         W = "[sensor]"
         s = SensorSpec(
-            range=self.number(W, t, "range", 30.0, positive=True),
-            period=self.number(W, t, "period", 0.5, positive=True),
-            samples=self.integer(W, t, "samples", 3, minimum=1),
+            range=self.number(W, t, "range", 30.0, positive=True, maximum=500.0),
+            period=self.number(W, t, "period", 0.5, minimum=0.05, maximum=10.0),
+            samples=self.integer(W, t, "samples", 3, minimum=1, maximum=8),
             margin=self.number(W, t, "margin", 0.25, nonneg=True),
             dropout=self.number(W, t, "dropout", 0.0, nonneg=True),
         )
@@ -720,7 +761,7 @@ class _Parser:
             raise self.fail(W, f"key 'switch_margin' must be a fraction in [0, 1), got {margin:g}")
         return PlannerSpec(
             name=self.string(W, t, "name", "pdaco"),
-            iterations_per_period=self.integer(W, t, "iterations_per_period", 30, minimum=1),
+            iterations_per_period=self.integer(W, t, "iterations_per_period", 30, minimum=1, maximum=1000),
             switch_margin=margin,
             params=MappingProxyType(dict(params)),
         )
@@ -776,7 +817,7 @@ class _Parser:
             self.inside(where, f"region corner {j + 1}", (float(p[0]), float(p[1])))
         return RadarFieldSpec(
             name=self.string(where, t, "name", f"field{i + 1}"),
-            count=self.integer(where, t, "count", minimum=1),
+            count=self.integer(where, t, "count", minimum=1, maximum=200),
             radius=self.interval(where, t, "radius", positive=True),
             appear=self.interval(where, t, "appear", nonneg=True),
             duration=self.interval(where, t, "duration", positive=True) if "duration" in t else None,

@@ -122,13 +122,18 @@ def test_an_ambush_is_logged_and_only_excused_until_the_vehicle_is_clear():
     assert_safe_arrival(result, log)
 
 
+#: 20 scenario seeds per world from a wide range (the arena's 1000-1099 stay unused).
+WIDE_SEEDS = [int(s) for s in np.random.default_rng(424242).integers(2000, 2**31 - 1, 20)]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("world", available())
 @pytest.mark.parametrize("planner", ["pdaco", "astar"])
-@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("seed", WIDE_SEEDS)
 def test_every_world_every_seed(world, planner, seed):
-    result, log = fly(world, planner=planner, seed=seed)
+    result, log = fly(world, planner=planner, seed=seed, dropout=0.1)
     assert_safe_arrival(result, log)
+    assert result.reversals <= 2
 
 
 def test_flight_video_opens_with_expected_frames_and_is_not_blank(tmp_path):

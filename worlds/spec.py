@@ -574,7 +574,9 @@ class _Parser:
             raise self.fail("top level", "missing the [world] table (extent, cell_size, altitude, start, goal)")
         w = self.table(data, "world")
         W = "[world]"
-        name = self.string(W, w, "name", Path(self.source).stem)
+        # Without a name, the file's stem, made safe for file names.
+        stem = re.sub(r"[^A-Za-z0-9._-]", "_", Path(self.source).stem).lstrip("._-")[:64] or "world"
+        name = self.string(W, w, "name", stem)
         if not NAME_PATTERN.fullmatch(name):
             raise self.fail(W, f"key 'name' {name!r} must be 1-64 characters of letters, digits, '.', '_' "
                                f"or '-', starting with a letter or digit (it names the video and log files)")

@@ -590,6 +590,9 @@ def _worker_init() -> None:
     os.environ["NUMBA_NUM_THREADS"] = "1"
     import numba
 
+    # numba may have been imported (with the machine's thread count) before
+    # the environment was set: read it again, or its first compile fails.
+    numba.config.reload_config()
     numba.set_num_threads(1)
 
 

@@ -54,8 +54,11 @@ def _uniform(state):
 
 
 @njit(cache=True)
-def _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths):
+def _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, vis, paths):
     """Walk ant ``m`` from start; returns (path cell count, length in cells; inf if failed).
+
+    ``vis`` (n,) int32 is the tabu list as visit stamps: a cell is tabu when
+    it holds ``stamp``, which must be unique to this walk.
 
     ``choice`` (rows, cols, 8) holds ``tau**alpha * eta**beta`` per edge, 0
     where the move is not allowed. A weight that is not > 0 (0, or nan from
@@ -67,7 +70,6 @@ def _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, visit, p
     off = np.empty(8, np.int64)
     for k in range(8):
         off[k] = DR[k] * cols + DC[k]
-    vis = visit[m]
     pth = paths[m]
     state = np.uint64(base_seed) ^ (np.uint64(m + 1) * _M2)
     state, _ = _splitmix(state)
@@ -142,9 +144,14 @@ def choice_weights(tau, eta_b, alpha, out):
 
 @njit(cache=True)
 def colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths):
-    """All ants walk once, one after the other. Fills counts (n_ants,) and lengths (n_ants,)."""
+    """All ants walk once, one after the other. Fills counts (n_ants,) and lengths (n_ants,).
+
+    They share the tabu row ``visit[0]`` (n,) int32, ant m stamping it with
+    ``stamp + m``: one hot row instead of one per ant.
+    """
+    vis = visit[0]
     for m in range(counts.shape[0]):
-        n, length = _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths)
+        n, length = _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp + m, vis, paths)
         counts[m] = n
         lengths[m] = length
 
@@ -152,9 +159,10 @@ def colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit
 @njit(cache=True, parallel=True)
 def colony_pass_parallel(choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts,
                          lengths):
-    """As :func:`colony_pass`, the ants in numba threads (same result: one stream per ant)."""
+    """As :func:`colony_pass`, the ants in numba threads (same result: one stream per ant);
+    ``visit`` is (n_ants, n), a tabu row per ant."""
     for m in prange(counts.shape[0]):
-        n, length = _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths)
+        n, length = _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp + m, visit[m], paths)
         counts[m] = n
         lengths[m] = length
 

@@ -291,8 +291,9 @@ class Colony:
         self._choice = np.zeros((rows, cols, 8))
         self.h: np.ndarray | None = None
         self._max_steps = config.max_steps or 2 * n
-        # Preallocated: a visit stamp per ant and cell saves clearing tabu lists.
-        self._visit = np.zeros((config.n_ants, n), dtype=np.int32)
+        # Preallocated: visit stamps save clearing tabu lists (one row shared by
+        # the serial walk, a row per ant for the threaded one).
+        self._visit = np.zeros((config.n_ants if config.parallel else 1, n), dtype=np.int32)
         self._stamp = 0
         self._paths = np.zeros((config.n_ants, n), dtype=np.int32)
         self.counts = np.zeros(config.n_ants, dtype=np.int64)
@@ -400,7 +401,10 @@ class Colony:
             This iteration's best path, or None if no ant arrived.
         """
         cfg, cols = self.config, self.grid.cols
-        self._stamp += 1
+        if self._stamp + 2 * cfg.n_ants >= np.iinfo(np.int32).max:  # stamps would wrap: start afresh
+            self._visit.fill(0)
+            self._stamp = 0
+        self._stamp += cfg.n_ants  # ant m of this pass stamps with self._stamp + m
         K.choice_weights(self.tau, self.eta_b, float(cfg.alpha), self._choice)
         walk = K.colony_pass_parallel if cfg.parallel else K.colony_pass
         walk(

@@ -109,7 +109,8 @@ def dynamic_problem(n: int, seed: int, periods: int):
 
 def dynamic_run(name: str, params: dict, n: int, seed: int, periods: int, period: int = PERIOD,
                 problem=None) -> dict:
-    """End-of-period gaps (%) per period, their mean over periods 2..P, and mean ms per iteration.
+    """End-of-period gaps (%) per period, their mean over periods 2..P, and mean ms per iteration
+    (``ms`` wall clock, ``cpu_ms`` CPU time of the process, all its threads).
 
     Parameters
     ----------
@@ -122,14 +123,16 @@ def dynamic_run(name: str, params: dict, n: int, seed: int, periods: int, period
     p.reset(seq[0], (0, 0), goal)
     t = np.empty(periods * period)
     end = np.empty(periods)
+    cpu0 = time.process_time()
     for k, g in enumerate(seq):
         for i in range(period):
             t0 = time.perf_counter()
             p.iterate(g if i == 0 else None)
             t[k * period + i] = time.perf_counter() - t0
         end[k] = gap_pct(p.best_length, opts[k])
+    cpu = time.process_time() - cpu0
     after = end[1:] if periods > 1 else end
-    return {"gap": float(after.mean()), "ms": 1e3 * float(t.mean()), "ends": end}
+    return {"gap": float(after.mean()), "ms": 1e3 * float(t.mean()), "cpu_ms": 1e3 * cpu / len(t), "ends": end}
 
 
 def warm_up(variants: dict[str, tuple[str, dict]]) -> None:

@@ -69,8 +69,8 @@ def busy_core():
             proc.wait()
 
 
-def dynamic_ms(name: str, params: dict, seeds: list[int], size: int = 100, periods: int = 8) -> tuple[list[float], list[float]]:
-    """Mean ms per iteration of a whole dynamic run, per seed: (idle, one core busy).
+def dynamic_ms(name: str, params: dict, seeds: list[int], size: int = 100, periods: int = 8) -> tuple[list[dict], list[dict]]:
+    """Mean wall and CPU ms per iteration of a whole dynamic run, per seed: (idle, one core busy).
 
     Idle and busy alternate seed by seed (the same map and changes, the
     spinning process started before and stopped after each busy run), so a
@@ -79,9 +79,9 @@ def dynamic_ms(name: str, params: dict, seeds: list[int], size: int = 100, perio
     idle, busy = [], []
     for seed in seeds:
         prob = dynamic_problem(size, seed, periods)
-        idle.append(dynamic_run(name, params, size, seed, periods, problem=prob)["ms"])
+        idle.append(dynamic_run(name, params, size, seed, periods, problem=prob))
         with busy_core():
-            busy.append(dynamic_run(name, params, size, seed, periods, problem=prob)["ms"])
+            busy.append(dynamic_run(name, params, size, seed, periods, problem=prob))
     return idle, busy
 
 
@@ -207,14 +207,19 @@ def main(argv: list[str] | None = None) -> int:
          "busy run (idle and busy alternate seed by seed). Idle means no spinner: whatever else the machine "
          f"runs still runs (load average at the start: {_load()}).")
     emit()
-    emit("| colony | idle | one core busy | busy / idle (median) |")
-    emit("|---|---:|---:|---:|")
+    emit("Wall ms per iteration, and the CPU ms the process spent per iteration (all its threads: spinning "
+         "threads show there even when the wall time hides them).")
+    emit()
+    emit("| colony | idle wall ms | busy wall ms | busy / idle wall (median) | idle CPU ms | busy CPU ms |")
+    emit("|---|---:|---:|---:|---:|---:|")
     dseeds = seeds_for(a.dynamic_seeds, base=4_127_913)
     warm_up(DYNAMIC_ROWS)
     for label, (name, params) in DYNAMIC_ROWS.items():
         idle, busy = dynamic_ms(name, params, dseeds)
-        ratio = float(np.median(np.asarray(busy) / np.asarray(idle)))
-        emit(f"| {label} | {_med_iqr(idle)} | {_med_iqr(busy)} | {ratio:.2f} |")
+        iw, bw = [r["ms"] for r in idle], [r["ms"] for r in busy]
+        ratio = float(np.median(np.asarray(bw) / np.asarray(iw)))
+        emit(f"| {label} | {_med_iqr(iw)} | {_med_iqr(bw)} | {ratio:.2f} | "
+             f"{_med_iqr([r['cpu_ms'] for r in idle])} | {_med_iqr([r['cpu_ms'] for r in busy])} |")
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "iteration_time.md").write_text("\n".join(out) + "\n")
     return 0

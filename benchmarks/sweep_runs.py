@@ -65,6 +65,9 @@ MAX_CELLS = 1_000_000
 MAX_PERIODS = 1_000
 
 
+#: Planners whose eq. 5 takes the change period as T.
+DIFFUSING = ("pdaco", "pdaco-plus")
+
 def project_version() -> str:
     """The installed version of this project (part of every run's definition)."""
     try:
@@ -261,7 +264,7 @@ def effective_params(sc: Scenario, name: str, params: dict[str, Any], iterations
     if sc.kind == "world":
         return dict(params)
     params = dict(params)
-    if sc.kind == "dynamic" and name == "pdaco":
+    if sc.kind == "dynamic" and name in DIFFUSING:
         params.setdefault("period", iterations)  # eq. 5's T is the change period
     return full_params(name, params)
 
@@ -331,7 +334,7 @@ def _run_dynamic(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     seq = [g for g, _ in dynamic_sequence(g0, sc.periods, rng, protected=[(0, 0), goal], solvable=True,
                                           max_tries=1000)]
     params = dict(spec.params)
-    if spec.planner_name == "pdaco":
+    if spec.planner_name in DIFFUSING:
         params.setdefault("period", spec.iterations)  # eq. 5's T is the change period
     _warm_up(spec.planner_name, tuple(sorted(params.items())))
     planner = make_planner(spec.planner_name, seed=spec.seed, **params)

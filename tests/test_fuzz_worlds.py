@@ -98,6 +98,8 @@ BAD_EXTRA = [  # whole tables or combinations
     world_text() + "\n[[box]]\nname = \"b\"\ncenter = [1.5, 1.5]\nsize = [2.0, 2.0]\nheight = 10.0\n",  # on the start
     world_text() + "\n[[radar]]\nname = \"r\"\nposition = [5.0, 5.0]\nradius = 1.0\nappear = 5.0\ndisappear = 2.0\n",
     world_text() + "\n[oops]\nx = 1\n",
+    # The case: a band down to the ground, flown at 0.1 m by a 0.5 m sphere.
+    world_text(world__altitude="[0.05, 5.0]", vehicle__altitude="0.1", vehicle__radius="0.5"),
     "this is not toml = = =",
 ]
 WORLD_CASES = [world_text(**{k: v}) for k, vals in BAD_VALUES.items() for v in vals] + BAD_EXTRA

@@ -25,7 +25,9 @@ def _read(path: Path) -> list[dict[str, str]]:
 
 def _stable(rows: list[dict[str, str]]) -> list[dict[str, str]]:
     """Rows without the columns that depend on the machine or the moment, by key."""
-    out = [{k: v for k, v in r.items() if k not in arena.VOLATILE_COLUMNS} for r in rows]
+    # The checkout may change between two calls (commits during a test run): provenance is not the flight.
+    skip = arena.VOLATILE_COLUMNS | {"commit", "dirty", "version"}
+    out = [{k: v for k, v in r.items() if k not in skip} for r in rows]
     return sorted(out, key=lambda r: tuple(r[k] for k in arena.KEY_COLUMNS))
 
 

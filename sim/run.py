@@ -164,6 +164,10 @@ def main(argv: list[str] | None = None) -> int:
             log_path = check_output_path(log_path, "--log")
             if video is not None and log_path.resolve() == video.resolve():
                 raise ValueError(f"--log and --record name the same file {log_path}")
+        if not a.quiet:
+            # Building the world and loading the planner's numba kernels takes
+            # seconds (and a first run compiles them): say so instead of sitting silent.
+            print(f"preparing {spec.name} (scene, sensor, planner kernels)...", file=sys.stderr, flush=True)
         mission = Mission(spec, record=video, fps=fps, size=(w, h), camera=a.camera, **kw)
     except (WorldError, ValueError, OSError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)

@@ -29,6 +29,14 @@ def _less(a1, a2, b1, b2):
     return a1 < b1 or (a1 == b1 and a2 < b2)
 
 
+@njit(cache=True)
+def _new_heap(n):
+    """Empty heap arrays (keys, keys, values, size) for a search over ``n`` cells:
+    every relaxation pushes at most once, so 8 n + 1 slots never overflow."""
+    cap = 8 * n + 1
+    return np.empty(cap), np.empty(cap), np.empty(cap, np.int64), np.zeros(1, np.int64)
+
+
 @njit(cache=True, inline="always")
 def _fpush(k1, k2, val, size, key1, key2, v):
     """Push onto a heap whose arrays are large enough (no growth check)."""
@@ -99,11 +107,7 @@ def astar_kernel(allowed, start, goal, use_heuristic):
     g = np.full(n, INF)
     parent = np.full(n, -1, np.int64)
     closed = np.zeros(n, np.bool_)
-    cap = 8 * n + 1  # every relaxation pushes at most once: the heap never grows
-    k1 = np.empty(cap)
-    k2 = np.empty(cap)
-    val = np.empty(cap, np.int64)
-    size = np.zeros(1, np.int64)
+    k1, k2, val, size = _new_heap(n)
     gr, gc = goal // cols, goal % cols
     g[start] = 0.0
     h0 = _octile(start // cols, start % cols, gr, gc) if use_heuristic else 0.0
@@ -158,11 +162,7 @@ def cost_to_go_kernel(allowed, occupied, goal):
     n = rows * cols
     g = np.full(n, INF)
     closed = np.zeros(n, np.bool_)
-    cap = 8 * n + 1
-    k1 = np.empty(cap)
-    k2 = np.empty(cap)
-    val = np.empty(cap, np.int64)
-    size = np.zeros(1, np.int64)
+    k1, k2, val, size = _new_heap(n)
     g[goal] = 0.0
     _fpush(k1, k2, val, size, 0.0, 0.0, goal)
     while size[0] > 0:

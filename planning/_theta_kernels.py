@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planning._search_kernels import _fpop, _fpush
+from planning._search_kernels import _fpop, _fpush, _new_heap
 from planning.grid import MOVES, MOVE_COSTS
 
 DR = np.ascontiguousarray(MOVES[:, 0])
@@ -109,11 +109,7 @@ def theta_star(allowed, start, goal):
     g = np.full(n, np.inf)
     parent = np.full(n, -1, np.int64)
     closed = np.zeros(n, np.bool_)
-    cap = 8 * n + 1
-    k1 = np.empty(cap)
-    k2 = np.empty(cap)
-    val = np.empty(cap, np.int64)
-    size = np.zeros(1, np.int64)
+    k1, k2, val, size = _new_heap(n)
     empty = np.empty(0, np.int64)
     g[start] = 0.0
     parent[start] = start

@@ -487,11 +487,12 @@ class Mission:
             occ[start] = was
         return rest, _polyline_length(rest)
 
-    def _fly(self, cells: np.ndarray, position: np.ndarray, to_goal: bool) -> None:
-        """Make ``cells`` the plan: prune by line of sight and hand the waypoints to the follower."""
+    def _fly(self, cells: np.ndarray, position: np.ndarray, to_goal: bool, pruned: np.ndarray | None = None) -> None:
+        """Make ``cells`` the plan: prune by line of sight (unless ``pruned`` is given)
+        and hand the waypoints to the follower."""
         self.path_cells = cells
         self._path_to_goal = to_goal
-        self._fly_waypoints(prune(self.grid, cells), position, to_goal)
+        self._fly_waypoints(prune(self.grid, cells) if pruned is None else pruned, position, to_goal)
 
     def _fly_waypoints(self, wp_cells: np.ndarray, position: np.ndarray, to_goal: bool = True) -> None:
         """Hand the waypoints of cells ``wp_cells`` (m, 2) to the follower."""
@@ -545,14 +546,15 @@ class Mission:
         seconds = time.perf_counter() - t0
         reason = trigger or ("blocked" if blocked else "period")
         kept_length = incumbent[1] if incumbent is not None else float("inf")
-        new_length = _polyline_length(prune(self.grid, self.planner.best)) if math.isfinite(length) else length
+        pruned = prune(self.grid, self.planner.best) if math.isfinite(length) else None
+        new_length = _polyline_length(pruned) if pruned is not None else length
         if incumbent is not None and not new_length < (1.0 - self.switch_margin) * kept_length:
             decision = "kept"  # still valid, and the new one is not clearly shorter
             if trigger == "evade":  # the follower was holding: fly the kept plan on from here
                 self._fly_waypoints(incumbent[0], position)
         elif math.isfinite(length):
             decision = "switched" if incumbent is not None else ("blocked" if had_plan else "new")
-            self._fly(self.planner.best, position, to_goal=True)
+            self._fly(self.planner.best, position, to_goal=True, pruned=pruned)
         else:
             decision, reason = ("blocked" if had_plan else "none"), "no path"
             cells = self._evasion(start)

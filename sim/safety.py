@@ -131,6 +131,7 @@ class ThreatTracker:
         # A body holds only cells once seen free, so a threat passing a building
         # does not lend the building its velocity.
         bodies, _ = ndimage.label(raw & self._ever_free, structure=_EIGHT)
+        boxes = ndimage.find_objects(bodies)  # one pass: the bounding box of every body
         rows, cols = np.nonzero(new)
         pts, vels = [], []
         for body in np.unique(bodies[rows, cols]):
@@ -139,7 +140,7 @@ class ThreatTracker:
             front = float(dist[r, c].max())
             if front > reach:
                 continue  # farther from every old footprint than a threat moves: appeared
-            slc = ndimage.find_objects((bodies == body).astype(np.int8))[0]
+            slc = boxes[body - 1]
             pad = int(math.ceil(reach))
             win = tuple(slice(max(0, sl.start - pad), sl.stop + pad) for sl in slc)
             if not vacated[win].any() and front > slow:

@@ -6,22 +6,27 @@ contact whatever the plan says. This module is that layer, and it reads
 only what the sensor saw (never the world file's truth):
 
 - :class:`ThreatTracker` takes every full scan and finds the *fronts* of
-  moving threats: cells occupied now but free at an earlier scan at least
-  ``baseline`` seconds old (both observed). For each 8-connected group of
-  such cells the velocity is the front's advance (its largest distance from
-  the old occupancy, as in sim/prediction.py, capped) along the mean offset
-  of its cells from their nearest old occupied cell. A group farther from
-  every old footprint than a threat can move appeared (a radar popping up)
-  and gets no velocity. A slow threat crosses a cell boundary only every
-  few scans, so fronts are remembered for ``memory`` seconds, each
-  extrapolated from the time it was seen.
+  moving threats: 8-connected groups of cells occupied now but free at an
+  earlier scan at least ``baseline`` seconds old (both observed). Each front's
+  velocity is its advance (its largest distance from the old occupancy, as
+  in sim/prediction.py, capped) along the mean offset of its cells from their
+  nearest old occupied cell; the cells of its body within ``extent`` of it
+  move with it, so two trucks merged into one body, or a missile leaving a
+  radar's cylinder, keep their own motions. A front farther from every old
+  footprint than a threat can move appeared (a radar popping up) and gets no
+  velocity. A slow threat crosses a cell boundary only every few scans, so
+  fronts are remembered for ``memory`` seconds, each extrapolated from the
+  time it was seen, and up to ``hidden_memory`` seconds while predicted
+  inside a volume that is not moving (a missile crossing a radar's cylinder
+  is hidden from the sensor until it comes out).
 - :class:`SafetyMonitor` runs every control step. It predicts the next
   ``horizon`` seconds of the motion the follower asks for (a double
   integrator reaching the commanded velocity at the acceleration limit)
-  and, when that motion comes within ``clearance`` of a predicted front, it
-  scores candidate manoeuvres (brake, and a move at full and half speed in
-  each of 16 directions: side-steps away from the threat's motion, retreat along
-  the way it came) by their least predicted clearance to the fronts and to
+  and, when that motion comes within ``clearance`` of a predicted front
+  (widened by ``spread`` m/s for the time it is extrapolated: a threat may
+  turn), it scores candidate manoeuvres (brake, and a move at full and half
+  speed in each of 16 directions: side-steps away from the threat's motion,
+  retreat along the way it came) by their least predicted clearance to the fronts and to
   the sensed static occupancy, and returns the best one's velocity. The
   mission then overrides the follower, logs an ``evade`` event and replans
   when the danger is over.
@@ -59,6 +64,12 @@ class ThreatTracker:
         advance read as a high speed).
     memory : float
         Seconds a front is remembered after it was seen.
+    hidden_memory : float
+        Seconds a front is remembered while its predicted position stays
+        hidden in occupied or unseen cells (see :meth:`_forget`).
+    extent : float
+        Metres: the cells of a moving body within this distance of one of its
+        fronts move with that front (about a threat's size).
 
     Attributes
     ----------
@@ -71,17 +82,20 @@ class ThreatTracker:
     """
 
     def __init__(self, origin: tuple[float, float], cell: float, max_speed: float, baseline: float = 0.9,
-                 memory: float = 2.0):
-        if not (cell > 0 and max_speed >= 0 and baseline > 0 and memory >= 0):
-            raise ValueError(f"need cell > 0, max_speed >= 0, baseline > 0, memory >= 0; "
-                             f"got {cell}, {max_speed}, {baseline}, {memory}")
+                 memory: float = 2.0, hidden_memory: float = 4.0, extent: float = 5.0):
+        if not (cell > 0 and max_speed >= 0 and baseline > 0 and 0 <= memory <= hidden_memory and extent > 0):
+            raise ValueError(f"need cell > 0, max_speed >= 0, baseline > 0, 0 <= memory <= hidden_memory, "
+                             f"extent > 0; got {cell}, {max_speed}, {baseline}, {memory}, {hidden_memory}, {extent}")
         self.origin = (float(origin[0]), float(origin[1]))
         self.cell = float(cell)
         self.max_speed = float(max_speed)
         self.baseline = float(baseline)
         self.memory = float(memory)
+        self.hidden_memory = float(hidden_memory)
+        self.extent = float(extent)
         self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=8)
-        self._fronts: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
+        #: (t seen, points (m, 2), velocities (m, 2), on a front (m,)) per scan that found motion
+        self._fronts: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = deque()
         self._ever_free: np.ndarray | None = None  # cells once seen free: not part of a building
         self.points = np.zeros((0, 2))
         self.velocities = np.zeros((0, 2))
@@ -98,12 +112,14 @@ class ThreatTracker:
             self._ever_free = np.zeros(raw.shape, dtype=bool)
         self._ever_free |= seen & ~raw
         self._history.append((float(t), raw.copy(), seen.copy()))
-        while self._fronts and t - self._fronts[0][0] > self.memory:
-            self._fronts.popleft()
-        if ref is not None:
-            found = self._detect(raw, seen, t, *ref)
-            if found is not None:
-                self._fronts.append((float(t),) + found)
+        found = None if ref is None else self._detect(raw, seen, t, *ref)
+        still = raw & self._ever_free  # volumes, not buildings
+        if found is not None:
+            c, r = self._cells(found[0], raw.shape)
+            still[r, c] = False  # a moving volume hides nothing for long
+        self._forget(still, t)
+        if found is not None:
+            self._fronts.append((float(t),) + found)
         if self._fronts:
             self.points = np.concatenate([f[1] for f in self._fronts])
             self.velocities = np.concatenate([f[2] for f in self._fronts])
@@ -111,9 +127,38 @@ class ThreatTracker:
         else:
             self.points, self.velocities, self.times = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0)
 
+    def _cells(self, pts: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """(cols, rows) int of world points (m, 2) metres, clipped into a grid of ``shape``."""
+        c = np.clip(np.floor((pts[:, 0] - self.origin[0]) / self.cell).astype(int), 0, shape[1] - 1)
+        r = np.clip(np.floor((pts[:, 1] - self.origin[1]) / self.cell).astype(int), 0, shape[0] - 1)
+        return c, r
+
+    def _forget(self, still: np.ndarray, t: float) -> None:
+        """Drop remembered fronts older than ``memory``, unless hidden.
+
+        A front's cells predicted (within a cell) into a volume that is not moving,
+        ``still`` (rows, cols) bool, may be a threat passing through it (a
+        missile inside a radar's cylinder): it is kept up to ``hidden_memory``
+        seconds. Elsewhere the scan shows where it went.
+        """
+        support = ndimage.binary_dilation(still, structure=_EIGHT)
+        kept: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = deque()
+        for t_seen, pts, vels, front in self._fronts:
+            age = t - t_seen
+            if age <= self.memory:
+                kept.append((t_seen, pts, vels, front))
+            elif age <= self.hidden_memory:
+                # Only the front cells themselves: the cells they carried may
+                # be the still volume's own (a merged radar), and would haunt it.
+                c, r = self._cells(pts + vels * age, still.shape)
+                hidden = front & support[r, c]
+                if hidden.any():
+                    kept.append((t_seen, pts[hidden], vels[hidden], front[hidden]))
+        self._fronts = kept
+
     def _detect(self, raw: np.ndarray, seen: np.ndarray, t: float, t0: float, old: np.ndarray,
-                old_seen: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """(points (m, 2) m, velocities (m, 2) m/s) of the bodies that moved since ``t0``, or None.
+                old_seen: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(points (m, 2) m, velocities (m, 2) m/s, on a front (m,) bool) of the bodies that moved since ``t0``, or None.
 
         A body is an 8-connected group of occupied cells, once seen free,
         holding cells that moved in; it moved (rather than appeared) when cells were vacated
@@ -131,16 +176,21 @@ class ThreatTracker:
         # A body holds only cells once seen free, so a threat passing a building
         # does not lend the building its velocity.
         bodies, _ = ndimage.label(raw & self._ever_free, structure=_EIGHT)
-        boxes = ndimage.find_objects(bodies)  # one pass: the bounding box of every body
-        rows, cols = np.nonzero(new)
-        pts, vels = [], []
-        for body in np.unique(bodies[rows, cols]):
-            sel = bodies[rows, cols] == body
-            r, c = rows[sel], cols[sel]
+        # Each front (an 8-connected group of moved-in cells) gets its own
+        # velocity: two trucks merged into one body, or a missile leaving a
+        # radar's cylinder, must not share one average.
+        fronts, n_fronts = ndimage.label(new & (bodies > 0), structure=_EIGHT)
+        if n_fronts == 0:
+            return None
+        extent = int(math.ceil(self.extent / self.cell))
+        vel = np.zeros((n_fronts + 1, 2))
+        moving = np.zeros(n_fronts + 1, dtype=bool)
+        for k, slc in enumerate(ndimage.find_objects(fronts), start=1):
+            r, c = np.nonzero(fronts[slc] == k)
+            r, c = r + slc[0].start, c + slc[1].start
             front = float(dist[r, c].max())
             if front > reach:
                 continue  # farther from every old footprint than a threat moves: appeared
-            slc = boxes[body - 1]
             pad = int(math.ceil(reach))
             win = tuple(slice(max(0, sl.start - pad), sl.stop + pad) for sl in slc)
             if not vacated[win].any() and front > slow:
@@ -154,14 +204,21 @@ class ThreatTracker:
             if norm == 0:
                 continue
             speed = min(front * self.cell / dt, self.max_speed)
-            v = np.array([off[1], off[0]]) * (speed / norm)  # (x east, y north) m/s
-            br, bc = np.nonzero(bodies[win] == body)
-            br, bc = br + win[0].start, bc + win[1].start
-            pts.append(np.stack([self.origin[0] + (bc + 0.5) * self.cell, self.origin[1] + (br + 0.5) * self.cell], axis=1))
-            vels.append(np.broadcast_to(v, (len(br), 2)))
-        if not pts:
+            vel[k] = np.array([off[1], off[0]]) * (speed / norm)  # (x east, y north) m/s
+            moving[k] = True
+        if not moving[1:].any():
             return None
-        return np.concatenate(pts), np.concatenate(vels)
+        # The cells of a body that moved take the velocity of their nearest
+        # front, within a threat's extent of it (the rest of a merged body,
+        # a radar's cylinder say, stays put).
+        keep = np.where(moving[fronts], fronts, 0)
+        near_dist, near_idx = ndimage.distance_transform_edt(keep == 0, return_indices=True)
+        owner = keep[near_idx[0], near_idx[1]]
+        carried = (bodies > 0) & (near_dist <= extent) & (owner > 0)
+        carried &= np.isin(bodies, np.unique(bodies[keep > 0]))
+        br, bc = np.nonzero(carried)
+        pts = np.stack([self.origin[0] + (bc + 0.5) * self.cell, self.origin[1] + (br + 0.5) * self.cell], axis=1)
+        return pts, vel[owner[br, bc]], keep[br, bc] > 0
 
     def predicted(self, t: float) -> np.ndarray:
         """(m, 2) front positions extrapolated to time ``t`` (s), metres."""
@@ -186,17 +243,24 @@ class SafetyMonitor:
         Metres, for the clearance to static obstacles.
     samples : int
         Time samples over the horizon.
+    spread : float
+        m/s: how fast a predicted front's uncertainty grows with the time it
+        is extrapolated (a threat may turn or speed up since it was seen).
     """
 
     def __init__(self, clearance: float, horizon: float, accel: float, speed: float, vehicle_radius: float,
-                 samples: int = 12):
-        if not (clearance > 0 and horizon > 0 and accel > 0 and speed > 0 and vehicle_radius > 0 and samples >= 2):
-            raise ValueError("safety monitor: clearance, horizon, accel, speed and vehicle_radius must be positive")
+                 samples: int = 12, spread: float = 0.5):
+        if not (clearance > 0 and horizon > 0 and accel > 0 and speed > 0 and vehicle_radius > 0 and samples >= 2
+                and spread >= 0):
+            raise ValueError("safety monitor: clearance, horizon, accel, speed and vehicle_radius must be positive, "
+                             f"samples >= 2 and spread >= 0; got {clearance}, {horizon}, {accel}, {speed}, "
+                             f"{vehicle_radius}, {samples}, {spread}")
         self.clearance = float(clearance)
         self.horizon = float(horizon)
         self.accel = float(accel)
         self.speed = float(speed)
         self.radius = float(vehicle_radius)
+        self.spread = float(spread)
         self.taus = np.linspace(horizon / samples, horizon, samples)
         a = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
         self._dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
@@ -234,6 +298,8 @@ class SafetyMonitor:
         ahead = (t - tracker.times)[None, :] + self.taus[:, None]  # (n, m)
         pred = tracker.points[None, :, :] + tracker.velocities[None, :, :] * ahead[..., None]  # (n, m, 2)
         d = np.hypot(traj[:, :, None, 0] - pred[None, :, :, 0], traj[:, :, None, 1] - pred[None, :, :, 1])
+        # A moving front may turn: the farther ahead, the wider it may be.
+        d -= self.spread * ahead[None, :, :]
         return d.min(axis=(1, 2)) - self.clearance
 
     def _static_clear(self, traj: np.ndarray) -> np.ndarray:

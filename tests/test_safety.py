@@ -75,3 +75,59 @@ def test_no_contact_with_the_safety_layer_and_contact_without_it(world):
     with Mission(spec, route=ROUTES[world], seed=5, safety=False) as m:
         bare, _ = m.run()
     assert bare.outcome == "collision", "the test world must be dangerous without the safety layer"
+
+
+def test_two_touching_bodies_moving_apart_keep_their_own_directions():
+    # Two trucks in one lane, touching (one 8-connected body), one going
+    # north and one south: each front's cells must carry its own velocity.
+    tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0)
+    seen = np.ones((40, 20), dtype=bool)
+    for k in range(4):
+        tr.update(box((40, 20), 20 + k, 8, 4, 3) | box((40, 20), 16 - k, 8, 4, 3), seen, float(k))
+    north = tr.points[:, 1] > 22.0  # the truck going north (rows grow with y)
+    south = tr.points[:, 1] < 18.0
+    assert north.any() and south.any()
+    assert np.all(tr.velocities[north, 1] > 0.5) and np.all(tr.velocities[south, 1] < -0.5)
+
+
+def test_a_front_hidden_in_a_still_volume_is_remembered_and_one_in_the_open_is_not():
+    seen = np.ones((60, 30), dtype=bool)
+    disk = np.hypot(*(np.mgrid[0:60, 0:30] - np.array([30, 15])[:, None, None])) <= 8
+    tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, memory=1.0, hidden_memory=4.0)
+    open_tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, memory=1.0, hidden_memory=4.0)
+    empty = np.zeros((60, 30), dtype=bool)
+    tr.update(empty, seen, 0.0)  # all seen free first: the disk is a volume, not a building
+    open_tr.update(empty, seen, 0.0)
+    for k in range(1, 4):  # a 3x3 body moving south at 2 cells/s into the disk
+        tr.update(box((60, 30), 44 - 2 * k, 14) | disk, seen, float(k))
+        open_tr.update(box((60, 30), 44 - 2 * k, 14), seen, float(k))
+    assert len(tr.points) and len(open_tr.points)
+    for t in (4.0, 5.0):  # now inside the disk (the scan shows only the disk), or gone
+        tr.update(disk, seen, t)
+        open_tr.update(empty, seen, t)
+    assert len(tr.points) > 0  # predicted inside the disk: kept past memory
+    assert np.any(tr.velocities[:, 1] < -1.0)  # the front that went south into it
+    at = tr.predicted(5.0)
+    assert np.all(np.hypot(at[:, 0] - 15.5, at[:, 1] - 30.5) < 8 + 2.5)  # each kept one is predicted inside it
+    assert len(open_tr.points) == 0  # predicted into cells seen free: dropped
+
+
+def test_spread_makes_a_near_miss_an_evasion():
+    tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0)
+    tr.points = np.array([[-6.0, 1.9]])
+    tr.velocities = np.array([[4.0, 0.0]])  # passes 1.9 m north of a hovering vehicle (clearance 1.3)
+    tr.times = np.array([0.0])
+    here, still = np.zeros(2), np.zeros(2)
+    exact = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25, spread=0.0)
+    wary = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25, spread=0.5)
+    assert exact.check(0.0, here, still, still, tr) is None
+    v = wary.check(0.0, here, still, still, tr)
+    assert v is not None
+    hover_clear, evade_clear = exact._threat_clear(exact._trajectories(here, still, np.vstack([still, v])), tr, 0.0)
+    assert evade_clear > hover_clear + 0.3  # the evasion opens the gap
+
+
+@pytest.mark.parametrize("kwargs", [dict(memory=3.0, hidden_memory=2.0), dict(extent=0.0), dict(memory=-1.0)])
+def test_tracker_rejects_bad_parameters(kwargs):
+    with pytest.raises(ValueError):
+        ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, **kwargs)

@@ -205,8 +205,10 @@ def params_json(params: Mapping[str, Any]) -> str:
 
 def world_planner_kwargs(spec: Any, name: str) -> dict[str, Any]:
     """The keyword arguments a mission hands ``make_planner``: the world's
-    ``[planner.params]`` apply to the world's own planner only."""
-    return dict(spec.planner.params) if name == spec.planner.name else {}
+    ``[planner.params]`` apply to the world's own planner only (whatever its spelling)."""
+    from planning.api import canonical_name
+
+    return dict(spec.planner.params) if canonical_name(name) == canonical_name(spec.planner.name) else {}
 
 
 def _mission_draws_scenarios() -> bool:
@@ -274,8 +276,8 @@ def expand(worlds_: Sequence[str], planners: Sequence[str], seeds: Sequence[int]
             raise ArenaError(f"world {w!r}: its file {spec.source} is not a file")
         sha = file_sha256(path)
         for name in dict.fromkeys(names):
-            kwargs = world_planner_kwargs(spec, name)
             try:
+                kwargs = world_planner_kwargs(spec, name)
                 params = params_json(full_params(make_planner(name, seed=0, **kwargs), kwargs))
             except (TypeError, ValueError) as err:
                 raise ArenaError(f"world {w!r}, planner {name!r}: {err}") from None
@@ -733,13 +735,13 @@ def plot(rows: Sequence[Mapping[str, str]], path: str | Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from benchmarks.paper import COLOURS, LABELS
+    from planning.api import colour_of, label_of
 
     stats = summarize(rows)
     worlds_ = list(dict.fromkeys(s["world"] for s in stats))
     planners = list(dict.fromkeys(s["planner"] for s in stats))
     palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    colour = {p: COLOURS.get(p, palette[i % len(palette)]) for i, p in enumerate(planners)}
+    colour = {p: colour_of(p) or palette[i % len(palette)] for i, p in enumerate(planners)}
     by = {(s["world"], s["planner"]): s for s in stats}  # the first group of each (one dropout in the usual case)
     ref = {_pair_key(r): _num(r["flight_time"]) for r in rows
            if r["planner"] == REFERENCE and r["outcome"] == "arrived"}
@@ -756,7 +758,7 @@ def plot(rows: Sequence[Mapping[str, str]], path: str | Path) -> Path:
             ps.append(100 * p)
             err[0].append(100 * (p - lo))
             err[1].append(100 * (hi - p))
-        ax1.bar(xs, ps, width * 0.9, color=colour[pl], alpha=0.7, label=LABELS.get(pl, pl),
+        ax1.bar(xs, ps, width * 0.9, color=colour[pl], alpha=0.7, label=label_of(pl),
                 yerr=err, capsize=3, error_kw={"elinewidth": 1})
     ax1.set_ylabel("arrived (%), Wilson 95 % interval")
     ax1.set_ylim(0, 105)
@@ -778,10 +780,10 @@ def plot(rows: Sequence[Mapping[str, str]], path: str | Path) -> Path:
                              medianprops={"color": "black"})
             bp["boxes"][0].set(facecolor=colour[pl], alpha=0.6)
     ax2.axhline(1.0, color="grey", lw=1, ls="--")
-    ax2.set_ylabel(f"flight time / {LABELS.get(REFERENCE, REFERENCE)} (same scenario; notch: 95 % CI)")
+    ax2.set_ylabel(f"flight time / {label_of(REFERENCE)} (same scenario; notch: 95 % CI)")
     if others:
         handles = [plt.Rectangle((0, 0), 1, 1, facecolor=colour[p], alpha=0.6) for p in others]
-        ax2.legend(handles, [LABELS.get(p, p) for p in others], loc="upper left", fontsize=8)
+        ax2.legend(handles, [label_of(p) for p in others], loc="upper left", fontsize=8)
     for ax in (ax1, ax2):
         ax.set_xticks(range(len(worlds_)), worlds_)
         ax.set_xlim(-0.5, len(worlds_) - 0.5)
@@ -803,7 +805,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
-    from planning.api import PLANNERS
+    from planning.api import known_names
 
     ap = _Parser(prog="python -m benchmarks.arena",
                  description="Fly worlds x planners x scenario seeds closed-loop; one CSV row per flight, "
@@ -811,7 +813,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--worlds", nargs="+", metavar="W",
                     help=f"world names or TOML paths (default {' '.join(DEFAULT_WORLDS)})")
     ap.add_argument("--planners", nargs="+", metavar="P",
-                    help=f"default {' '.join(DEFAULT_PLANNERS)}; any of {', '.join(sorted(PLANNERS))}")
+                    help=f"default {' '.join(DEFAULT_PLANNERS)}; any of {', '.join(known_names())}, "
+                         "or package.module:Class from PYTHONPATH")
     ap.add_argument("--seeds", help=f"scenario seeds: N (0..N-1), A-B (inclusive) or a,b,c (default {DEFAULT_SEEDS}; "
                                     f"--quick: {QUICK_SEEDS})")
     ap.add_argument("--dropout", type=float, default=DEFAULT_DROPOUT,

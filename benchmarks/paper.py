@@ -39,17 +39,29 @@ import numpy as np
 
 from benchmarks._progress import Progress
 from benchmarks.timing import ms_per_iteration
-from planning.api import make_planner
+from planning.api import colour_of, label_of, make_planner, planner_class
 from planning.changes import dynamic_sequence, random_grid
 from planning.grid import Grid
 from planning.search import astar
 
-LABELS = {"pdaco": "PDACO", "aco": "ACO", "pso": "PSO", "qlearning": "Q-learning", "rrt": "RRT", "astar": "A*",
-          "pdaco-plus": "PDACO-plus", "theta-star": "Theta*", "pdaco-trun": "PDACO (T = run)"}
-COLOURS = {"pdaco": "tab:red", "aco": "tab:green", "pso": "tab:blue", "qlearning": "tab:purple", "rrt": "black",
-           "pdaco-plus": "tab:orange", "theta-star": "tab:grey", "pdaco-trun": "tab:brown"}
 #: Static-experiment pseudo-method: PDACO with eq. 5's T equal to the run's length.
 T_RUN = "pdaco-trun"
+
+
+def label(method: str) -> str:
+    """A method's label in tables and plots: the planner's declared one (``T_RUN`` has its own)."""
+    return "PDACO (T = run)" if method == T_RUN else label_of(method)
+
+
+def colour(method: str) -> str:
+    """A method's colour: the planner's declared one (grey when it declares none)."""
+    return "tab:brown" if method == T_RUN else colour_of(method) or "tab:grey"
+
+
+def period_params(method: str, period: int) -> dict[str, int]:
+    """``{T's parameter: period}`` for a planner whose eq. 5 takes the change period, else ``{}``."""
+    name = planner_class(method).period_param
+    return {name: period} if name else {}
 #: The paper's Table 1 (ms per iteration at 10, 20, 50, 100 cells square).
 PAPER_TABLE1 = {
     "pdaco": (3.2, 24.3, 655.2, 9192.7),
@@ -97,18 +109,13 @@ def paper_map(n: int, seed: int, density: float = 0.25) -> Grid:
     return random_grid(n, n, density, rng, protected=[(0, 0), (n - 1, n - 1)], solvable=True, max_tries=1000)
 
 
-#: Planners whose eq. 5 takes the change period T.
-_DIFFUSING = ("pdaco", "pdaco-plus")
-
-
 def _planner(method: str, seed: int, period: int, run_length: int | None = None):
     """The method's planner; ``T_RUN`` is PDACO with T = ``run_length`` (the static run's iterations)."""
     if method == T_RUN:
         if run_length is None:
             raise ValueError(f"{T_RUN} is a static-experiment variant: it needs the run's length")
         return make_planner("pdaco", seed=seed, period=run_length)
-    params = {"period": period} if method in _DIFFUSING else {}
-    return make_planner(method, seed=seed, **params)
+    return make_planner(method, seed=seed, **period_params(method, period))
 
 
 # -- tasks (top level so worker processes can run them) ------------------------------
@@ -193,8 +200,8 @@ def table1(cfg: Config) -> tuple[dict[str, dict[int, float]], str]:
     with Progress(len(cells), "table1") as bar:
         for m, n in cells:
             grid = paper_map(n, 0, cfg.density)
-            params = {"period": cfg.period} if m in _DIFFUSING else {}
-            ms[m][n] = ms_per_iteration(m, grid, (0, 0), (n - 1, n - 1), cfg.table_iterations, 0, **params)[0]
+            ms[m][n] = ms_per_iteration(m, grid, (0, 0), (n - 1, n - 1), cfg.table_iterations, 0,
+                                        **period_params(m, cfg.period))[0]
             bar.update()
     head = "| Method | " + " | ".join(f"{n}x{n} ours | {n}x{n} paper" for n in cfg.table_sizes) + " |"
     rule = "|---|" + "---:|---:|" * len(cfg.table_sizes)
@@ -205,7 +212,7 @@ def table1(cfg: Config) -> tuple[dict[str, dict[int, float]], str]:
             paper = PAPER_TABLE1.get(m)
             pv = str(paper[PAPER_SIZES.index(n)]) if paper and n in PAPER_SIZES else "-"
             cols.append(f"{ms[m][n]:.2f} | {pv}")
-        rows.append(f"| {LABELS[m]} | " + " | ".join(cols) + " |")
+        rows.append(f"| {label(m)} | " + " | ".join(cols) + " |")
     text = (
         "# Table 1: time per iteration (ms)\n\n"
         f"Mean over the first {cfg.table_iterations} iterations of a fresh planner (the JIT warmed up beforehand "
@@ -287,12 +294,12 @@ def fig7(static: list[dict], cfg: Config, path: Path) -> None:
         g = np.array([gap_pct(r["best"], r["opt"]) for r in runs])
         med, lo, hi = _q(g, 0.5), _q(g, 0.25), _q(g, 0.75)
         fin = np.isfinite(med)
-        ax0.plot(it[fin], med[fin], color=COLOURS[m], label=LABELS[m], lw=2)
+        ax0.plot(it[fin], med[fin], color=colour(m), label=label(m), lw=2)
         band = np.isfinite(lo) & np.isfinite(hi)
-        ax0.fill_between(it[band], lo[band], hi[band], color=COLOURS[m], alpha=0.15, lw=0)
+        ax0.fill_between(it[band], lo[band], hi[band], color=colour(m), alpha=0.15, lw=0)
         r0 = next(r for r in runs if r["seed"] == 0)
         f0 = np.isfinite(r0["best"])
-        ax1.plot(it[f0], r0["best"][f0], color=COLOURS[m], label=LABELS[m], lw=2)
+        ax1.plot(it[f0], r0["best"][f0], color=colour(m), label=label(m), lw=2)
     opt0 = next(r["opt"] for r in static if r["seed"] == 0)
     # Behind the methods (zorder 1): PSO often sits exactly on the optimum.
     ax1.axhline(opt0, color="grey", ls="--", lw=1.5, label=f"A* optimum {opt0:.2f}", zorder=1)
@@ -330,15 +337,15 @@ def fig9(dynamic: list[dict], cfg: Config, path: Path) -> None:
             runs = [r for r in dynamic if r["method"] == m and r["n"] == n]
             r0 = next(r for r in runs if r["seed"] == 0)
             f = np.isfinite(r0["per"])
-            ax0.plot(it[f], r0["per"][f], ".", ms=3, color=COLOURS[m], alpha=0.5)
+            ax0.plot(it[f], r0["per"][f], ".", ms=3, color=colour(m), alpha=0.5)
             b = np.where(np.isfinite(r0["best"]), r0["best"], np.nan)
-            ax0.plot(it, b, color=COLOURS[m], lw=1.8, label=LABELS[m])
+            ax0.plot(it, b, color=colour(m), lw=1.8, label=label(m))
             g = np.array([gap_pct(r["best"], np.repeat(r["opts"], T)) for r in runs])
             med, lo, hi = _q(g, 0.5), _q(g, 0.25), _q(g, 0.75)
-            ax1.plot(it, np.where(np.isfinite(med), med, np.nan), color=COLOURS[m], lw=1.8, label=LABELS[m])
+            ax1.plot(it, np.where(np.isfinite(med), med, np.nan), color=colour(m), lw=1.8, label=label(m))
             band = np.isfinite(lo) & np.isfinite(hi)
             ax1.fill_between(it, np.where(band, lo, np.nan), np.where(band, hi, np.nan),
-                             color=COLOURS[m], alpha=0.12, lw=0)
+                             color=colour(m), alpha=0.12, lw=0)
         opts0 = next(r["opts"] for r in dynamic if r["n"] == n and r["seed"] == 0)
         ax0.step(np.r_[it[::T], it[-1] + 1], np.r_[opts0, opts0[-1]], where="post", color="grey",
                  ls="--", lw=1.5, label="A* optimum of the period")
@@ -391,7 +398,7 @@ def _static_extras(static: list[dict], cfg: Config) -> list[str]:
         g = np.array([gap_pct(r["pruned"], r["theta"]) for r in runs])
         q = _q(g, 0.5), _q(g, 0.25), _q(g, 0.75)
         cell = "no path" if not np.isfinite(q[0]) else f"{q[0]:.2f} [{q[1]:.2f}, {q[2]:.2f}]"
-        out.append(f"| {LABELS[m]} | {cell} |")
+        out.append(f"| {label(m)} | {cell} |")
     return out
 
 
@@ -424,7 +431,7 @@ def summary(static: list[dict], dynamic: list[dict], cfg: Config) -> str:
         for k in checkpoints:
             g = np.array([gap_pct(r["best"][k - 1], r["opt"]) for r in runs])
             cells.append(_fmt(*mean_ci(g), len(runs)))
-        out.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
+        out.append(f"| {label(m)} | " + " | ".join(cells) + " |")
     out += _static_extras(static, cfg)
     out += ["", f"## Dynamic (Fig. 9): {P} periods of {T} iterations", ""]
     for n in cfg.dynamic_sizes:
@@ -440,7 +447,7 @@ def summary(static: list[dict], dynamic: list[dict], cfg: Config) -> str:
             # Mean over the periods after a change (2..P) of the gap E iterations in.
             ea = early[:, 1:].mean(axis=1) if P > 1 else early[:, 0]
             cells.append(_fmt(*mean_ci(ea), len(runs)))
-            out.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
+            out.append(f"| {label(m)} | " + " | ".join(cells) + " |")
             per_seed[m] = {"end": end[:, 1:].mean(axis=1) if P > 1 else end[:, 0], "early": ea, "after1": early[:, 1:]}
         if "pdaco" in per_seed and "aco" in per_seed:
             out += ["", f"Paired PDACO vs ACO over seeds at {n}x{n} (difference PDACO - ACO in gap points; "

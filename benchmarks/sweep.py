@@ -38,7 +38,7 @@ the planning time) is printed and written beside the CSV as
 Sweep file (TOML; every key optional, the command line overrides it)::
 
     scenarios = ["grid:20x20:0.25", "dynamic:20x20:0.25:8"]
-    planners = ["pdaco", "aco"]        # or a table of variants:
+    planners = ["pdaco", "aco"]        # or "package.module:Class", or a table of variants:
     # [planners.pdaco-c1]
     # name = "pdaco"
     # params = { c = 1.0 }
@@ -84,7 +84,7 @@ from benchmarks.sweep_runs import (
     run_single_threaded,
     world_iterations,
 )
-from planning.api import MAX_ITERATIONS, PLANNERS, make_planner
+from planning.api import MAX_ITERATIONS, canonical_name, colour_of, known_names, label_of, make_planner
 from sim.files import atomic_write_bytes, atomic_write_text, check_output_path
 
 EXECUTORS = ("local", "dask", "inline")
@@ -205,7 +205,7 @@ def _check_label(label: Any, where: str) -> str:
 
 def parse_planner(label: str, name: str | None = None, params: dict | None = None,
                   where: str = "") -> PlannerChoice:
-    """Check a planner against :data:`planning.api.PLANNERS` and its parameters.
+    """Check a planner (a registered name, an alias or ``package.module:Class``) and its parameters.
 
     Parameters must be numbers, strings or booleans (no tables or arrays);
     the planner is built once with them, so an unknown name or a bad value
@@ -215,9 +215,10 @@ def parse_planner(label: str, name: str | None = None, params: dict | None = Non
     _check_label(label, where or "planners")
     if name is not None and not isinstance(name, str):
         raise SweepError(f"{at}planners.{label}: name must be a string, got {_short(name)}")
-    key = (name or label).lower().replace("_", "-")
-    if key not in PLANNERS:
-        raise SweepError(f"{at}unknown planner {name or label!r}; choose one of {', '.join(sorted(PLANNERS))}")
+    try:
+        key = canonical_name(name or label)
+    except ValueError as err:
+        raise SweepError(f"{at}{err}") from None
     params = dict(params or {})
     for k, v in params.items():
         if isinstance(v, dict):
@@ -821,15 +822,13 @@ def plot(rows: Sequence[dict[str, str]], path: str | Path) -> Path:
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
-    from benchmarks.paper import COLOURS, LABELS
-
     stats = summarize(rows)
     groups = [(s["scenario"], s["planner"]) for s in stats]
     data = {g: [r for r in rows if (r["scenario"], r["planner"]) == g] for g in groups}
     scenarios = list(dict.fromkeys(g[0] for g in groups))
     planners = list(dict.fromkeys(g[1] for g in groups))
     palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    colour = {p: COLOURS.get(p, palette[i % len(palette)]) for i, p in enumerate(planners)}
+    colour = {p: colour_of(p) or palette[i % len(palette)] for i, p in enumerate(planners)}
     width = 0.8 / len(planners)
     fig, axes = plt.subplots(1, 2, figsize=(max(8.0, 2.2 * len(scenarios) * 2), 4.2), constrained_layout=True)
     panels = [("gap_pct", "gap to the A* optimum (%)", False), ("iteration_ms", "planning time per iteration (ms)", True)]
@@ -865,7 +864,7 @@ def plot(rows: Sequence[dict[str, str]], path: str | Path) -> Path:
                                                                          (lambda v, _: f"{v:g}")))
         ax.grid(axis="y", alpha=0.3)
     handles = [plt.Rectangle((0, 0), 1, 1, facecolor=colour[p], alpha=0.6) for p in planners]
-    axes[0].legend(handles, [LABELS.get(p, p) for p in planners], loc="upper left", fontsize=8)
+    axes[0].legend(handles, [label_of(p) for p in planners], loc="upper left", fontsize=8)
     n = max((s["runs"] for s in stats), default=0)
     fig.suptitle(f"Sweep: {len(rows)} runs (up to {n} seeds per box; failed runs and runs without a path left out)",
                  fontsize=10)
@@ -893,7 +892,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--file", help="sweep file (TOML); the options below override it")
     ap.add_argument("--scenarios", nargs="+", metavar="S",
                     help="grid:RxC:DENSITY, dynamic:RxC:DENSITY[:PERIODS], world:NAME (space or comma separated)")
-    ap.add_argument("--planners", nargs="+", metavar="P", help=f"planner names: {', '.join(sorted(PLANNERS))}")
+    ap.add_argument("--planners", nargs="+", metavar="P", help=f"planner names: {', '.join(known_names())}, or package.module:Class from PYTHONPATH")
     ap.add_argument("--seeds", help="N (0..N-1), A-B (inclusive) or a,b,c")
     ap.add_argument("--iterations", type=int,
                     help="iterations per run (grid) or per change period (dynamic); default 100; "

@@ -25,7 +25,6 @@ import dataclasses
 import functools
 import hashlib
 import importlib.metadata
-import inspect
 import json
 import math
 import os
@@ -37,13 +36,11 @@ from typing import Any
 
 import numpy as np
 
-from planning.api import PLANNERS, make_planner, solve
+from planning.api import canonical_name, make_planner, planner_class, solve
 from planning.changes import dynamic_sequence, random_grid
 from planning.grid import Grid
 from planning.search import astar
 
-#: Planners that plan the optimum in one iteration; a flight runs one per period.
-DETERMINISTIC = frozenset({"astar", "dijkstra", "dstar-lite"})
 #: Change periods of a dynamic scenario when the form does not say (the paper's Fig. 9).
 DEFAULT_PERIODS = 8
 #: Columns of a result row, in CSV order.
@@ -64,9 +61,6 @@ MAX_CELLS = 1_000_000
 #: Most change periods of a dynamic scenario.
 MAX_PERIODS = 1_000
 
-
-#: Planners whose eq. 5 takes the change period as T.
-DIFFUSING = ("pdaco", "pdaco-plus")
 
 def project_version() -> str:
     """The installed version of this project (part of every run's definition)."""
@@ -167,7 +161,8 @@ class RunSpec:
     iterations : int
         Iterations: in all (grid), per change period (dynamic) or per sensing period (world).
     name : str
-        Registry name of the planner (:data:`planning.api.PLANNERS`); default ``planner``.
+        The planner's registry name or ``package.module:Class`` reference
+        (:func:`planning.api.planner_class`); default ``planner``.
     params : tuple of (str, value) pairs
         Planner parameters, sorted, as a tuple so the spec stays hashable.
     """
@@ -244,18 +239,8 @@ def world_sha256(world: str) -> str:
 
 
 def full_params(name: str, params: dict[str, Any]) -> dict[str, Any]:
-    """The planner's parameters with its defaults filled in (checked by building it)."""
-    planner = make_planner(name, seed=0, **params)
-    config = getattr(planner, "config", None)
-    if dataclasses.is_dataclass(config) and not isinstance(config, type):
-        out = dataclasses.asdict(config)
-    else:
-        sig = inspect.signature(type(planner).__init__)
-        out = {k: p.default for k, p in sig.parameters.items()
-               if k not in ("self", "seed") and p.default is not inspect.Parameter.empty
-               and p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}
-    out.update(params)
-    return dict(sorted(out.items()))
+    """The planner's declared parameters, checked, with its defaults filled in (by building it)."""
+    return dict(sorted(make_planner(name, seed=0, **params).params.items()))
 
 
 def effective_params(sc: Scenario, name: str, params: dict[str, Any], iterations: int) -> dict[str, Any]:
@@ -263,10 +248,17 @@ def effective_params(sc: Scenario, name: str, params: dict[str, Any], iterations
     which its hash covers, so none here)."""
     if sc.kind == "world":
         return dict(params)
+    return full_params(name, with_period(sc, name, params, iterations))
+
+
+def with_period(sc: Scenario, name: str, params: dict[str, Any], iterations: int) -> dict[str, Any]:
+    """``params`` with the planner's eq. 5 T (its declared ``period_param``) set to
+    the change period of a dynamic scenario, unless given."""
     params = dict(params)
-    if sc.kind == "dynamic" and name in DIFFUSING:
-        params.setdefault("period", iterations)  # eq. 5's T is the change period
-    return full_params(name, params)
+    period = planner_class(name).period_param
+    if sc.kind == "dynamic" and period is not None:
+        params.setdefault(period, iterations)
+    return params
 
 
 def square_or_rect_rng(seed: int, rows: int, cols: int, salt: int) -> np.random.Generator:
@@ -303,13 +295,9 @@ def _row(spec: RunSpec, kind: str, unit: str) -> dict[str, Any]:
 
 @functools.lru_cache(maxsize=64)
 def _warm_up(name: str, params: tuple[tuple[str, Any], ...]) -> None:
-    """Load (or compile) a planner's numba kernels once per process on a
-    6 x 6 grid, so that a worker's first run times the planner, not the JIT."""
-    grid = Grid(np.zeros((6, 6), dtype=bool))
-    p = make_planner(name, seed=0, **dict(params))
-    p.reset(grid, (0, 0), (5, 5))
-    p.iterate()
-    p.iterate(grid.with_occupied(np.eye(6, k=3, dtype=bool)))
+    """The planner's :meth:`~planning.api.Planner.warm_up`, once per process and
+    parameters, so that a worker's first run times the planner, not the JIT."""
+    planner_class(name).warm_up(**dict(params))
 
 
 def _run_grid(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
@@ -333,9 +321,7 @@ def _run_dynamic(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     rng = square_or_rect_rng(spec.seed, sc.rows, sc.cols, 9)
     seq = [g for g, _ in dynamic_sequence(g0, sc.periods, rng, protected=[(0, 0), goal], solvable=True,
                                           max_tries=1000)]
-    params = dict(spec.params)
-    if spec.planner_name in DIFFUSING:
-        params.setdefault("period", spec.iterations)  # eq. 5's T is the change period
+    params = with_period(sc, spec.planner_name, dict(spec.params), spec.iterations)
     _warm_up(spec.planner_name, tuple(sorted(params.items())))
     planner = make_planner(spec.planner_name, seed=spec.seed, **params)
     planner.reset(g0, (0, 0), goal)
@@ -393,10 +379,10 @@ def _run_world(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
 
 def world_iterations(world: str, planner: str) -> int:
     """Iterations per sensing period a flight of ``planner`` runs in ``world``
-    (the world's setting; one for the deterministic searches)."""
+    (the world's setting; one for a one-shot planner)."""
     import worlds
 
-    if planner in DETERMINISTIC:
+    if planner_class(planner).one_shot:
         return 1
     return int(worlds.load(world).planner.iterations_per_period)
 
@@ -412,8 +398,7 @@ def run(spec: RunSpec) -> dict[str, Any]:
     row = _row(spec, kind, "m" if kind == "world" else "cells")
     try:
         sc = parse_scenario(spec.scenario)
-        if spec.planner_name.lower().replace("_", "-") not in PLANNERS:
-            raise ValueError(f"unknown planner {spec.planner_name!r}; choose one of {', '.join(sorted(PLANNERS))}")
+        canonical_name(spec.planner_name)  # ValueError naming the known ones
         if spec.iterations < 1:
             raise ValueError(f"iterations must be at least 1, got {spec.iterations}")
         {"grid": _run_grid, "dynamic": _run_dynamic, "world": _run_world}[sc.kind](spec, sc, row)

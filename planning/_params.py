@@ -15,11 +15,13 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Any, Iterable
+from dataclasses import dataclass, replace
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["check_real", "check_int", "check_bool", "check_choice", "check_seed", "describe", "is_int", "is_real"]
+__all__ = ["Param", "check_params", "with_defaults", "check_real", "check_int", "check_bool", "check_choice",
+           "check_seed", "describe", "is_int", "is_real"]
 
 
 def describe(value: Any) -> str:
@@ -139,3 +141,119 @@ def check_seed(value: Any, name: str = "seed", owner: str | None = None) -> Any:
         raise ValueError(f"{_prefix(owner)}{name} must be a non-negative integer, a numpy Generator or None, "
                          f"got {describe(value)}")
     return int(value)
+
+
+#: Kinds of a declared parameter.
+KINDS = ("real", "int", "bool", "choice")
+
+
+@dataclass(frozen=True)
+class Param:
+    """One planner parameter, declared once: its type, range, default and meaning.
+
+    The same declaration checks the Python API (``make_planner``), a world
+    file's ``[planner.params]`` and a sweep file's ``params`` (they all build
+    the planner), and is what ``python -m sim.run --planner NAME
+    --help-planner`` prints.
+
+    Attributes
+    ----------
+    name : str
+    kind : {"real", "int", "bool", "choice"}
+    default : Any
+        The value when the parameter is not given (None where ``optional``:
+        the planner picks one from the problem, as ``doc`` says).
+    lo, hi : float
+        Bounds of a number (inclusive unless ``lo_open``/``hi_open``); infinite: none.
+    choices : tuple of str
+        The allowed strings of a "choice".
+    optional : bool
+        Whether None is accepted (meaning "the planner chooses").
+    doc : str
+        One line: what it is, with its unit.
+    """
+
+    name: str
+    kind: str
+    default: Any
+    lo: float = -math.inf
+    hi: float = math.inf
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[str, ...] = ()
+    optional: bool = False
+    doc: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"parameter {self.name!r}: kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.kind == "choice" and not self.choices:
+            raise ValueError(f"parameter {self.name!r}: a choice needs its choices")
+        if self.default is not None or not self.optional:
+            self.check(self.default)  # a declaration with a bad default is a bug: fail on import
+
+    def check(self, value: Any, owner: str | None = None) -> Any:
+        """``value`` checked and as a plain Python value; ValueError naming the parameter otherwise."""
+        if value is None and self.optional:
+            return None
+        if self.kind == "real":
+            return check_real(self.name, value, self.lo, self.hi, self.lo_open, self.hi_open, owner=owner)
+        if self.kind == "int":
+            lo = None if math.isinf(self.lo) else int(self.lo)
+            hi = None if math.isinf(self.hi) else int(self.hi)
+            return check_int(self.name, value, lo, hi, owner=owner)
+        if self.kind == "bool":
+            return check_bool(self.name, value, owner=owner)
+        return check_choice(self.name, value, self.choices, owner=owner)
+
+    def allowed(self) -> str:
+        """What the parameter accepts, in words: ``real > 0``, ``int in [1, 100]``, ``one of 'a', 'b'``."""
+        if self.kind == "bool":
+            text = "true or false"
+        elif self.kind == "choice":
+            text = "one of " + ", ".join(map(repr, self.choices))
+        else:
+            span = _interval(self.lo, self.hi, self.lo_open, self.hi_open)
+            text = f"{self.kind} {'(any)' if span == 'any finite value' else span}"
+        return text + (" or none" if self.optional else "")
+
+    def describe(self) -> str:
+        """One line: ``name  allowed  default  doc``."""
+        default = "none" if self.default is None else _show(self.default)
+        return f"{self.name}: {self.allowed()}, default {default}" + (f" -- {self.doc}" if self.doc else "")
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return repr(value)
+    return _num(value) if isinstance(value, float) else str(value)
+
+
+def with_defaults(params: Iterable[Param], **defaults: Any) -> tuple[Param, ...]:
+    """``params`` with some defaults replaced (a variant of a planner, e.g. PDACO of ACO's)."""
+    params = tuple(params)
+    names = {p.name for p in params}
+    unknown = sorted(set(defaults) - names)
+    if unknown:
+        raise ValueError(f"no parameter {unknown[0]!r} to give a default to")
+    return tuple(replace(p, default=defaults[p.name]) if p.name in defaults else p for p in params)
+
+
+def check_params(params: Iterable[Param], given: Mapping[str, Any], owner: str | None = None) -> dict[str, Any]:
+    """Every declared parameter's value: those ``given`` checked, the others their defaults.
+
+    Raises
+    ------
+    ValueError
+        For a name not declared (listing the declared ones) or a bad value
+        (naming the parameter, the value and what is allowed).
+    """
+    params = tuple(params)
+    names = [p.name for p in params]
+    for key in given:
+        if key not in names:
+            takes = f"known parameters: {', '.join(names)}" if names else "it takes no parameters"
+            raise ValueError(f"{_prefix(owner)}unknown parameter {str(key)!r}; {takes}")
+    return {p.name: p.check(given[p.name], owner) if p.name in given else p.default for p in params}

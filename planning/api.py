@@ -1,6 +1,6 @@
-"""The planner protocol every method answers, and ``solve()`` around it.
+"""The planner protocol every method answers, the registry of planners, and ``solve()``.
 
-Protocol (ARCHITECTURE.md):
+Protocol (docs/adding_a_planner.md):
 
 - ``reset(grid, start, goal)`` starts a new problem and forgets everything.
 - ``iterate(grid=None, start=None)`` runs one iteration. Handing a new grid
@@ -14,27 +14,39 @@ Protocol (ARCHITECTURE.md):
 One iteration is what Table 1 times: one colony pass for ACO/PDACO, one
 swarm update for PSO, one episode for Q-learning, one tree batch for RRT,
 one search or repair for A*/D* Lite.
+
+A planner describes itself with class attributes (:class:`Planner`): its
+name, aliases, label and colour, whether it is one-shot, which parameter is
+eq. 5's T, what the flight panel can draw, and its parameters
+(:class:`planning._params.Param`). Everything else (the flight, the sweeps,
+the paper's figures, the CLIs) reads these facts from the registry here:
+
+- :data:`PLANNERS`, the project's own planners (name -> ``"module:Class"``);
+- the entry-point group :data:`ENTRY_POINT_GROUP` of installed packages;
+- any ``"package.module:Class"`` importable from ``sys.path``.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
-import inspect
-from abc import ABC, abstractmethod
+import importlib.metadata
 import time
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, Iterable
 
 import numpy as np
 
-from planning._params import check_int, check_seed
+from planning._params import Param, check_int, check_params, check_seed
 from planning.grid import Cell, Grid, is_valid_path, path_length
 
 #: Most iterations ``solve()`` runs (its per-iteration records are preallocated).
 MAX_ITERATIONS = 1_000_000
 
-#: name -> "module:Class". Imported lazily so a planner's numba kernels
-#: compile only when it is used.
+#: The project's planners: name -> "module:Class". Imported lazily so a
+#: planner's numba kernels load only when it is used. Adding a planner to the
+#: project is its file plus one line here; one from outside needs neither.
 PLANNERS: dict[str, str] = {
     "aco": "planning.colony:ACOPlanner",
     "pdaco": "planning.colony:PDACOPlanner",
@@ -47,17 +59,41 @@ PLANNERS: dict[str, str] = {
     "pdaco-plus": "planning.colony:PDACOPlusPlanner",
     "theta-star": "planning.theta_star:ThetaStarPlanner",
 }
+#: Installed packages register planners under this entry-point group, e.g. in
+#: their pyproject.toml: ``[project.entry-points."pdaco_testbed.planners"]``
+#: ``mine = "mypackage.planner:MyPlanner"``.
+ENTRY_POINT_GROUP = "pdaco_testbed.planners"
+#: What the flight's map panel can draw of a planner's state: a pheromone heat
+#: map (:meth:`Planner.heat_map`), a search tree, a swarm, or nothing. Today
+#: the panel draws the heat map; the other kinds are declared for the record.
+PANELS = ("pheromone", "tree", "swarm", "none")
 
 
 class Planner(ABC):
-    """Base class that keeps the protocol's bookkeeping.
+    """Base class of every planner: the protocol's bookkeeping and the facts it declares.
 
     Subclasses implement ``_reset()``, ``_iterate() -> path or None`` and
     optionally ``_changed(old_grid)`` (called after ``grid``/``start``
-    changed, before the next ``_iterate``).
+    changed, before the next ``_iterate``), and declare their facts as class
+    attributes (each has a default; see docs/adding_a_planner.md):
+
+    - ``name`` (str): registry name, lower case (default: the class name, lower case);
+    - ``aliases`` (tuple of str): other names that select it;
+    - ``label`` (str): for plots and tables (default: ``name``);
+    - ``colour`` (str): a matplotlib colour ("" lets the plot choose);
+    - ``one_shot`` (bool): one iteration already gives its final answer
+      (a deterministic search), so a flight runs one per period;
+    - ``period_param`` (str or None): the parameter that is eq. 5's T, which
+      the experiments set to their change period;
+    - ``panel`` (one of :data:`PANELS`): what the flight panel can draw;
+    - ``parameters`` (tuple of :class:`~planning._params.Param`): every
+      keyword argument, its type, range and default. The constructor checks
+      them and keeps the values in ``self.params``.
 
     Attributes
     ----------
+    params : dict
+        Every declared parameter's value (defaults filled in), checked.
     grid : Grid
     start, goal : tuple of int
         Cells ``(row, col)``.
@@ -66,15 +102,75 @@ class Planner(ABC):
     """
 
     name = "planner"
+    aliases: tuple[str, ...] = ()
+    label = ""
+    colour = ""
+    one_shot = False
+    period_param: str | None = None
+    panel = "none"
+    parameters: tuple[Param, ...] = ()
 
-    def __init__(self, seed: int | np.random.Generator | None = 0):
+    def __init_subclass__(cls, **kw: Any) -> None:
+        super().__init_subclass__(**kw)
+        # Names and looks are the class's own: a subclass of PDACO must not
+        # appear in a plot as "PDACO". Behaviour facts (one_shot, period_param,
+        # panel, parameters) are inherited.
+        own = cls.__dict__
+        if "name" not in own:
+            cls.name = cls.__name__.lower()
+        if "label" not in own:
+            cls.label = cls.name
+        if "colour" not in own:
+            cls.colour = ""
+        if "aliases" not in own:
+            cls.aliases = ()
+        if cls.panel not in PANELS:
+            raise TypeError(f"{cls.__name__}.panel must be one of {', '.join(PANELS)}, got {cls.panel!r}")
+        if cls.period_param is not None and cls.period_param not in {p.name for p in cls.parameters}:
+            raise TypeError(f"{cls.__name__}.period_param {cls.period_param!r} is not one of its parameters")
+
+    def __init__(self, seed: int | np.random.Generator | None = 0, **params: Any):
         self.rng = np.random.default_rng(check_seed(seed, owner=self.name))
+        self.params: dict[str, Any] = check_params(type(self).parameters, params, owner=self.name)
         self.grid: Grid | None = None
         self.start: Cell = (0, 0)
         self.goal: Cell = (0, 0)
         self.best: np.ndarray | None = None
         self.best_length = float("inf")
         self.period_iteration = 0
+
+    # -- what it says about itself --------------------------------------------
+    @classmethod
+    def describe(cls) -> str:
+        """Several lines: the planner's facts and every parameter (``--help-planner``)."""
+        doc = (cls.__doc__ or "").strip().splitlines()
+        lines = [f"{cls.name} ({cls.label}): {doc[0] if doc else cls.__name__}"]
+        if cls.aliases:
+            lines.append(f"  aliases: {', '.join(cls.aliases)}")
+        kind = "one-shot (one iteration is its answer; a flight runs one per period)" if cls.one_shot \
+            else "iterative (a flight runs the world's iterations per period)"
+        lines.append(f"  kind: {kind}")
+        if cls.period_param:
+            lines.append(f"  eq. 5's T: parameter {cls.period_param!r} (the experiments set it to the change period)")
+        lines.append(f"  panel draws: {cls.panel}")
+        lines.append("  parameters:" if cls.parameters else "  parameters: none")
+        lines += [f"    {p.describe()}" for p in cls.parameters]
+        return "\n".join(lines)
+
+    @classmethod
+    def warm_up(cls, **params: Any) -> None:
+        """Load (or compile) the planner's numba kernels on a 6 x 6 grid, with a
+        throwaway instance, so that a first timed iteration times the planner,
+        not the JIT. Runs a first search, a change of grid and one of start."""
+        grid = Grid(np.zeros((6, 6), dtype=bool))
+        p = cls(seed=0, **params)
+        p.reset(grid, (0, 0), (5, 5))
+        p.iterate()
+        p.iterate(grid.with_occupied(np.eye(6, k=3, dtype=bool)), (1, 0))
+
+    def heat_map(self) -> np.ndarray | None:
+        """(rows, cols) float map the panel shades (``panel == "pheromone"``), or None."""
+        return None
 
     # -- protocol -----------------------------------------------------------
     def reset(self, grid: Grid, start: Iterable[int], goal: Iterable[int]) -> None:
@@ -139,37 +235,129 @@ class Planner(ABC):
         """Hook: the grid or start changed; learnt state is kept by default."""
 
 
-def make_planner(name: str, seed: int | np.random.Generator | None = 0, **params: Any) -> Planner:
-    """Build a planner by name (see :data:`PLANNERS`) with its parameters.
+def normalise(name: str) -> str:
+    """The one spelling rule of planner names: case, surrounding blanks and ``_``
+    against ``-`` do not matter (``DStar_Lite`` is ``dstar-lite``). A
+    ``module:Class`` reference is returned stripped, its case kept."""
+    text = name.strip()
+    return text if ":" in text else text.lower().replace("_", "-")
+
+
+def _import(ref: str, what: str) -> type:
+    module, _, attr = ref.partition(":")
+    if not module or not attr:
+        raise ValueError(f"planner {what!r}: a reference from outside is 'package.module:Class'")
+    try:
+        obj: Any = importlib.import_module(module)
+    except ImportError as err:
+        raise ValueError(f"planner {what!r}: cannot import {module!r} ({err}); is its folder on PYTHONPATH?") from None
+    for part in attr.split("."):
+        obj = getattr(obj, part, None)
+        if obj is None:
+            raise ValueError(f"planner {what!r}: module {module!r} has no {attr!r}")
+    if not (isinstance(obj, type) and issubclass(obj, Planner)):
+        raise ValueError(f"planner {what!r} is not a planning.api.Planner subclass")
+    return obj
+
+
+@functools.lru_cache(maxsize=1)
+def entry_points() -> dict[str, str]:
+    """Installed planners: normalised entry-point name -> ``"module:Class"`` (cached;
+    ``entry_points.cache_clear()`` reads them again)."""
+    eps = importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)
+    return {normalise(ep.name): ep.value for ep in eps}
+
+
+def _references() -> dict[str, str]:
+    """Every registered name -> ``"module:Class"`` (the project's win a clash)."""
+    return {**entry_points(), **PLANNERS}
+
+
+@functools.lru_cache(maxsize=1)
+def _aliases() -> dict[str, str]:
+    """alias -> registered name, over every registered planner (imports them all, once)."""
+    out: dict[str, str] = {}
+    for key, ref in _references().items():
+        try:
+            cls = _import(ref, key)
+        except ValueError:
+            continue  # a broken installed package must not break the others; naming it says why
+        for alias in cls.aliases:
+            out.setdefault(normalise(alias), key)
+    return out
+
+
+def known_names() -> list[str]:
+    """The registered names, sorted (cheap: imports nothing)."""
+    return sorted(_references())
+
+
+def _unknown(name: Any) -> ValueError:
+    return ValueError(f"unknown planner {name!r}; choose one of {', '.join(known_names())} "
+                      "or give package.module:Class")
+
+
+def canonical_name(name: str) -> str:
+    """The registered name of ``name`` (an alias or another spelling), or a
+    ``module:Class`` reference as given. Raises ValueError for an unknown name."""
+    if not isinstance(name, str) or not name.strip():
+        raise _unknown(name)
+    key = normalise(name)
+    if ":" in key or key in _references():
+        return key
+    if key in _aliases():
+        return _aliases()[key]
+    raise _unknown(name)
+
+
+def planner_class(name: str | type) -> type[Planner]:
+    """The class a name, alias or ``module:Class`` reference selects (a class is returned as is).
 
     Raises
     ------
     ValueError
-        For an unknown name, listing the known ones.
+        For an unknown name (listing the known ones), a module that does not
+        import, or an object that is not a :class:`Planner` subclass.
     """
-    key = name.lower().replace("_", "-") if isinstance(name, str) else None
-    if key not in PLANNERS:
-        raise ValueError(f"unknown planner {name!r}; choose one of {', '.join(sorted(PLANNERS))}")
-    module, cls = PLANNERS[key].split(":")
-    planner_class = getattr(importlib.import_module(module), cls)
-    check_params(planner_class, params, key)
-    return planner_class(seed=seed, **params)
+    if isinstance(name, type):
+        if not issubclass(name, Planner):
+            raise ValueError(f"{name.__name__} is not a planning.api.Planner subclass")
+        return name
+    key = canonical_name(name)
+    return _import(_references().get(key, key), name)
 
 
-def check_params(planner_class: type, params: dict, name: str = "") -> None:
-    """Refuse a keyword the planner's constructor does not take, listing those it does.
+def registered() -> dict[str, type[Planner]]:
+    """Every registered planner: name -> class (the project's and the installed ones)."""
+    return {key: _import(ref, key) for key, ref in sorted(_references().items())}
 
-    (Planners with ``**params`` check their own names.) The values are the
-    constructor's to check.
+
+def make_planner(name: str | type, seed: int | np.random.Generator | None = 0, **params: Any) -> Planner:
+    """Build a planner from a name, alias, ``module:Class`` reference or class, with its parameters.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (listing the known ones), an unknown parameter
+        (listing the declared ones) or a bad value.
     """
-    sig = inspect.signature(planner_class.__init__)
-    if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
-        return
-    known = [p for p in sig.parameters if p not in ("self", "seed")]
-    bad = sorted(str(k) for k in params if k not in known)
-    if bad:
-        takes = f"known parameters: {', '.join(known)}" if known else "it takes no parameters"
-        raise ValueError(f"{name or planner_class.__name__}: unknown parameter {bad[0]!r}; {takes}")
+    return planner_class(name)(seed=seed, **params)
+
+
+def label_of(name: str) -> str:
+    """The label for plots and tables of a planner name; the name itself when it names none."""
+    try:
+        return planner_class(name).label
+    except ValueError:
+        return str(name)
+
+
+def colour_of(name: str) -> str | None:
+    """The planner's declared matplotlib colour, None when it declares none or names no planner."""
+    try:
+        return planner_class(name).colour or None
+    except ValueError:
+        return None
 
 
 @dataclass
@@ -202,7 +390,7 @@ class PlanResult:
 
 
 def solve(
-    name: str,
+    name: str | Planner,
     grid: Grid,
     start: Iterable[int],
     goal: Iterable[int],
@@ -212,13 +400,24 @@ def solve(
 ) -> PlanResult:
     """Plan on a static grid for ``iterations`` iterations (an integer in [1, 10**6]).
 
+    ``name`` is anything :func:`make_planner` takes, or a :class:`Planner`
+    instance, which is used as it is: it was built with its own seed and
+    parameters, so ``seed`` is ignored and ``params`` must be empty.
+
     Raises
     ------
     ValueError
         For an unknown planner or parameter, a bad value, cell or iteration count.
     """
     iterations = check_int("iterations", iterations, 1, MAX_ITERATIONS)
-    planner = make_planner(name, seed=seed, **params)
+    if isinstance(name, Planner):
+        if params:
+            raise ValueError(f"{name.name}: a planner instance comes with its parameters; "
+                             f"drop {', '.join(sorted(params))} or pass its name instead")
+        planner, label = name, name.name
+    else:
+        planner = make_planner(name, seed=seed, **params)
+        label = name
     planner.reset(grid, start, goal)
     best = np.empty(iterations)
     per = np.empty(iterations)
@@ -230,4 +429,4 @@ def solve(
         best[i] = planner.best_length
     path = planner.best if planner.best is not None else np.empty((0, 2), dtype=np.int64)
     ok = planner.best is not None and is_valid_path(grid, path, planner.start, planner.goal)
-    return PlanResult(path, planner.best_length, bool(ok), best, per, secs, planner=name)
+    return PlanResult(path, planner.best_length, bool(ok), best, per, secs, planner=label)

@@ -82,12 +82,13 @@ ablation, ``python -m benchmarks.colony_ablation``, recommends; see
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from planning import _colony_kernels as K
-from planning._params import check_bool, check_choice, check_int, check_real
+from planning._params import Param, check_params, check_real, with_defaults
 from planning.api import Planner
 from planning.grid import Grid
 
@@ -105,6 +106,37 @@ MAX_PERIOD = 10**9
 MAX_RADIUS = 10_000
 #: Choices per step assumed by the MAX-MIN tau_min formula.
 _AVG_CHOICES = 4.0
+
+
+_INF = float("inf")
+#: The colony's parameters, declared once (types, ranges, defaults): they check
+#: :class:`ColonyConfig` and the planners' keyword arguments alike.
+COLONY_PARAMETERS: tuple[Param, ...] = (
+    Param("n_ants", "int", 50, 1, MAX_ANTS, doc="ants per iteration (M)"),
+    Param("alpha", "real", 1.0, 0.0, MAX_ALPHA, doc="weight of the pheromone in eq. 1"),
+    Param("beta", "real", 7.0, 0.0, MAX_BETA, doc="weight of the heuristic in eq. 1"),
+    Param("rho", "real", 0.3, 0.0, 1.0, lo_open=True, doc="evaporation (eq. 2)"),
+    Param("q", "real", 1.0, 0.0, _INF, lo_open=True, doc="deposit constant Q (eq. 3)"),
+    Param("tau0", "real", 1.0, 0.0, _INF, lo_open=True, doc="initial pheromone on every edge"),
+    Param("dead_end", "choice", "backtrack", choices=DEAD_END_RULES, doc="what an ant in a dead end does"),
+    Param("max_steps", "int", None, 1, MAX_STEPS, optional=True,
+          doc="step cap per ant; none: 2 x rows x cols"),
+    Param("diffusion", "bool", False, doc="eq. 4's diffusion (PDACO)"),
+    Param("c", "real", 0.5, 0.0, _INF, doc="diffusion constant C of eq. 5"),
+    Param("period", "int", 30, 1, MAX_PERIOD, doc="T of eq. 5, iterations in a change period"),
+    Param("sigma", "real", None, 0.0, 1.0, hi_open=True, optional=True,
+          doc="a fixed diffusion factor instead of eq. 5 (ablations); none: eq. 5"),
+    Param("tau_min", "real", 1e-200, 0.0, _INF, lo_open=True, doc="floor of evaporation, below tau0"),
+    Param("heuristic", "choice", "euclid", choices=HEURISTICS, doc="eta: eq. 1's, or from the cost-to-go"),
+    Param("bounds", "choice", "none", choices=BOUNDS, doc="MAX-MIN pheromone bounds"),
+    Param("p_best", "real", 0.05, 0.0, 1.0, lo_open=True, hi_open=True,
+          doc="MAX-MIN's probability of building the incumbent at convergence"),
+    Param("deposit", "choice", "all", choices=DEPOSITS, doc="every arrived ant (eq. 3) or the best one"),
+    Param("elitist", "real", 0.0, 0.0, 1000.0, doc="weight of the incumbent's deposit per iteration; 0 is off"),
+    Param("local_reset", "int", 0, 0, MAX_RADIUS, doc="radius (cells) of the reset around changed cells; 0 is off"),
+    Param("seed_path", "bool", False, doc="raise the pheromone along a fast initial path"),
+    Param("parallel", "bool", False, doc="walk the ants in numba threads (same results)"),
+)
 
 
 @dataclass(frozen=True)
@@ -186,32 +218,11 @@ class ColonyConfig:
     parallel: bool = False
 
     def __post_init__(self) -> None:
-        own = "colony"
-        inf = float("inf")
-        checked = {
-            "n_ants": check_int("n_ants", self.n_ants, 1, MAX_ANTS, owner=own),
-            "alpha": check_real("alpha", self.alpha, 0.0, MAX_ALPHA, owner=own),
-            "beta": check_real("beta", self.beta, 0.0, MAX_BETA, owner=own),
-            "rho": check_real("rho", self.rho, 0.0, 1.0, lo_open=True, owner=own),
-            "q": check_real("q", self.q, 0.0, inf, lo_open=True, owner=own),
-            "tau0": check_real("tau0", self.tau0, 0.0, inf, lo_open=True, owner=own),
-            "dead_end": check_choice("dead_end", self.dead_end, DEAD_END_RULES, owner=own),
-            "max_steps": None if self.max_steps is None else check_int("max_steps", self.max_steps, 1, MAX_STEPS, owner=own),
-            "diffusion": check_bool("diffusion", self.diffusion, owner=own),
-            "c": check_real("c", self.c, 0.0, inf, owner=own),
-            "period": check_int("period", self.period, 1, MAX_PERIOD, owner=own),
-            "sigma": None if self.sigma is None else check_real("sigma", self.sigma, 0.0, 1.0, hi_open=True, owner=own),
-            "heuristic": check_choice("heuristic", self.heuristic, HEURISTICS, owner=own),
-            "bounds": check_choice("bounds", self.bounds, BOUNDS, owner=own),
-            "p_best": check_real("p_best", self.p_best, 0.0, 1.0, lo_open=True, hi_open=True, owner=own),
-            "deposit": check_choice("deposit", self.deposit, DEPOSITS, owner=own),
-            "elitist": check_real("elitist", self.elitist, 0.0, 1000.0, owner=own),
-            "local_reset": check_int("local_reset", self.local_reset, 0, MAX_RADIUS, owner=own),
-            "seed_path": check_bool("seed_path", self.seed_path, owner=own),
-            "parallel": check_bool("parallel", self.parallel, owner=own),
-        }
+        checked = check_params(COLONY_PARAMETERS, {k: getattr(self, k) for k in self.__dataclass_fields__},
+                               owner="colony")
+        # Its range depends on tau0's value: checked here, not in the declaration.
         checked["tau_min"] = check_real("tau_min", self.tau_min, 0.0, checked["tau0"], lo_open=True, hi_open=True,
-                                        owner=own)
+                                        owner="colony")
         for k, v in checked.items():
             object.__setattr__(self, k, v)
 
@@ -445,13 +456,13 @@ class Colony:
 
 
 class ACOPlanner(Planner):
-    """Classic ACO under the planner protocol; see the module docstring.
+    """Classic ACO (the paper's eqs. 1-3) under the planner protocol; see the module docstring.
 
     Parameters
     ----------
     seed : int or Generator
     **params
-        Any :class:`ColonyConfig` field.
+        Any :class:`ColonyConfig` field (declared in :data:`COLONY_PARAMETERS`).
 
     Raises
     ------
@@ -460,26 +471,28 @@ class ACOPlanner(Planner):
     """
 
     name = "aco"
-    _defaults: dict = {"diffusion": False}
+    label = "ACO"
+    colour = "tab:green"
+    panel = "pheromone"
+    parameters = COLONY_PARAMETERS
 
     def __init__(self, seed: int | np.random.Generator | None = 0, **params):
-        super().__init__(seed)
-        for k, v in self._defaults.items():
-            params.setdefault(k, v)
-        unknown = sorted(set(params) - set(ColonyConfig.__dataclass_fields__))
-        if unknown:
-            fields = ", ".join(ColonyConfig.__dataclass_fields__)
-            raise ValueError(f"{self.name}: unknown parameter(s) {', '.join(unknown)}; known parameters: {fields}")
+        super().__init__(seed, **params)
         try:
-            self.config = ColonyConfig(**params)
+            self.config = ColonyConfig(**self.params)
         except ValueError as err:
             raise ValueError(f"{self.name}: {str(err).removeprefix('colony: ')}") from None
+        self.params = dataclasses.asdict(self.config)
         self.colony: Colony | None = None
 
     @property
     def pheromone(self) -> np.ndarray | None:
         """(rows, cols, 8) pheromone, or None before reset()."""
         return None if self.colony is None else self.colony.tau
+
+    def heat_map(self) -> np.ndarray | None:
+        """(rows, cols) total pheromone on the edges leaving each cell, or None before reset()."""
+        return None if self.colony is None else self.colony.tau.sum(axis=2)
 
     def _reset(self) -> None:
         self.colony = Colony(self.grid, self.start, self.goal, self.config)
@@ -497,11 +510,18 @@ class PDACOPlanner(ACOPlanner):
     """PDACO: ACO with pheromone diffusion (eq. 4) and the dynamic factor (eq. 5)."""
 
     name = "pdaco"
-    _defaults = {"diffusion": True}
+    label = "PDACO"
+    colour = "tab:red"
+    period_param = "period"
+    parameters = with_defaults(COLONY_PARAMETERS, diffusion=True)
 
 
 class PDACOPlusPlanner(ACOPlanner):
     """PDACO with the options of :data:`PLUS_DEFAULTS` (the ablation's recommendation)."""
 
     name = "pdaco-plus"
-    _defaults = {"diffusion": True, **PLUS_DEFAULTS}
+    aliases = ("pdaco+",)
+    label = "PDACO-plus"
+    colour = "tab:orange"
+    period_param = "period"
+    parameters = with_defaults(COLONY_PARAMETERS, diffusion=True, **PLUS_DEFAULTS)

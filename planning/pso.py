@@ -24,7 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from planning import _pso_kernels as K
-from planning._params import check_int, check_real
+from planning._params import Param
 from planning.api import Planner
 from planning.grid import Grid
 from planning.search import cost_to_go, dijkstra
@@ -62,31 +62,29 @@ class PSOPlanner(Planner):
     """
 
     name = "pso"
+    label = "PSO"
+    colour = "tab:blue"
+    panel = "swarm"
+    parameters = (
+        Param("n_particles", "int", 20, 1, MAX_PARTICLES, doc="particles in the swarm"),
+        Param("n_via", "int", None, 1, MAX_VIA, optional=True,
+              doc="via-points per particle; none: clip(round(max(rows, cols) / 8), 2, 10)"),
+        Param("w", "real", 0.7, 0.0, MAX_WEIGHT, doc="inertia weight"),
+        Param("c1", "real", 1.5, 0.0, MAX_WEIGHT, doc="cognitive weight"),
+        Param("c2", "real", 1.5, 0.0, MAX_WEIGHT, doc="social weight"),
+        Param("vmax", "real", None, 0.0, MAX_CELLS, lo_open=True, optional=True,
+              doc="velocity clamp per coordinate (cells); none: max(1, max(rows, cols) / 10)"),
+        Param("init_noise", "real", 1.5, 0.0, MAX_CELLS, doc="jitter (cells, standard deviation) around Dijkstra"),
+        Param("penalty", "real", 1.0, 0.0, MAX_CELLS, doc="fitness penalty (cells) per repaired segment"),
+        Param("reseed_fraction", "real", 0.25, 0.0, 1.0, doc="share of the swarm re-seeded after a change"),
+    )
 
-    def __init__(
-        self,
-        seed: int | np.random.Generator | None = 0,
-        n_particles: int = 20,
-        n_via: int | None = None,
-        w: float = 0.7,
-        c1: float = 1.5,
-        c2: float = 1.5,
-        vmax: float | None = None,
-        init_noise: float = 1.5,
-        penalty: float = 1.0,
-        reseed_fraction: float = 0.25,
-    ):
-        super().__init__(seed)
-        own = self.name
-        self.n_particles = check_int("n_particles", n_particles, 1, MAX_PARTICLES, owner=own)
-        self.n_via_param = None if n_via is None else check_int("n_via", n_via, 1, MAX_VIA, owner=own)
-        self.w = check_real("w", w, 0.0, MAX_WEIGHT, owner=own)
-        self.c1 = check_real("c1", c1, 0.0, MAX_WEIGHT, owner=own)
-        self.c2 = check_real("c2", c2, 0.0, MAX_WEIGHT, owner=own)
-        self.vmax_param = None if vmax is None else check_real("vmax", vmax, 0.0, MAX_CELLS, lo_open=True, owner=own)
-        self.init_noise = check_real("init_noise", init_noise, 0.0, MAX_CELLS, owner=own)
-        self.penalty = check_real("penalty", penalty, 0.0, MAX_CELLS, owner=own)
-        self.reseed_fraction = check_real("reseed_fraction", reseed_fraction, 0.0, 1.0, owner=own)
+    def __init__(self, seed: int | np.random.Generator | None = 0, **params):
+        super().__init__(seed, **params)
+        p = self.params
+        self.n_particles, self.n_via_param = p["n_particles"], p["n_via"]
+        self.w, self.c1, self.c2, self.vmax_param = p["w"], p["c1"], p["c2"], p["vmax"]
+        self.init_noise, self.penalty, self.reseed_fraction = p["init_noise"], p["penalty"], p["reseed_fraction"]
         self.pos = self.vel = self.pbest = None
         self.pbest_fit = None
         self.gbest: np.ndarray | None = None

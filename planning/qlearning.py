@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from planning import _qlearning_kernels as K
-from planning._params import check_int, check_real
+from planning._params import Param
 from planning.api import Planner
 from planning.grid import Grid
 
@@ -56,35 +56,32 @@ class QLearningPlanner(Planner):
     """
 
     name = "qlearning"
+    aliases = ("q-learning",)
+    label = "Q-learning"
+    colour = "tab:purple"
+    parameters = (
+        Param("alpha", "real", 0.5, 0.0, 1.0, lo_open=True, doc="learning rate"),
+        Param("gamma", "real", 0.99, 0.0, 1.0, doc="discount factor"),
+        Param("epsilon", "real", 0.3, 0.0, 1.0, doc="exploration rate of the first episode"),
+        Param("epsilon_min", "real", 0.05, 0.0, 1.0, doc="floor of the exploration rate, at most epsilon"),
+        Param("epsilon_decay", "real", 0.97, 0.0, 1.0, lo_open=True, doc="exploration factor per episode"),
+        Param("block_reward", "real", -5.0, -MAX_REWARD, MAX_REWARD, doc="reward (cells) of a blocked move"),
+        Param("goal_reward", "real", 100.0, -MAX_REWARD, MAX_REWARD, doc="reward (cells) on reaching the goal"),
+        Param("shaping", "real", 1.0, 0.0, MAX_REWARD, doc="weight of potential-based shaping; 0: plain Q-learning"),
+        Param("max_steps", "int", None, 1, MAX_STEPS, optional=True,
+              doc="move cap per episode; none: min(40000, 4 x rows x cols)"),
+    )
 
-    def __init__(
-        self,
-        seed: int | np.random.Generator | None = 0,
-        alpha: float = 0.5,
-        gamma: float = 0.99,
-        epsilon: float = 0.3,
-        epsilon_min: float = 0.05,
-        epsilon_decay: float = 0.97,
-        block_reward: float = -5.0,
-        goal_reward: float = 100.0,
-        shaping: float = 1.0,
-        max_steps: int | None = None,
-    ):
-        super().__init__(seed)
-        own = self.name
-        self.alpha = check_real("alpha", alpha, 0.0, 1.0, lo_open=True, owner=own)
-        self.gamma = check_real("gamma", gamma, 0.0, 1.0, owner=own)
-        self.epsilon0 = check_real("epsilon", epsilon, 0.0, 1.0, owner=own)
-        self.epsilon_min = check_real("epsilon_min", epsilon_min, 0.0, 1.0, owner=own)
+    def __init__(self, seed: int | np.random.Generator | None = 0, **params):
+        super().__init__(seed, **params)
+        own, p = self.name, self.params
+        self.alpha, self.gamma = p["alpha"], p["gamma"]
+        self.epsilon0, self.epsilon_min, self.epsilon_decay = p["epsilon"], p["epsilon_min"], p["epsilon_decay"]
         if self.epsilon_min > self.epsilon0:
-            raise ValueError(f"{own}: epsilon_min must not exceed epsilon, got epsilon_min = {epsilon_min!r} "
-                             f"and epsilon = {epsilon!r}")
-        self.epsilon_decay = check_real("epsilon_decay", epsilon_decay, 0.0, 1.0, lo_open=True, owner=own)
-        self.block_reward = check_real("block_reward", block_reward, -MAX_REWARD, MAX_REWARD, owner=own)
-        self.goal_reward = check_real("goal_reward", goal_reward, -MAX_REWARD, MAX_REWARD, owner=own)
-        self.shaping = check_real("shaping", shaping, 0.0, MAX_REWARD, owner=own)
-        self.max_steps_param = None if max_steps is None else check_int("max_steps", max_steps, 1, MAX_STEPS,
-                                                                        owner=own)
+            raise ValueError(f"{own}: epsilon_min must not exceed epsilon, got epsilon_min = {self.epsilon_min!r} "
+                             f"and epsilon = {self.epsilon0!r}")
+        self.block_reward, self.goal_reward, self.shaping = p["block_reward"], p["goal_reward"], p["shaping"]
+        self.max_steps_param = p["max_steps"]
         self.q: np.ndarray | None = None
         self.episodes = 0
         #: Moves of the last episode and whether it reached the goal.

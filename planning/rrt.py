@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from planning import _rrt_kernels as K
-from planning._params import check_int, check_real
+from planning._params import Param
 from planning.api import Planner
 
 #: Bounds of the parameters: trees per iteration, extension (cells), nodes per tree.
@@ -54,21 +54,20 @@ class RRTPlanner(Planner):
     """
 
     name = "rrt"
+    label = "RRT"
+    colour = "black"
+    parameters = (
+        Param("n_trees", "int", 5, 1, MAX_TREES, doc="trees grown per iteration"),
+        Param("step", "real", 2.0, MIN_STEP, MAX_STEP, doc="largest extension (cells)"),
+        Param("goal_bias", "real", 0.1, 0.0, 1.0, hi_open=True, doc="probability of sampling the goal"),
+        Param("max_nodes", "int", None, 2, MAX_NODES, optional=True,
+              doc="node cap per tree; none: min(20000, 3 x free cells)"),
+    )
 
-    def __init__(
-        self,
-        seed: int | np.random.Generator | None = 0,
-        n_trees: int = 5,
-        step: float = 2.0,
-        goal_bias: float = 0.1,
-        max_nodes: int | None = None,
-    ):
-        super().__init__(seed)
-        own = self.name
-        self.n_trees = check_int("n_trees", n_trees, 1, MAX_TREES, owner=own)
-        self.step = check_real("step", step, MIN_STEP, MAX_STEP, owner=own)
-        self.goal_bias = check_real("goal_bias", goal_bias, 0.0, 1.0, hi_open=True, owner=own)
-        self.max_nodes = None if max_nodes is None else check_int("max_nodes", max_nodes, 2, MAX_NODES, owner=own)
+    def __init__(self, seed: int | np.random.Generator | None = 0, **params):
+        super().__init__(seed, **params)
+        own, p = self.name, self.params
+        self.n_trees, self.step, self.goal_bias, self.max_nodes = p["n_trees"], p["step"], p["goal_bias"], p["max_nodes"]
         nodes = self.n_trees * (self.max_nodes or DEFAULT_MAX_NODES)
         if nodes > MAX_BATCH_NODES:
             raise ValueError(f"{own}: n_trees x max_nodes = {self.n_trees} x {self.max_nodes or DEFAULT_MAX_NODES} "

@@ -161,9 +161,10 @@ class AStarPlanner(Planner):
     """A* as a planner: every iteration is one full search (deterministic)."""
 
     name = "astar"
-
-    def __init__(self, seed: int | np.random.Generator | None = 0):
-        super().__init__(seed)
+    aliases = ("a*",)
+    label = "A*"
+    colour = "tab:cyan"
+    one_shot = True
 
     def _reset(self) -> None:
         pass
@@ -176,6 +177,8 @@ class DijkstraPlanner(AStarPlanner):
     """Dijkstra as a planner: every iteration is one full search."""
 
     name = "dijkstra"
+    label = "Dijkstra"
+    colour = "tab:olive"
 
     def _iterate(self) -> np.ndarray | None:
         return dijkstra(self.grid, self.start, self.goal)[0]
@@ -185,9 +188,13 @@ class DStarLitePlanner(Planner):
     """D* Lite as a planner: the first iteration searches, later ones repair."""
 
     name = "dstar-lite"
+    aliases = ("d*-lite", "d*lite", "dstarlite")
+    label = "D* Lite"
+    colour = "tab:pink"
+    one_shot = True
 
-    def __init__(self, seed: int | np.random.Generator | None = 0):
-        super().__init__(seed)
+    def __init__(self, seed: int | np.random.Generator | None = 0, **params):
+        super().__init__(seed, **params)
         self.dstar: DStarLite | None = None
 
     def _reset(self) -> None:

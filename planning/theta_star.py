@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from planning import _theta_kernels as K
-from planning._params import check_bool
+from planning._params import Param
 from planning.api import Planner
 from planning.grid import Grid
 
@@ -100,10 +100,15 @@ class ThetaStarPlanner(Planner):
     """
 
     name = "theta-star"
+    aliases = ("theta*", "thetastar")
+    label = "Theta*"
+    colour = "tab:grey"
+    one_shot = True
+    parameters = (Param("astar_guard", "bool", True, doc="never return an any-angle length above A*'s optimum"),)
 
-    def __init__(self, seed: int | np.random.Generator | None = 0, astar_guard: bool = True):
-        super().__init__(seed)
-        self.astar_guard = check_bool("astar_guard", astar_guard, owner=self.name)
+    def __init__(self, seed: int | np.random.Generator | None = 0, **params):
+        super().__init__(seed, **params)
+        self.astar_guard = self.params["astar_guard"]
         self.waypoints: np.ndarray | None = None
         self.any_angle_length = float("inf")
         self.used_astar = False

@@ -53,7 +53,7 @@ from scipy import ndimage
 
 from controllers.follower import WaypointFollower
 from controllers.tuning import design_gains
-from planning.api import Planner, make_planner
+from planning.api import Planner, canonical_name, make_planner
 from planning import _smoothing_kernels as LOS
 from planning.grid import Grid
 from planning.search import astar, cost_to_go
@@ -72,8 +72,6 @@ from sim.vehicle import Vehicle
 from worlds.scenario import describe, draw, streams
 from worlds.spec import MAX_TIME, WorldError, WorldSpec
 
-#: Planners whose one iteration is already the optimum: one per period.
-DETERMINISTIC = {"astar", "dijkstra", "dstar-lite", "theta-star"}
 PHYSICS_HZ = 240
 CONTROL_HZ = 48
 #: Controller design (see benchmarks/vehicle.py and controllers/tuning.py).
@@ -266,9 +264,11 @@ class Mission:
     ----------
     spec : WorldSpec
         As loaded (its nominal values) or already drawn (worlds/scenario.py).
-    planner : str, optional
-        Planner name; default the world's. The world's planner parameters
-        apply only to the world's own planner.
+    planner : str or Planner, optional
+        Planner name, alias or ``package.module:Class`` (planning/api.py);
+        default the world's. The world's planner parameters apply only to
+        the world's own planner. A Planner instance flies as built (its own
+        seed and parameters; ``seed`` then draws only the scenario and the sensor).
     seed : int, optional
         Seed of the scenario, the planner and the sensor's ray dropout (three
         streams of it); default the world's.
@@ -276,7 +276,7 @@ class Mission:
         Fraction of sensor rays lost per scan; default the world's.
     iterations : int, optional
         Planner iterations per sensing period; default the world's (1 for
-        the deterministic searches).
+        a one-shot planner, see ``Planner.one_shot``).
     nominal : bool
         Fly the world file's values (no scenario draw); the planner and the
         sensor are still seeded by ``seed``.
@@ -301,7 +301,7 @@ class Mission:
     def __init__(
         self,
         spec: WorldSpec,
-        planner: str | None = None,
+        planner: str | Planner | None = None,
         seed: int | None = None,
         dropout: float | None = None,
         iterations: int | None = None,
@@ -323,20 +323,28 @@ class Mission:
             spec = draw(spec, self.seed)
         self.spec = spec
         _, planner_seed, sensor_seed = streams(self.seed)
-        name = (planner or spec.planner.name).lower().replace("_", "-")
         self.route = None if route is None else np.asarray(route, dtype=float).reshape(-1, 2)
-        params = dict(spec.planner.params) if name == spec.planner.name else {}
+        self.planner: Planner | None = None
+        if isinstance(planner, Planner):  # an instance flies as built (its own seed and parameters)
+            name, params, self.planner = planner.name, dict(planner.params), planner
+        else:
+            try:
+                name = canonical_name(planner or spec.planner.name)
+                own = planner is None or name == canonical_name(spec.planner.name)
+            except ValueError as err:
+                raise WorldError(f"{'planner' if planner else f'{spec.source}: [planner] name'}: {err}") from None
+            params = dict(spec.planner.params) if own else {}
         self.planner_name = "route" if self.route is not None else name
         self.planner_params = params
-        self.planner: Planner | None = None
-        if self.route is None:
+        if self.route is None and self.planner is None:
             try:
                 self.planner = make_planner(name, seed=planner_seed, **params)
             except (ValueError, TypeError) as err:
                 where = f"{spec.source}: [planner.params]" if params else "planner"
                 raise WorldError(f"{where}: {err}") from None
         if iterations is None:
-            iterations = 1 if name in DETERMINISTIC else spec.planner.iterations_per_period
+            one_shot = self.planner is not None and self.planner.one_shot
+            iterations = 1 if one_shot else spec.planner.iterations_per_period
         if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 1:
             raise ValueError(f"iterations per period must be an integer of at least 1, got {iterations!r}")
         self.iterations = int(iterations)
@@ -384,7 +392,7 @@ class Mission:
         if record is not None:
             self.recorder = Recorder(self.client, record, fps=self.fps, size=size, camera=camera, egl=self._egl)
         if self.planner is not None:
-            _warm_up(name, params)
+            _warm_up(self.planner)
         self.goal_xy = np.array(spec.goal, dtype=float)
         self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
         self.grid: Grid | None = None
@@ -749,8 +757,8 @@ class Mission:
             r, c = frame.world_to_fractional(s.position[:2])
             threats.append((top - float(r), float(c), s.radius / self.spec.cell_size, s.active))
         if self._panel_maps is None:  # once per replan, not per frame
-            tau = getattr(self.planner, "pheromone", None)
-            self._panel_maps = (self.grid.occupied[::-1], None if tau is None else tau.sum(axis=2)[::-1])
+            heat = self.planner.heat_map() if self.planner is not None and self.planner.panel == "pheromone" else None
+            self._panel_maps = (self.grid.occupied[::-1], None if heat is None else heat[::-1])
         panel = MapPanel(
             occupancy=self._panel_maps[0],
             pheromone=self._panel_maps[1],
@@ -790,14 +798,11 @@ def _polyline_length(cells: np.ndarray) -> float:
     return float(np.hypot(d[:, 0], d[:, 1]).sum())
 
 
-def _warm_up(name: str, params: dict) -> None:
+def _warm_up(planner: Planner) -> None:
     """Load (or compile) the numba kernels of the flight on a 6 x 6 grid, so
     that the first replan's time is the planner's, not the JIT's."""
     grid = Grid(np.zeros((6, 6), dtype=bool))
-    p = make_planner(name, seed=0, **params)
-    p.reset(grid, (0, 0), (5, 5))
-    p.iterate()
-    p.iterate(grid.with_occupied(np.eye(6, k=3, dtype=bool)), (1, 0))
+    type(planner).warm_up(**planner.params)
     prune(grid, np.array([[0, 0], [1, 1], [2, 2]]))
     cost_to_go(grid, (0, 0))
     astar(grid, (0, 0), (5, 5))

@@ -5,6 +5,9 @@ Flies a world closed-loop (sense -> plan -> follow), writes the video
 with a short summary. ``--seed`` draws one scenario from the world's
 ``[scenario]`` ranges (and seeds the planner and the sensor); ``--nominal``
 flies the file's values. ``--replay LOG.json`` flies a logged flight again.
+``--planner`` takes a registered name or ``package.module:Class`` from
+``PYTHONPATH``; ``--planner NAME --help-planner`` prints what the planner
+declares (kind, parameters with types, ranges and defaults) and exits.
 Exit code 0 on arrival, 1 on a failed mission, 2 on bad input.
 """
 
@@ -17,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from planning.api import PLANNERS
+from planning.api import known_names, planner_class
 from sim.files import atomic_write_text, check_output_path
 from sim.mission import CONTROL_HZ, Mission
 from worlds import WorldError, available, load, loads
@@ -60,7 +63,10 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap = _Parser(prog="python -m sim.run", description=__doc__.splitlines()[0])
     ap.add_argument("--world", default=None, help=f"a shipped world ({', '.join(available())}) or a TOML path "
                                                    "(default battlefield)")
-    ap.add_argument("--planner", default=None, help=f"planner name (default: the world's): {', '.join(sorted(PLANNERS))}")
+    ap.add_argument("--planner", default=None, help=f"planner (default: the world's): {', '.join(known_names())}, "
+                                                     "or package.module:Class from PYTHONPATH")
+    ap.add_argument("--help-planner", action="store_true",
+                    help="print the planner's facts and parameters (with --planner; alone: list the planners) and exit")
     ap.add_argument("--seed", default=None, help="scenario seed, a non-negative integer: draws the world's random "
                                                  "parts and seeds the planner and sensor (default: the world's)")
     ap.add_argument("--nominal", action="store_true", help="fly the world file's values (no scenario draw)")
@@ -133,15 +139,34 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
         return spec, kw, old["max_time"], old["world_text"], old
     spec = load(a.world or "battlefield")
     text = Path(spec.source).read_text(encoding="utf-8")
-    if a.planner is not None and a.planner.lower().replace("_", "-") not in PLANNERS:
-        raise ValueError(f"unknown planner {a.planner!r}; choose one of {', '.join(sorted(PLANNERS))}")
+    if a.planner is not None:
+        planner_class(a.planner)  # an unknown name or a reference that does not import: one line, exit 2
     kw = dict(planner=a.planner, seed=_integer("--seed", a.seed, 0, 2**63 - 1),
               dropout=_real("--dropout", a.dropout, 0.0, 1.0, hi_open=True), nominal=a.nominal)
     return spec, kw, _real("--max-time", a.max_time, 0.0, MAX_TIME, lo_open=True), text, None
 
 
+def help_planner(name: str | None) -> str:
+    """What ``--help-planner`` prints: one planner's declaration, or every registered planner in a line."""
+    if name is not None:
+        return planner_class(name).describe()
+    lines = []
+    for key in known_names():
+        cls = planner_class(key)
+        kind = "one-shot" if cls.one_shot else "iterative"
+        lines.append(f"{key:<12} {cls.label:<12} {kind:<10} {len(cls.parameters)} parameters")
+    return "\n".join(lines + ["details: --planner NAME --help-planner"])
+
+
 def main(argv: list[str] | None = None) -> int:
     a = parse(argv)
+    if a.help_planner:
+        try:
+            print(help_planner(a.planner))
+        except ValueError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        return 0
     try:
         spec, kw, max_time, text, old = _missions_args(a)
         fps = _integer("--fps", a.fps, 1, CONTROL_HZ)

@@ -268,6 +268,12 @@ def entry_points() -> dict[str, str]:
     return {normalise(ep.name): ep.value for ep in eps}
 
 
+def refresh() -> None:
+    """Read the installed entry points again (after installing a package in this process)."""
+    entry_points.cache_clear()
+    _aliases.cache_clear()
+
+
 def _references() -> dict[str, str]:
     """Every registered name -> ``"module:Class"`` (the project's win a clash)."""
     return {**entry_points(), **PLANNERS}

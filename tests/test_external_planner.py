@@ -93,6 +93,20 @@ def test_a_sweep_in_two_spawned_workers_resolves_the_outside_planner_itself(tmp_
     assert _deterministic(rows) == _deterministic(inline)
 
 
+def test_a_dask_sweep_resolves_the_outside_planner_in_its_worker_processes(tmp_path):
+    pytest.importorskip("dask.distributed")
+    out = tmp_path / "dask.csv"
+    # A LocalCluster of 2 worker processes: each imports mymod from its own PYTHONPATH.
+    proc = subprocess.run([sys.executable, "-m", "benchmarks.sweep", "--file", str(SWEEP_FILE), "--executor", "dask",
+                           "--out", str(out), "--no-plot", "--quiet"],
+                          cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    with open(out, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 24 and not any(r["error"] for r in rows)
+    assert sum(r["name"] == "mymod:MyPlanner" for r in rows) == 16
+
+
 def test_an_installed_package_is_found_through_its_entry_point(tmp_path, monkeypatch):
     dist = tmp_path / "my_planners-0.1.dist-info"
     dist.mkdir()
@@ -158,6 +172,17 @@ def test_the_worlds_own_planner_keeps_its_params_whatever_its_spelling():
     for planner in (None, "pdaco"):
         with Mission(spec, planner=planner, seed=3) as m:
             assert m.planner.params["n_ants"] == 7
+
+
+def test_a_world_file_names_an_outside_planner_and_its_params_are_checked():
+    from sim.mission import Mission
+    from worlds import WorldError, loads
+
+    base = (ROOT / "worlds" / "static.toml").read_text().replace('name = "pdaco"', 'name = "mymod:MyPlanner"')
+    with Mission(loads(base + "\n[planner.params]\nweight = 2.0\n", source="ext.toml"), seed=3) as m:
+        assert m.planner.params == {"weight": 2.0} and m.iterations == 1
+    with pytest.raises(WorldError, match=r"ext.toml: \[planner.params\]: my-planner: weight must be .* \[1, 10\]"):
+        Mission(loads(base + "\n[planner.params]\nweight = 20.0\n", source="ext.toml"), seed=3)
 
 
 def test_eq5_T_follows_the_declared_period_parameter():

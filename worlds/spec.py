@@ -17,12 +17,16 @@ Schema (every table but ``[world]`` is optional; defaults in brackets)::
     [sensor]       range [30.0], period [0.5], samples [3] (k x k rays per
                    cell), margin [0.25] (inflation beyond the vehicle
                    radius), dropout [0.0] (fraction of rays lost)
-    [planner]      name ["pdaco"], iterations_per_period [30],
+    [planner]      name ["pdaco"] (a registered planner in any spelling, or
+                   ``package.module:Class``; the flight looks it up in
+                   planning/api.py, which this layer does not import),
+                   iterations_per_period [30] (a one-shot planner runs 1),
                    switch_margin [0.05] (plan commitment: a replan's new
                    path replaces the still-valid current one only when it
                    is shorter by this fraction),
-                   [planner.params] free-form keyword arguments for
-                   ``make_planner``
+                   [planner.params] the planner's declared parameters
+                   (``python -m sim.run --planner NAME --help-planner``),
+                   checked when the flight builds it
     [scenario]     the ranges a seed draws one scenario from (see
                    worlds/scenario.py; every key defaults to "no draw"):
                    start_jitter [0] and goal_jitter [0] (m, radius of a
@@ -761,8 +765,11 @@ class _Parser:
         margin = self.number(W, t, "switch_margin", 0.05, nonneg=True)
         if margin >= 1.0:
             raise self.fail(W, f"key 'switch_margin' must be a fraction in [0, 1), got {margin:g}")
+        name = self.string(W, t, "name", "pdaco")
+        if not name.strip():
+            raise self.fail(W, "key 'name' must name a planner, e.g. \"pdaco\" or \"package.module:Class\"")
         return PlannerSpec(
-            name=self.string(W, t, "name", "pdaco"),
+            name=name,
             iterations_per_period=self.integer(W, t, "iterations_per_period", 30, minimum=1, maximum=1000),
             switch_margin=margin,
             params=MappingProxyType(dict(params)),

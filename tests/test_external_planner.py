@@ -185,6 +185,14 @@ def test_a_world_file_names_an_outside_planner_and_its_params_are_checked():
         Mission(loads(base + "\n[planner.params]\nweight = 20.0\n", source="ext.toml"), seed=3)
 
 
+def test_the_arena_takes_an_outside_planner_with_its_full_params():
+    from benchmarks import arena
+
+    flights = arena.expand(["static"], ["mymod:MyPlanner", "astar"], [7_001], 0.1)
+    assert [f.planner for f in flights] == ["mymod:MyPlanner", "astar"]
+    assert json.loads(flights[0].planner_params) == {"weight": 1.5}
+
+
 def test_eq5_T_follows_the_declared_period_parameter():
     dyn = parse_scenario("dynamic:12x12:0.2:2")
     assert effective_params(dyn, "pdaco-plus", {}, 17)["period"] == 17

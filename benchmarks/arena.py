@@ -735,18 +735,38 @@ def plot(rows: Sequence[Mapping[str, str]], path: str | Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from planning.api import colour_of, label_of
+    from planning.api import colour_of
 
     stats = summarize(rows)
     worlds_ = list(dict.fromkeys(s["world"] for s in stats))
     planners = list(dict.fromkeys(s["planner"] for s in stats))
     palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     colour = {p: colour_of(p) or palette[i % len(palette)] for i, p in enumerate(planners)}
-    by = {(s["world"], s["planner"]): s for s in stats}  # the first group of each (one dropout in the usual case)
-    ref = {_pair_key(r): _num(r["flight_time"]) for r in rows
-           if r["planner"] == REFERENCE and r["outcome"] == "arrived"}
-    width = 0.8 / max(1, len(planners))
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(max(9.0, 2.4 * len(worlds_) * 2), 4.2), constrained_layout=True)
+    _plot_arrival(ax1, stats, worlds_, planners, colour)
+    _plot_ratios(ax2, rows, worlds_, [p for p in planners if p != REFERENCE], colour)
+    for ax in (ax1, ax2):
+        ax.set_xticks(range(len(worlds_)), worlds_)
+        ax.set_xlim(-0.5, len(worlds_) - 0.5)
+        ax.grid(axis="y", alpha=0.3)
+    seeds = {}
+    for r in rows:
+        seeds.setdefault(r["planner"], set()).add(r["seed"])
+    counts = sorted({len(v) for v in seeds.values()})
+    per = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+    fig.suptitle(f"Flight arena: {len(rows)} flights, {per} scenario seeds per world and planner", fontsize=10)
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _plot_arrival(ax, stats: list[dict], worlds_: list[str], planners: list[str], colour: dict[str, str]) -> None:
+    """Bars of the arrival rate (%) per world, one per planner, with Wilson 95 % intervals."""
+    from planning.api import label_of
+
+    by = {(s["world"], s["planner"]): s for s in stats}  # the first group of each (one dropout in the usual case)
+    width = 0.8 / max(1, len(planners))
     for j, pl in enumerate(planners):
         xs, ps, err = [], [], [[], []]
         for i, w in enumerate(worlds_):
@@ -758,13 +778,23 @@ def plot(rows: Sequence[Mapping[str, str]], path: str | Path) -> Path:
             ps.append(100 * p)
             err[0].append(100 * (p - lo))
             err[1].append(100 * (hi - p))
-        ax1.bar(xs, ps, width * 0.9, color=colour[pl], alpha=0.7, label=label_of(pl),
-                yerr=err, capsize=3, error_kw={"elinewidth": 1})
-    ax1.set_ylabel("arrived (%), Wilson 95 % interval")
-    ax1.set_ylim(0, 105)
-    ax1.legend(loc="lower left", fontsize=8)
-    others = [p for p in planners if p != REFERENCE]
-    w2 = 0.8 / max(1, len(others))
+        ax.bar(xs, ps, width * 0.9, color=colour[pl], alpha=0.7, label=label_of(pl),
+               yerr=err, capsize=3, error_kw={"elinewidth": 1})
+    ax.set_ylabel("arrived (%), Wilson 95 % interval")
+    ax.set_ylim(0, 105)
+    ax.legend(loc="lower left", fontsize=8)
+
+
+def _plot_ratios(ax, rows: Sequence[Mapping[str, str]], worlds_: list[str], others: list[str],
+                 colour: dict[str, str]) -> None:
+    """Box plots of flight time / the reference's on the same scenario, notched at the bootstrap 95 % CI."""
+    import matplotlib.pyplot as plt
+
+    from planning.api import label_of
+
+    ref = {_pair_key(r): _num(r["flight_time"]) for r in rows
+           if r["planner"] == REFERENCE and r["outcome"] == "arrived"}
+    width = 0.8 / max(1, len(others))
     for j, pl in enumerate(others):
         for i, w in enumerate(worlds_):
             vals = list(paired_ratios({_pair_key(r): _num(r["flight_time"]) for r in rows
@@ -772,28 +802,18 @@ def plot(rows: Sequence[Mapping[str, str]], path: str | Path) -> Path:
                                       ref).values())
             if not vals:
                 continue
-            x = i + (j - (len(others) - 1) / 2) * w2
+            x = i + (j - (len(others) - 1) / 2) * width
             _, lo, hi = bootstrap_interval(vals, seed=BOOTSTRAP_SEED)
             ci = [(lo, hi)] if math.isfinite(lo) else None
-            bp = ax2.boxplot([vals], positions=[x], widths=w2 * 0.8, patch_artist=True, notch=ci is not None,
-                             conf_intervals=ci, flierprops={"markersize": 3, "markeredgecolor": colour[pl]},
-                             medianprops={"color": "black"})
+            bp = ax.boxplot([vals], positions=[x], widths=width * 0.8, patch_artist=True, notch=ci is not None,
+                            conf_intervals=ci, flierprops={"markersize": 3, "markeredgecolor": colour[pl]},
+                            medianprops={"color": "black"})
             bp["boxes"][0].set(facecolor=colour[pl], alpha=0.6)
-    ax2.axhline(1.0, color="grey", lw=1, ls="--")
-    ax2.set_ylabel(f"flight time / {label_of(REFERENCE)} (same scenario; notch: 95 % CI)")
+    ax.axhline(1.0, color="grey", lw=1, ls="--")
+    ax.set_ylabel(f"flight time / {label_of(REFERENCE)} (same scenario; notch: 95 % CI)")
     if others:
         handles = [plt.Rectangle((0, 0), 1, 1, facecolor=colour[p], alpha=0.6) for p in others]
-        ax2.legend(handles, [label_of(p) for p in others], loc="upper left", fontsize=8)
-    for ax in (ax1, ax2):
-        ax.set_xticks(range(len(worlds_)), worlds_)
-        ax.set_xlim(-0.5, len(worlds_) - 0.5)
-        ax.grid(axis="y", alpha=0.3)
-    seeds = len({r["seed"] for r in rows})
-    fig.suptitle(f"Flight arena: {len(rows)} flights, {seeds} scenario seeds per world and planner", fontsize=10)
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+        ax.legend(handles, [label_of(p) for p in others], loc="upper left", fontsize=8)
 
 
 # -- command line ---------------------------------------------------------------------

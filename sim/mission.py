@@ -356,11 +356,11 @@ class Mission:
             self.client, (spec.start[0], spec.start[1], self.altitude), radius=v.radius, mass=v.mass,
             physics_hz=PHYSICS_HZ, control_hz=CONTROL_HZ,
         )
-        # Missiles and radars are kill and detection volumes, not solids: the
-        # vehicle must not bounce off them (a radar switching on around it
+        # Missiles and radars (kinds not solid) are kill and detection volumes:
+        # the vehicle must not bounce off them (a radar switching on around it
         # would fling it away); PyBullet still measures the distance to them.
         for ob in self.scene.obstacles:
-            if ob.kind in ("missile", "radar"):
+            if not ob.solid:
                 self.client.setCollisionFilterPair(self.vehicle.body, ob.body_id, -1, -1, 0)
         self.sensor = Sensor(self.scene, dropout=dropout, rng=sensor_seed)
         self.dropout = self.sensor.dropout

@@ -1,10 +1,11 @@
-"""The PyBullet world of a WorldSpec: ground, buildings, missiles, movers, radars.
+"""The PyBullet world of a WorldSpec: ground and one body per spec of every threat kind.
 
-Every obstacle is a kinematic body (mass 0) that :meth:`Scene.update` moves
-with ``resetBasePositionAndOrientation`` to where :mod:`sim.threats` says it
-is at time ``t``. Radars are cylinders from the ground to 1 m above the
-flight band; an inactive radar is parked 1000 m below the ground so that
-rays and distance queries never see it.
+Every obstacle is a kinematic body (mass 0) built from its kind's shape
+(:data:`sim.threats.KINDS`, the registry of kinds: buildings, movers,
+missiles, radars, ...). :meth:`Scene.update` moves the kinds that move to
+where their ``pose(t)`` says with ``resetBasePositionAndOrientation``; a body
+whose kind is not ``active`` at ``t`` (a radar that is down) is parked 1000 m
+below the ground so that rays and distance queries never see it.
 
 Obstacle bodies carry the collision group bit :data:`OBSTACLE_GROUP`, so the
 sensor's rays ignore the ground and the vehicle itself.
@@ -30,22 +31,27 @@ _ALL = -1
 #: z of the centre of a parked (inactive) radar, metres.
 PARKED_Z = -1000.0
 
-_COLOURS = {
-    "box": (0.55, 0.55, 0.6, 1.0),
-    "mover": (0.35, 0.45, 0.8, 1.0),
-    "missile": (0.9, 0.15, 0.1, 1.0),
-    "radar": (1.0, 0.8, 0.1, 0.45),
-}
+_GEOMS = {"box": p.GEOM_BOX, "sphere": p.GEOM_SPHERE, "cylinder": p.GEOM_CYLINDER}
 
 
 @dataclass(frozen=True)
 class Obstacle:
-    """One body of the scene: ``kind`` is "box", "mover", "missile" or "radar"."""
+    """One body of the scene: ``kind`` names its :class:`sim.threats.ThreatKind`."""
 
     name: str
     kind: str
     body_id: int
     index: int
+
+    @property
+    def solid(self) -> bool:
+        """Whether the vehicle collides with it physically (else a kill or detection volume)."""
+        return threats.KINDS[self.kind].solid
+
+    @property
+    def sensed_as_box(self) -> bool:
+        """Whether its bounding box is the body (the sensor trusts samples deep inside it)."""
+        return threats.KINDS[self.kind].sensed_as_box
 
 
 class Scene:
@@ -64,7 +70,8 @@ class Scene:
     ----------
     client : BulletClient
     obstacles : list of Obstacle
-        Boxes, then movers, missiles and radars, in world-file order;
+        The bodies of every kind in registry order (boxes, movers,
+        missiles, radars, ...), each kind's in world-file order;
         ``obstacles[i].index == i`` is the position in :meth:`clearances`.
     names : tuple of str
         ``obstacles[i].name``.
@@ -83,70 +90,74 @@ class Scene:
             self.ground_id = c.loadURDF("plane.urdf")
         self.obstacles: list[Obstacle] = []
         self._by_id: dict[int, int] = {}
-        for b in spec.boxes:
-            cx, cy = b.center
-            self._add(b.name, "box", p.GEOM_BOX, [cx, cy, b.height / 2],
-                      halfExtents=[b.size[0] / 2, b.size[1] / 2, b.height / 2])
-        self._movers = []
-        for m in spec.movers:
-            self._movers.append(self._add(m.name, "mover", p.GEOM_BOX, threats.mover_position(m, 0.0),
-                                          halfExtents=[m.size[0] / 2, m.size[1] / 2, m.height / 2]))
-        self._missiles = []
-        for m in spec.missiles:
-            self._missiles.append(self._add(m.name, "missile", p.GEOM_SPHERE,
-                                            threats.missile_position(m, 0.0), radius=m.radius))
-        self._radars = []
-        self._radar_up = np.zeros(len(spec.radars), dtype=bool)
-        h = spec.radar_height
-        for r in spec.radars:
-            self._radars.append(self._add(r.name, "radar", p.GEOM_CYLINDER,
-                                          [r.position[0], r.position[1], PARKED_Z], radius=r.radius, height=h))
+        self._moving: list[tuple[int, threats.ThreatKind, object]] = []  # (obstacle index, kind, spec)
+        self._scheduled: list[tuple[int, threats.ThreatKind, object]] = []
+        for kind, item in threats.bodies(spec):
+            i = len(self.obstacles)
+            # A body with a schedule starts parked; update(0) raises those up at t = 0.
+            pos = kind.pose(item, spec, 0.0) if kind.active is None else self._parked(kind, item)
+            self._add(item.name, kind, kind.shape(item, spec), pos)
+            if kind.moves:
+                self._moving.append((i, kind, item))
+            if kind.active is not None:
+                self._scheduled.append((i, kind, item))
+        self._up = np.zeros(len(self._scheduled), dtype=bool)
+        self._scheduled_index = np.array([i for i, _, _ in self._scheduled], dtype=np.int64)
         self.names = tuple(o.name for o in self.obstacles)
         self._ids = np.array([o.body_id for o in self.obstacles], dtype=np.int64)
         self.time = 0.0
-        self.switches = 0  # counts radar switch-ons and -offs, so callers can skip unchanged steps
+        self.switches = 0  # counts switch-ons and -offs, so callers can skip unchanged steps
         self.update(0.0)
 
-    def _add(self, name: str, kind: str, geom: int, pos, **shape) -> int:
+    def _parked(self, kind: threats.ThreatKind, item) -> list[float]:
+        x, y, _ = kind.pose(item, self.spec, 0.0)
+        return [float(x), float(y), PARKED_Z]
+
+    def _add(self, name: str, kind: threats.ThreatKind, shape: threats.Shape, pos) -> int:
         c = self.client
-        col = c.createCollisionShape(geom, **shape)
-        vshape = dict(shape)
+        geom = _GEOMS[shape.geom]
+        dims = {"box": lambda s: {"halfExtents": list(s)}, "sphere": lambda s: {"radius": s[0]},
+                "cylinder": lambda s: {"radius": s[0], "height": s[1]}}[shape.geom](shape.size)
+        col = c.createCollisionShape(geom, **dims)
+        vshape = dict(dims)
         if geom == p.GEOM_CYLINDER:
             vshape["length"] = vshape.pop("height")
-        vis = c.createVisualShape(geom, rgbaColor=_COLOURS[kind], **vshape)
+        vis = c.createVisualShape(geom, rgbaColor=kind.colour, **vshape)
         body = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
                                  basePosition=list(map(float, pos)))
         c.setCollisionFilterGroupMask(body, -1, _STATIC_FILTER | OBSTACLE_GROUP, _ALL ^ _STATIC_FILTER)
         self._by_id[body] = len(self.obstacles)
-        self.obstacles.append(Obstacle(name, kind, body, len(self.obstacles)))
+        self.obstacles.append(Obstacle(name, kind.name, body, len(self.obstacles)))
         return body
 
     # -- time -------------------------------------------------------------
     def update(self, t: float) -> None:
-        """Move every missile and mover to time ``t`` (s) and pop radars up or down."""
+        """Move every moving body to time ``t`` (s) and raise or park the scheduled ones."""
         c = self.client
         q = (0.0, 0.0, 0.0, 1.0)
-        for body, m in zip(self._missiles, self.spec.missiles):
-            c.resetBasePositionAndOrientation(body, threats.missile_position(m, t).tolist(), q)
-        for body, m in zip(self._movers, self.spec.movers):
-            c.resetBasePositionAndOrientation(body, threats.mover_position(m, t).tolist(), q)
-        up = threats.active_radars(self.spec, t) if self.spec.radars else self._radar_up
-        z_up = self.spec.radar_height / 2
-        for i in np.flatnonzero(up != self._radar_up):
-            r = self.spec.radars[i]
-            c.resetBasePositionAndOrientation(self._radars[i], [r.position[0], r.position[1],
-                                                                 z_up if up[i] else PARKED_Z], q)
-        if (up != self._radar_up).any():
+        up = np.array([kind.active(item, t) for _, kind, item in self._scheduled], dtype=bool)
+        changed = up != self._up
+        for i, kind, item in self._moving:
+            if kind.active is None or kind.active(item, t):
+                pos = kind.pose(item, self.spec, t).tolist()
+            else:
+                pos = self._parked(kind, item)
+            c.resetBasePositionAndOrientation(self.obstacles[i].body_id, pos, q)
+        for j in np.flatnonzero(changed):
+            i, kind, item = self._scheduled[j]
+            if not kind.moves:
+                pos = kind.pose(item, self.spec, t).tolist() if up[j] else self._parked(kind, item)
+                c.resetBasePositionAndOrientation(self.obstacles[i].body_id, pos, q)
+        if changed.any():
             self.switches += 1
-        self._radar_up = up
+        self._up = up
         self.time = float(t)
 
     @property
     def active(self) -> np.ndarray:
-        """(n_obstacles,) bool: which obstacles exist now (radars may be down)."""
+        """(n_obstacles,) bool: which obstacles exist now (a scheduled one may be down)."""
         out = np.ones(len(self.obstacles), dtype=bool)
-        first = len(self.obstacles) - len(self._radars)
-        out[first:] = self._radar_up
+        out[self._scheduled_index] = self._up
         return out
 
     def body_of(self, name: str) -> int:

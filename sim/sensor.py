@@ -31,9 +31,10 @@ observed; the others keep their last observed state (free until first
 seen). A dropped ray (``dropout``) keeps its sample's previous value.
 Samples outside every obstacle's bounding box are known free without a ray
 (Bullet's own broadphase answer); for the axis-aligned boxes of buildings
-and movers the bounding box is the box itself, so samples more than
-:data:`EDGE` inside one are known hits (``exact_boxes``). Rays are cast for
-all other samples: near box edges and over missiles and radars.
+and movers (the kinds ``sensed_as_box`` in :data:`sim.threats.KINDS`) the
+bounding box is the box itself, so samples more than :data:`EDGE` inside one
+are known hits (``exact_boxes``). Rays are cast for all other samples: near
+box edges and over missiles, radars and other round kinds.
 """
 
 from __future__ import annotations
@@ -422,7 +423,7 @@ class Sensor:
     def _bodies(self) -> list[tuple[int, bool]]:
         """(body id, is an axis-aligned box) of every obstacle that exists now."""
         if self.scene is not None:
-            return [(o.body_id, o.kind in ("box", "mover"))
+            return [(o.body_id, o.sensed_as_box)
                     for o, up in zip(self.scene.obstacles, self.scene.active) if up]
         c = self.client
         return [(c.getBodyUniqueId(i), False) for i in range(c.getNumBodies())

@@ -1,20 +1,124 @@
-"""Motion of missiles and drifting boxes, pop-up schedule of radars.
+"""Threat kinds: every kind of body a world holds, and where each one is at time t.
 
-Pure functions of time (seconds), no pybullet: the scene asks them where
-each threat is and whether it is active, and moves its kinematic bodies
-there. A path is followed at constant speed from its first point at t = 0;
-``loop`` closes the polyline (last point back to the first), ``pingpong``
-turns around at both ends; ``phase`` (a drawn scenario's) is the arc length
+:data:`KINDS` is the registry. Each :class:`ThreatKind` names its spec
+dataclass (in :mod:`worlds.spec`, which validates its TOML table), the
+:class:`~worlds.spec.WorldSpec` attribute holding the specs, its PyBullet
+shape, ``pose(t)``, ``active(t)``, whether the vehicle collides with it
+physically and whether the sensor may take its bounding box as the body.
+The scene, the sensor, the mission and the map panel loop over this
+registry and never name a kind. Adding a kind is one dataclass in
+worlds/spec.py (with its ``WorldSpec`` field) and one :func:`register`
+call here.
+
+Everything here is a pure function of time (seconds), no pybullet. A path
+is followed at constant speed from its first point at t = 0; ``loop``
+closes the polyline (last point back to the first), ``pingpong`` turns
+around at both ends; ``phase`` (a drawn scenario's) is the arc length
 already run at t = 0.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
-from worlds.spec import MissileSpec, MoverSpec, PathSpec, RadarSpec, WorldSpec
+from worlds.spec import (
+    BoxSpec,
+    MissileSpec,
+    MoverSpec,
+    PathSpec,
+    RadarSpec,
+    WorldSpec,
+)
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A body's collision shape, metres: ``geom`` "box" (``size`` = half extents
+    x, y, z), "sphere" (``size`` = (radius,)) or "cylinder" (``size`` =
+    (radius, height)), centred on the pose."""
+
+    geom: str
+    size: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class ThreatKind:
+    """What the flight needs to know about one kind of body.
+
+    Attributes
+    ----------
+    name : str
+        The kind, as :attr:`sim.scene.Obstacle.kind` and logs spell it.
+    field : str
+        The :class:`WorldSpec` attribute with its specs (``"missiles"``).
+    spec : type
+        The spec dataclass (its TOML table is the field's, worlds/spec.py).
+    shape : callable (spec, world) -> Shape
+    pose : callable (spec, world, t) -> ndarray (3,)
+        Centre of the body at time ``t`` (s), metres.
+    active : callable (spec, t) -> bool, or None
+        Whether the body exists at ``t``; None: always. A body that is not
+        active is parked far below the ground (rays and distances miss it).
+    moves : bool
+        Whether ``pose`` depends on time (the scene moves it every step).
+    solid : bool
+        Whether the vehicle collides with it physically. Missiles, radars
+        and no-fly zones are kill or detection volumes: the vehicle never
+        bounces off them, PyBullet only measures the distance. Contact
+        (clearance below 0) ends a flight either way.
+    sensed_as_box : bool
+        Its bounding box is the body (an axis-aligned box), so the sensor
+        takes samples deep inside it as hits without casting rays.
+    colour : (r, g, b, a)
+        Colour in the 3-D view.
+    panel_radius : callable (spec) -> float, or None
+        Radius (m) of its circle on the map panel; None: not drawn there
+        (buildings show in the sensed occupancy).
+    """
+
+    name: str
+    field: str
+    spec: type
+    shape: Callable[[Any, WorldSpec], Shape]
+    pose: Callable[[Any, WorldSpec, float], np.ndarray]
+    active: Callable[[Any, float], bool] | None
+    moves: bool
+    solid: bool
+    sensed_as_box: bool
+    colour: tuple[float, float, float, float]
+    panel_radius: Callable[[Any], float] | None = None
+
+
+#: Every kind, in the order the scene builds (and numbers) its bodies.
+KINDS: dict[str, ThreatKind] = {}
+
+
+def register(kind: ThreatKind) -> ThreatKind:
+    """Add ``kind`` to :data:`KINDS` (after those registered before it).
+
+    Raises
+    ------
+    ValueError
+        If the name is taken, or ``kind.field`` is not a WorldSpec field of
+        ``kind.spec`` items.
+    """
+    if kind.name in KINDS:
+        raise ValueError(f"threat kind '{kind.name}' is already registered")
+    if kind.field not in WorldSpec.__dataclass_fields__:
+        raise ValueError(f"threat kind '{kind.name}': WorldSpec has no field '{kind.field}'; "
+                         f"add '{kind.field}: tuple[{kind.spec.__name__}, ...]' to worlds/spec.py")
+    KINDS[kind.name] = kind
+    return kind
+
+
+def bodies(spec: WorldSpec) -> Iterator[tuple[ThreatKind, Any]]:
+    """(kind, spec item) of every body of the world, in :data:`KINDS` order."""
+    for kind in KINDS.values():
+        for item in getattr(spec, kind.field):
+            yield kind, item
 
 
 def path_position(path: PathSpec, t: float | np.ndarray) -> np.ndarray:
@@ -35,6 +139,50 @@ def path_position(path: PathSpec, t: float | np.ndarray) -> np.ndarray:
     return path.position(t)
 
 
+def _on_path(z: Callable[[Any, WorldSpec], float]) -> Callable[[Any, WorldSpec, float], np.ndarray]:
+    """A pose that follows the spec's ``path`` at the height ``z(spec, world)``."""
+
+    def pose(item: Any, world: WorldSpec, t: float) -> np.ndarray:
+        x, y = item.path.position(t)
+        return np.array([x, y, z(item, world)])
+
+    return pose
+
+
+def _scheduled(item: Any, t: float) -> bool:
+    """``appear <= t < disappear``."""
+    return bool(item.appear <= t < item.disappear)
+
+
+register(ThreatKind(
+    name="box", field="boxes", spec=BoxSpec,
+    shape=lambda b, w: Shape("box", (b.size[0] / 2, b.size[1] / 2, b.height / 2)),
+    pose=lambda b, w, t: np.array([b.center[0], b.center[1], b.height / 2]),
+    active=None, moves=False, solid=True, sensed_as_box=True, colour=(0.55, 0.55, 0.6, 1.0),
+))
+register(ThreatKind(
+    name="mover", field="movers", spec=MoverSpec,
+    shape=lambda m, w: Shape("box", (m.size[0] / 2, m.size[1] / 2, m.height / 2)),
+    pose=_on_path(lambda m, w: m.height / 2.0),
+    active=None, moves=True, solid=True, sensed_as_box=True, colour=(0.35, 0.45, 0.8, 1.0),
+    panel_radius=lambda m: float(np.hypot(*m.size) / 2),
+))
+register(ThreatKind(
+    name="missile", field="missiles", spec=MissileSpec,
+    shape=lambda m, w: Shape("sphere", (m.radius,)),
+    pose=_on_path(lambda m, w: m.altitude),
+    active=None, moves=True, solid=False, sensed_as_box=False, colour=(0.9, 0.15, 0.1, 1.0),
+    panel_radius=lambda m: m.radius,
+))
+register(ThreatKind(
+    name="radar", field="radars", spec=RadarSpec,
+    shape=lambda r, w: Shape("cylinder", (r.radius, w.radar_height)),
+    pose=lambda r, w, t: np.array([r.position[0], r.position[1], w.radar_height / 2.0]),
+    active=_scheduled, moves=False, solid=False, sensed_as_box=False, colour=(1.0, 0.8, 0.1, 0.45),
+    panel_radius=lambda r: r.radius,
+))
+
+
 def missile_position(missile: MissileSpec, t: float) -> np.ndarray:
     """(3,) centre of the missile's kill sphere at time ``t``, metres."""
     x, y = path_position(missile.path, t)
@@ -49,7 +197,7 @@ def mover_position(mover: MoverSpec, t: float) -> np.ndarray:
 
 def radar_active(radar: RadarSpec, t: float) -> bool:
     """Whether the radar is up at time ``t``: ``appear <= t < disappear``."""
-    return bool(radar.appear <= t < radar.disappear)
+    return _scheduled(radar, t)
 
 
 def active_radars(spec: WorldSpec, t: float) -> np.ndarray:
@@ -66,7 +214,7 @@ def radar_events(spec: WorldSpec) -> list[tuple[float, str, bool]]:
 
 @dataclass(frozen=True)
 class ThreatState:
-    """One threat at one time: ``kind`` "missile", "mover" or "radar"; position (3,) m."""
+    """One threat at one time: ``kind`` a name of :data:`KINDS`; position (3,) m."""
 
     name: str
     kind: str
@@ -76,19 +224,17 @@ class ThreatState:
 
 
 def threat_states(spec: WorldSpec, t: float) -> list[ThreatState]:
-    """Every moving or popping threat of the world at time ``t``.
+    """Every threat the map panel draws (kinds with a ``panel_radius``) at time ``t``.
 
-    ``radius`` is the kill/detection radius for missiles and radars and the
-    half-diagonal of the footprint for movers.
+    ``radius`` is the kind's ``panel_radius``: the kill or detection radius
+    for missiles, radars and no-fly zones, the half-diagonal of the
+    footprint for movers.
     """
     out = []
-    for m in spec.missiles:
-        out.append(ThreatState(m.name, "missile", tuple(missile_position(m, t)), m.radius, True))
-    for m in spec.movers:
-        out.append(ThreatState(m.name, "mover", tuple(mover_position(m, t)),
-                               float(np.hypot(*m.size) / 2), True))
-    for r in spec.radars:
-        z = spec.radar_height / 2.0
-        out.append(ThreatState(r.name, "radar", (r.position[0], r.position[1], z), r.radius,
-                               radar_active(r, t)))
+    for kind, item in bodies(spec):
+        if kind.panel_radius is None:
+            continue
+        up = True if kind.active is None else kind.active(item, t)
+        out.append(ThreatState(item.name, kind.name, tuple(kind.pose(item, spec, t)),
+                               kind.panel_radius(item), up))
     return out

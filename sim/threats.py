@@ -1,13 +1,13 @@
 """Threat kinds: every kind of body a world holds, and where each one is at time t.
 
 :data:`KINDS` is the registry. Each :class:`ThreatKind` names its spec
-dataclass (in :mod:`worlds.spec`, which validates its TOML table), the
-:class:`~worlds.spec.WorldSpec` attribute holding the specs, its PyBullet
+dataclass (in :mod:`worlds.schema`, which declares its TOML table), the
+:class:`~worlds.schema.WorldSpec` attribute holding the specs, its PyBullet
 shape, ``pose(t)``, ``active(t)``, whether the vehicle collides with it
 physically and whether the sensor may take its bounding box as the body.
 The scene, the sensor, the mission and the map panel loop over this
 registry and never name a kind. Adding a kind is one dataclass in
-worlds/spec.py (with its ``WorldSpec`` field) and one :func:`register`
+worlds/schema.py (with its ``WorldSpec`` field) and one :func:`register`
 call here.
 
 Everything here is a pure function of time (seconds), no pybullet. A path
@@ -24,7 +24,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
-from worlds.spec import (
+from worlds.schema import (
     BoxSpec,
     MissileSpec,
     MoverSpec,
@@ -55,7 +55,7 @@ class ThreatKind:
     field : str
         The :class:`WorldSpec` attribute with its specs (``"missiles"``).
     spec : type
-        The spec dataclass (its TOML table is the field's, worlds/spec.py).
+        The spec dataclass (its TOML table is the field's, worlds/schema.py).
     shape : callable (spec, world) -> Shape
     pose : callable (spec, world, t) -> ndarray (3,)
         Centre of the body at time ``t`` (s), metres.
@@ -109,7 +109,7 @@ def register(kind: ThreatKind) -> ThreatKind:
         raise ValueError(f"threat kind '{kind.name}' is already registered")
     if kind.field not in WorldSpec.__dataclass_fields__:
         raise ValueError(f"threat kind '{kind.name}': WorldSpec has no field '{kind.field}'; "
-                         f"add '{kind.field}: tuple[{kind.spec.__name__}, ...]' to worlds/spec.py")
+                         f"add '{kind.field}: tuple[{kind.spec.__name__}, ...]' to worlds/schema.py")
     KINDS[kind.name] = kind
     return kind
 

@@ -1,7 +1,7 @@
 """One scenario per seed: draw a world's random parts from its ``[scenario]`` ranges.
 
 A world file states nominal values and, in its ``[scenario]`` table, the
-ranges its random parts are drawn from (worlds/spec.py lists the keys).
+ranges its random parts are drawn from (docs/worlds.md lists the keys).
 ``draw(spec, seed)`` returns a new :class:`WorldSpec` with
 
 - start and goal moved uniformly within ``start_jitter`` / ``goal_jitter``

@@ -1,0 +1,476 @@
+"""The schema of a world file: frozen dataclasses whose fields declare their TOML keys.
+
+Each field of a table's dataclass carries a :class:`Key` in its metadata:
+its type, meaning, unit, default and range. This is the one place the
+schema is written: :mod:`worlds.spec` validates a file by walking these
+fields, and :mod:`worlds.schema_doc` writes docs/worlds.md from them. The
+fields of :class:`WorldSpec` say which tables exist: ``[world]`` keys carry
+a :class:`Key`, the other tables a :func:`table`, arrays of tables
+(``[[box]]``, ``[[missile]]``, ...) an :func:`array`.
+
+Distances are metres, times seconds, speeds m/s; ``x`` grows east, ``y``
+north, ``z`` up. A threat kind (a spec whose class derives from
+:class:`ThreatSpec`) is one dataclass here plus one ``WorldSpec`` field;
+its flight behaviour registers in :mod:`sim.threats`. This module imports
+nothing of the project.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field, fields
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+MODES = ("loop", "pingpong")
+#: A world's name becomes file names (videos/<name>.mp4): a safe alphabet only.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+#: Bounds of what this machine flies in reasonable time (cells, bodies, rays).
+MAX_CELLS = 250_000
+MAX_BODIES = 2000
+#: Longest flight, simulated seconds.
+MAX_TIME = 3600.0
+
+
+class _Required:
+    """The type of :data:`REQUIRED`."""
+
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+#: The default of a key that must be given.
+REQUIRED = _Required()
+
+
+@dataclass(frozen=True)
+class Key:
+    """One TOML key: how a world file spells, types and bounds a dataclass field.
+
+    ``type`` is "number", "integer", "string", "boolean", "pair" (two
+    numbers), "interval" (two numbers, low <= high), "points" (a list of
+    [x, y]), "region" ([[x0, y0], [x1, y1]]), "table" (free-form) or
+    "inline" (the field is a dataclass whose keys sit in this same table).
+    ``default`` is :data:`REQUIRED`, a value, or None with ``default_doc``
+    saying what the loader puts there (it depends on other keys).
+    ``positive``, ``nonneg``, ``minimum``, ``maximum`` (closed) and
+    ``below`` (open) bound a number or both ends of a pair; ``inside``
+    asks a point to lie in the world's extent; ``choices`` lists the
+    allowed strings; ``optional`` lets the key be absent (value None).
+    """
+
+    type: str
+    doc: str
+    default: Any = REQUIRED
+    default_doc: str = ""
+    unit: str = ""
+    toml: str = ""
+    positive: bool = False
+    nonneg: bool = False
+    minimum: float | None = None
+    maximum: float | None = None
+    below: float | None = None
+    inside: bool = False
+    allow_inf: bool = False
+    choices: tuple[str, ...] = ()
+    optional: bool = False
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED and not self.default_doc and not self.optional
+
+
+def key(type: str, doc: str, default: Any = REQUIRED, *, keep_default: bool = True, **checks: Any) -> Any:
+    """A dataclass field declaring the TOML key of :class:`Key` ``(type, doc, default, **checks)``.
+
+    The field gets ``default`` as its dataclass default too unless it is
+    :data:`REQUIRED` (with ``default_doc``: the loader fills it in) or
+    ``keep_default`` is False (a field that must stay positional).
+    """
+    meta = {"key": Key(type, doc, default, **checks)}
+    if default is REQUIRED or not keep_default:
+        return field(metadata=meta)
+    if isinstance(default, Mapping):
+        return field(default_factory=lambda: MappingProxyType(dict(default)), hash=False, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def table(name: str, cls: type, doc: str) -> Any:
+    """A WorldSpec field read from the TOML table ``[name]`` into ``cls`` (all keys optional)."""
+    return field(default=cls(), metadata={"table": name, "cls": cls, "doc": doc})
+
+
+def array(name: str, cls: type, doc: str) -> Any:
+    """A WorldSpec field read from the array of tables ``[[name]]``, one ``cls`` each."""
+    return field(default=(), metadata={"array": name, "cls": cls, "doc": doc})
+
+
+def keys_of(cls: type) -> list[tuple[str, Key]]:
+    """(field name, Key) of every TOML key of ``cls``, in declaration order."""
+    return [(f.name, f.metadata["key"]) for f in fields(cls) if "key" in f.metadata]
+
+
+def toml_keys(cls: type) -> list[str]:
+    """The key names a table of ``cls`` allows (inline dataclasses' keys included)."""
+    out = []
+    for name, k in keys_of(cls):
+        if k.type == "inline":
+            out += toml_keys(_INLINE[name])
+        else:
+            out.append(k.toml or name)
+    return out
+
+
+def _rect(center: tuple[float, float], size: tuple[float, float]) -> tuple[float, float, float, float]:
+    cx, cy = center
+    sx, sy = size
+    return (cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
+
+
+def _rect_distance(p: tuple[float, float], rect: tuple[float, float, float, float]) -> float:
+    """Distance (m) from point ``p`` to a rectangle (0 inside)."""
+    dx = max(rect[0] - p[0], 0.0, p[0] - rect[2])
+    dy = max(rect[1] - p[1], 0.0, p[1] - rect[3])
+    return math.hypot(dx, dy)
+
+
+# ---------------------------------------------------------------------------
+# the static and moving parts
+# ---------------------------------------------------------------------------
+def _name(doc: str) -> Any:
+    return key("string", doc, default_doc="<table>1, <table>2, ... (unique)")
+
+
+@dataclass(frozen=True)
+class BoxSpec:
+    """A static building: an axis-aligned box standing on the ground from z = 0 to ``height``."""
+
+    name: str = _name("unique name")
+    center: tuple[float, float] = key("pair", "centre of the footprint (x, y)", unit="m")
+    size: tuple[float, float] = key("pair", "footprint (sx, sy)", unit="m", positive=True)
+    height: float = key("number", "height of the top", unit="m", positive=True)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max) of the footprint, metres."""
+        return _rect(self.center, self.size)
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """A polyline followed at constant speed.
+
+    ``points`` shape (n, 2) as tuples, metres, n >= 2; ``speed`` m/s;
+    ``mode`` "loop" (closed) or "pingpong" (back and forth); ``phase`` the
+    arc length (m) already run at t = 0 (0 in a world file; a drawn
+    scenario sets it).
+    """
+
+    points: tuple[tuple[float, float], ...] = key(
+        "points", "waypoints [[x, y], ...], at least two, followed from the first at t = 0",
+        unit="m", toml="path", inside=True)
+    speed: float = key("number", "constant speed along the path", unit="m/s", positive=True)
+    mode: str = key("string", "'loop' goes back from the last point to the first, 'pingpong' "
+                              "turns around at both ends", "loop", choices=MODES)
+    phase: float = 0.0
+
+    @property
+    def array(self) -> np.ndarray:
+        """(n, 2) float array of the waypoints."""
+        return np.asarray(self.points, dtype=float)
+
+    @property
+    def cycle(self) -> float:
+        """Arc length (m) of one cycle: the closed polyline (loop) or there and back (pingpong)."""
+        pts = self.array
+        if self.mode == "loop":
+            pts = np.vstack([pts, pts[:1]])
+        length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+        return length if self.mode == "loop" else 2.0 * length
+
+    def position(self, t: float | np.ndarray) -> np.ndarray:
+        """Position on the path at time(s) ``t`` (s; negative times hold the t = 0 point).
+
+        Returns shape (2,) for a scalar ``t``, (m, 2) for an array of m times; metres.
+        """
+        pts = self.array
+        if self.mode == "loop":
+            pts = np.vstack([pts, pts[:1]])
+        seg = np.hypot(*np.diff(pts, axis=0).T)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        length = cum[-1]
+        s = np.maximum(np.asarray(t, dtype=float), 0.0) * self.speed + self.phase
+        if self.mode == "loop":
+            s = np.mod(s, length)
+        else:
+            # Back and forth: the arc length folds over a cycle of 2 * length.
+            s = length - np.abs(np.mod(s, 2.0 * length) - length)
+        return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=-1)
+
+
+def _path() -> Any:
+    return key("inline", "path, speed and mode (PathSpec)")
+
+
+#: Inline fields and their dataclass (keys read from the enclosing table).
+_INLINE = {"path": PathSpec}
+
+
+class ThreatSpec:
+    """Base of the specs of threat kinds: what loading needs to know of one, geometrically.
+
+    A subclass is a frozen dataclass with a ``name`` field; its flight
+    behaviour (shape, pose, solidity) registers in :mod:`sim.threats`.
+    """
+
+    def footprint_distance(self, p: tuple[float, float], t: float) -> float:
+        """Horizontal distance (m) from point ``p`` to the footprint at ``t`` (0 inside; inf when absent)."""
+        raise NotImplementedError
+
+    def top(self, world: "WorldSpec") -> float:
+        """Highest point (m), at most the flight band's top for kinds spanning the band."""
+        return world.altitude[1]
+
+
+@dataclass(frozen=True)
+class MissileSpec(ThreatSpec):
+    """A missile: a kill sphere of ``radius`` centred at ``altitude``, moving along a path."""
+
+    name: str = _name("unique name")
+    radius: float = key("number", "kill radius", unit="m", positive=True)
+    altitude: float = key("number", "height of the sphere's centre, in the flight band", unit="m",
+                          default_doc="the vehicle's cruise altitude")
+    path: PathSpec = _path()
+
+    def footprint_distance(self, p: tuple[float, float], t: float) -> float:
+        return max(0.0, math.dist(p, self.path.position(t)) - self.radius)
+
+    def top(self, world: "WorldSpec") -> float:
+        return self.altitude + self.radius
+
+
+@dataclass(frozen=True)
+class MoverSpec(ThreatSpec):
+    """A drifting box standing on the ground (the paper's translational obstacle made physical)."""
+
+    name: str = _name("unique name")
+    size: tuple[float, float] = key("pair", "footprint (sx, sy)", unit="m", positive=True)
+    height: float = key("number", "height of the top", unit="m", positive=True)
+    path: PathSpec = _path()
+
+    def footprint_distance(self, p: tuple[float, float], t: float) -> float:
+        return _rect_distance(p, _rect(tuple(self.path.position(t)), self.size))
+
+    def top(self, world: "WorldSpec") -> float:
+        return self.height
+
+
+@dataclass(frozen=True)
+class RadarSpec(ThreatSpec):
+    """A pop-up radar: a detection cylinder from the ground to 1 m above the band, up in [appear, disappear)."""
+
+    name: str = _name("unique name")
+    position: tuple[float, float] = key("pair", "centre (x, y)", unit="m", inside=True)
+    radius: float = key("number", "detection radius", unit="m", positive=True)
+    appear: float = key("number", "switch-on time", 0.0, unit="s", nonneg=True)
+    disappear: float = key("number", "switch-off time, later than appear", math.inf, unit="s", allow_inf=True)
+    field: str = ""  # the [[radar_field]] that generated it ("" for an explicit [[radar]])
+
+    def footprint_distance(self, p: tuple[float, float], t: float) -> float:
+        if not self.appear <= t < self.disappear:
+            return math.inf
+        return max(0.0, math.dist(p, self.position) - self.radius)
+
+
+@dataclass(frozen=True)
+class RadarFieldSpec:
+    """Random pop-up radars (the paper's random obstacle method made physical), drawn
+    deterministically at load time into ``WorldSpec.radars`` (kept for provenance)."""
+
+    name: str = key("string", "prefix of the radars' names", default_doc="'field<i>'")
+    count: int = key("integer", "number of radars", minimum=1, maximum=200)
+    radius: tuple[float, float] = key("interval", "range of the radius", unit="m", positive=True)
+    appear: tuple[float, float] = key("interval", "range of the switch-on time", unit="s", nonneg=True)
+    duration: tuple[float, float] | None = key("interval", "range of the time up", None, unit="s",
+                                               positive=True, optional=True, default_doc="never vanish",
+                                               keep_default=False)
+    region: tuple[tuple[float, float], tuple[float, float]] = key(
+        "region", "where the centres lie, [[x0, y0], [x1, y1]]", unit="m", default_doc="the extent")
+    keep_clear: float = key("number", "from the disk's edge to start and goal", 10.0, unit="m",
+                            nonneg=True, keep_default=False)
+    route_clearance: float = key(
+        "number", "from the disk's edge to the stretch of the straight start-goal line where a "
+        "vehicle making between 1/3 of and full cruise speed of progress would be when the radar "
+        "appears", 2.0, unit="m", nonneg=True, keep_default=False)
+    seed: int = key("integer", "seed of the draw", default_doc="the mission seed", minimum=0)
+
+
+# ---------------------------------------------------------------------------
+# settings
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SensorSpec:
+    """The ray-cast sensor."""
+
+    range: float = key("number", "cells whose centre lies this near the vehicle are observed", 30.0,
+                       unit="m", positive=True, maximum=500.0)
+    period: float = key("number", "time between scans (and replans)", 0.5, unit="s", minimum=0.05, maximum=10.0)
+    samples: int = key("integer", "k: k x k vertical rays per cell", 3, minimum=1, maximum=8)
+    margin: float = key("number", "inflation of obstacles beyond the vehicle radius", 0.25, unit="m", nonneg=True)
+    dropout: float = key("number", "fraction of rays lost per scan", 0.0, nonneg=True, below=1.0)
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """Which planner flies the mission and its keyword arguments."""
+
+    name: str = key("string", "planner name (python -m sim.run --help lists them)", "pdaco")
+    iterations_per_period: int = key("integer", "planner iterations per sensing period", 30,
+                                     minimum=1, maximum=1000)
+    switch_margin: float = key("number", "plan commitment: a replan's new path replaces the still-valid "
+                                         "current one only when it is shorter by this fraction",
+                               0.05, nonneg=True, below=1.0)
+    params: Mapping[str, Any] = key("table", "free-form keyword arguments for make_planner "
+                                             "([planner.params])", MappingProxyType({}))
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """The quadrotor point mass."""
+
+    radius: float = key("number", "radius of its sphere", 0.25, unit="m", positive=True, maximum=5.0)
+    mass: float = key("number", "mass", 1.0, unit="kg", minimum=0.01, maximum=100.0)
+    cruise_speed: float = key("number", "speed along the path, at most max_speed", 5.0, unit="m/s",
+                              positive=True, maximum=50.0)
+    max_speed: float = key("number", "speed limit", 8.0, unit="m/s", positive=True, maximum=50.0)
+    max_accel: float = key("number", "acceleration limit", 4.0, unit="m/s^2", minimum=0.1, maximum=50.0)
+    altitude: float = key("number", "cruise altitude; the sphere must fit in the band", 0.0, unit="m",
+                          default_doc="the middle of the flight band")
+
+
+@dataclass(frozen=True)
+class MissionSpec:
+    """Time limit, seed and arrival tolerance."""
+
+    time_limit: float = key("number", "the flight ends here", 120.0, unit="s", positive=True, maximum=MAX_TIME)
+    seed: int = key("integer", "seed of all randomness (python -m sim.run --seed overrides it)", 0,
+                    minimum=0, maximum=2**63 - 1)
+    goal_tolerance: float = key("number", "arrival distance, less than the start-goal distance", 1.0,
+                                unit="m", positive=True)
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """The ranges a seed draws one scenario from (worlds/scenario.py).
+
+    Distances m, times s; ``(lo, hi)`` pairs are uniform ranges. The
+    defaults draw nothing: a world without a ``[scenario]`` table flies the
+    same threats on every seed. Distances may not exceed the world's size.
+    """
+
+    start_jitter: float = key("number", "radius of a uniform disk around the start", 0.0, unit="m", nonneg=True)
+    goal_jitter: float = key("number", "radius of a uniform disk around the goal", 0.0, unit="m", nonneg=True)
+    speed_scale: tuple[float, float] = key("interval", "factor on every missile and mover speed", (1.0, 1.0),
+                                           positive=True, minimum=0.1, maximum=10.0)
+    phase: tuple[float, float] = key("interval", "fraction of its cycle each missile and mover has run at t = 0",
+                                     (0.0, 0.0), nonneg=True, maximum=1.0)
+    path_offset: float = key("number", "radius of a random shift of each missile and mover path (lanes)",
+                             0.0, unit="m", nonneg=True)
+    radar_shift: float = key("number", "radius of a random shift of each [[radar]]", 0.0, unit="m", nonneg=True)
+    appear_shift: tuple[float, float] = key("interval", "added to each [[radar]]'s appear and disappear "
+                                                        "times, within the time limit either way",
+                                            (0.0, 0.0), unit="s")
+    duration_scale: tuple[float, float] = key("interval", "factor on each finite radar duration", (1.0, 1.0),
+                                              positive=True, minimum=0.1, maximum=10.0)
+    box_jitter: float = key("number", "each building side times 1 + U(-j, j)", 0.0, nonneg=True, below=1.0)
+    radar_fields: bool = key("boolean", "redraw every [[radar_field]] from the scenario seed", True)
+    keep_clear: float = key("number", "the pop-up rule of [[radar_field]] applied to shifted [[radar]]s: "
+                                      "from the disk's edge to start and goal", 10.0, unit="m", nonneg=True)
+    route_clearance: float = key("number", "the same rule: from the disk's edge to the likely stretch of "
+                                           "the route", 2.0, unit="m", nonneg=True)
+
+
+# ---------------------------------------------------------------------------
+# the world
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class WorldSpec:
+    """A validated world.
+
+    Attributes
+    ----------
+    origin : (x0, y0)
+        World coordinates of the grid's lower-left corner, metres.
+    extent : (width, height)
+        Size along x and y, metres; multiples of ``cell_size``.
+    altitude : (z_min, z_max)
+        The flight band, metres; anything inside it blocks a cell.
+    start, goal : (x, y)
+        Metres.
+    radars : tuple of RadarSpec
+        Explicit radars followed by those expanded from ``radar_fields``.
+    """
+
+    name: str = key("string", "names the video and log files: 1-64 letters, digits, '.', '_' or '-'",
+                    default_doc="the file's stem")
+    description: str = key("string", "one line about the world", "", keep_default=False)
+    source: str = field(metadata={})
+    origin: tuple[float, float] = key("pair", "world point of the grid's lower-left corner", (0.0, 0.0),
+                                      unit="m", keep_default=False)
+    extent: tuple[float, float] = key("pair", "size along x and y, whole numbers of cells", unit="m",
+                                      positive=True)
+    cell_size: float = key("number", "side of a grid cell", unit="m", positive=True)
+    altitude: tuple[float, float] = key("interval", "the flight band [z_min, z_max], 0 < z_min; anything "
+                                                    "inside it blocks a cell", unit="m")
+    start: tuple[float, float] = key("pair", "where the vehicle starts", unit="m", inside=True)
+    goal: tuple[float, float] = key("pair", "where it flies to", unit="m", inside=True)
+    boxes: tuple[BoxSpec, ...] = array("box", BoxSpec, "static buildings")
+    missiles: tuple[MissileSpec, ...] = array("missile", MissileSpec, "moving kill spheres")
+    movers: tuple[MoverSpec, ...] = array("mover", MoverSpec, "drifting ground boxes")
+    radars: tuple[RadarSpec, ...] = array("radar", RadarSpec, "pop-up detection cylinders")
+    radar_fields: tuple[RadarFieldSpec, ...] = array("radar_field", RadarFieldSpec, "random pop-up radars")
+    sensor: SensorSpec = table("sensor", SensorSpec, "the ray-cast sensor")
+    planner: PlannerSpec = table("planner", PlannerSpec, "the planner")
+    vehicle: VehicleSpec = table("vehicle", VehicleSpec, "the vehicle")
+    mission: MissionSpec = table("mission", MissionSpec, "the mission")
+    scenario: ScenarioSpec = table("scenario", ScenarioSpec, "what a scenario seed draws")
+    #: the seed this spec was drawn with (None: the file's nominal values)
+    drawn_seed: int | None = None
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the grid: rows along y, columns along x."""
+        return (
+            int(round(self.extent[1] / self.cell_size)),
+            int(round(self.extent[0] / self.cell_size)),
+        )
+
+    @property
+    def inflation(self) -> float:
+        """Vehicle radius plus sensor margin: how far obstacles grow, metres."""
+        return self.vehicle.radius + self.sensor.margin
+
+    @property
+    def threats(self) -> list[ThreatSpec]:
+        """Every threat of the world (specs of ThreatSpec subclasses), in field order."""
+        return [x for name in threat_fields() for x in getattr(self, name)]
+
+    @property
+    def top(self) -> float:
+        """Height above every body in the world (where sensor rays start), metres."""
+        tops = [self.altitude[1]] + [b.height for b in self.boxes] + [x.top(self) for x in self.threats]
+        return max(tops) + 1.0
+
+    @property
+    def radar_height(self) -> float:
+        """Top of the radar cylinders: 1 m above the flight band, metres."""
+        return self.altitude[1] + 1.0
+
+
+def threat_fields() -> tuple[str, ...]:
+    """Names of the WorldSpec fields that hold threat specs (``"missiles"``, ...)."""
+    return tuple(f.name for f in fields(WorldSpec)
+                 if "array" in f.metadata and issubclass(f.metadata["cls"], ThreatSpec))

@@ -28,6 +28,7 @@ from worlds.schema import (
     BoxSpec,
     MissileSpec,
     MoverSpec,
+    NoFlySpec,
     PathSpec,
     RadarSpec,
     WorldSpec,
@@ -180,6 +181,14 @@ register(ThreatKind(
     pose=lambda r, w, t: np.array([r.position[0], r.position[1], w.radar_height / 2.0]),
     active=_scheduled, moves=False, solid=False, sensed_as_box=False, colour=(1.0, 0.8, 0.1, 0.45),
     panel_radius=lambda r: r.radius,
+))
+
+register(ThreatKind(
+    name="nofly", field="nofly", spec=NoFlySpec,
+    shape=lambda z, w: Shape("cylinder", (z.radius, w.radar_height)),
+    pose=_on_path(lambda z, w: w.radar_height / 2.0),
+    active=None, moves=True, solid=False, sensed_as_box=False, colour=(0.6, 0.2, 0.8, 0.4),
+    panel_radius=lambda z: z.radius,
 ))
 
 

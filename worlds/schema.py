@@ -286,6 +286,19 @@ class RadarSpec(ThreatSpec):
 
 
 @dataclass(frozen=True)
+class NoFlySpec(ThreatSpec):
+    """A patrolling no-fly zone: a vertical cylinder of ``radius`` from the ground to 1 m
+    above the band whose axis moves along a path (looping or back and forth)."""
+
+    name: str = _name("unique name")
+    radius: float = key("number", "radius of the zone", unit="m", positive=True)
+    path: PathSpec = _path()
+
+    def footprint_distance(self, p: tuple[float, float], t: float) -> float:
+        return max(0.0, math.dist(p, self.path.position(t)) - self.radius)
+
+
+@dataclass(frozen=True)
 class RadarFieldSpec:
     """Random pop-up radars (the paper's random obstacle method made physical), drawn
     deterministically at load time into ``WorldSpec.radars`` (kept for provenance)."""
@@ -432,6 +445,7 @@ class WorldSpec:
     movers: tuple[MoverSpec, ...] = array("mover", MoverSpec, "drifting ground boxes")
     radars: tuple[RadarSpec, ...] = array("radar", RadarSpec, "pop-up detection cylinders")
     radar_fields: tuple[RadarFieldSpec, ...] = array("radar_field", RadarFieldSpec, "random pop-up radars")
+    nofly: tuple[NoFlySpec, ...] = array("nofly", NoFlySpec, "patrolling no-fly zones")
     sensor: SensorSpec = table("sensor", SensorSpec, "the ray-cast sensor")
     planner: PlannerSpec = table("planner", PlannerSpec, "the planner")
     vehicle: VehicleSpec = table("vehicle", VehicleSpec, "the vehicle")

@@ -93,6 +93,7 @@ EXTRA = {
     "field impossible": "\n[[radar_field]]\ncount = 5\nradius = [1.0, 2.0]\nappear = [0.0, 5.0]\nkeep_clear = 50.0\n",
     "seed type": "\n[mission]\nseed = true\n",
     "params type": "\n[planner]\nparams = 3\n",
+    "blank planner": "\n[planner]\nname = \"  \"\n",
 }
 
 

@@ -350,12 +350,18 @@ class SafetyMonitor:
             return None
         targets = np.vstack([cmd, np.zeros((1, 2)), self.speed * self._dirs, 0.5 * self.speed * self._dirs])
         traj = self._trajectories(p, v, targets)
-        score = np.minimum(self._threat_clear(traj, sub, t), self._static_clear(traj))
+        static = self._static_clear(traj)
+        score = np.minimum(self._threat_clear(traj, sub, t), static)
         # Of the moves that keep a buffer, the one nearest the commanded
-        # velocity; with none, the one that keeps the most.
+        # velocity; with none, the one that keeps the most, among those that
+        # hit no sensed obstacle if there are any: a building is certain, a
+        # threat's predicted position is not.
         good = np.flatnonzero(score >= self.buffer)
         if len(good) == 0:
-            return targets[int(np.argmax(score))].copy()
+            pool = np.flatnonzero(static >= 0.0)
+            if len(pool) == 0:
+                pool = np.arange(len(score))
+            return targets[pool[int(np.argmax(score[pool]))]].copy()
         return targets[good[int(np.argmin(np.hypot(*(targets[good] - cmd).T)))]].copy()
 
 

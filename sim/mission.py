@@ -42,7 +42,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -58,16 +58,17 @@ from planning import _smoothing_kernels as LOS
 from planning.grid import Grid
 from planning.search import astar, cost_to_go
 from planning.smoothing import prune
+from sim.autopilot import Autopilot, VelocityHold
 from sim.camera import attach_egl
 from sim.files import atomic_write_text, check_output_path
-from sim.flight_metrics import route_reversals
-from sim.panel import MapPanel
+from sim.flight import Flight
+from sim.flight_video import FrameMaker, flight_panel, world_view
+from sim.mission_log import MissionLog
 from sim.prediction import MotionInflator
 from sim.render import Recorder
 from sim.safety import SafetyMonitor, ThreatTracker
 from sim.scene import Scene
 from sim.sensor import Sensor
-from sim.threats import threat_states
 from sim.vehicle import Vehicle
 from worlds.scenario import describe, draw, streams
 from worlds.spec import MAX_TIME, WorldError, WorldSpec
@@ -80,18 +81,13 @@ CONTROL_HZ = 48
 BANDWIDTH, DAMPING, ACCEL_LIMIT = 2.0, 0.8, 6.0
 #: How far (m) the vehicle looks for a safer place to wait when no path exists.
 EVADE_RADIUS = 10.0
-#: Between full scans the sensor looks this far (m) every WATCH_PERIOD (s); a
-#: newly occupied cell on the remaining path triggers a replan at once.
-WATCH_RANGE, WATCH_PERIOD = 12.0, 0.125
-#: Seconds the vehicle needs to react to a threat that appears (a short look,
-#: a replan and the controller's lag); a radar switching on closer than
-#: cruise speed times this is an unavoidable ambush, not a collision.
-AMBUSH_REACTION = 0.6
+#: Between full scans the sensor looks this far (m) every
+#: sim.flight.WATCH_PERIOD (s); a newly occupied cell on the remaining path
+#: triggers a replan at once.
+WATCH_RANGE = 12.0
 #: The safety layer looks this far ahead (s) and keeps this much (m) beyond
 #: the vehicle radius and half a cell's diagonal from a moving front.
 SAFETY_HORIZON, SAFETY_MARGIN = 1.5, 0.3
-#: Samples the flight log grows by (one minute at the control rate).
-LOG_CHUNK = 60 * CONTROL_HZ
 #: Gain (1/s) of the evasive velocity command.
 EVADE_GAIN = 4.0
 
@@ -138,7 +134,7 @@ class MissionResult:
     max_period_planning : float
         The longest single replan, wall seconds.
     ambushes : int
-        Radars that switched on around the vehicle (see :class:`FlightLog`);
+        Radars that switched on around the vehicle (see sim/monitor.py);
         ``min_clearance`` leaves them out until the vehicle is clear.
     outcome : {"arrived", "collision", "timeout"}
     reversals : int
@@ -196,69 +192,6 @@ class MissionResult:
         )
 
 
-@dataclass
-class FlightLog:
-    """Everything logged, at the control rate (``k`` samples).
-
-    Attributes
-    ----------
-    t : (k,) s
-    position, velocity, setpoint : (k, 3) m, m/s, m
-    clearance : (k, n_obstacles) m, inf for far or inactive ones (null in JSON)
-    replans : list of Replan
-    evades : list of [t_start s, t_end s or None]
-        When the safety layer overrode the follower.
-    ambushes : list of (t s, radar name, clearance m when it switched on)
-        Radars that appeared closer than the vehicle could react; their
-        clearance does not count as a collision until the vehicle is clear.
-    """
-
-    names: tuple[str, ...]
-    t: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    setpoint: np.ndarray
-    clearance: np.ndarray
-    replans: list[Replan] = field(default_factory=list)
-    ambushes: list[tuple[float, str, float]] = field(default_factory=list)
-    evades: list[list] = field(default_factory=list)
-
-    def grow(self, capacity: int) -> None:
-        """Enlarge the sample arrays to ``capacity`` samples, keeping what they hold."""
-        for name in ("t", "position", "velocity", "setpoint", "clearance"):
-            a = getattr(self, name)
-            b = np.full((capacity,) + a.shape[1:], np.inf if name == "clearance" else 0.0, dtype=a.dtype)
-            b[: len(a)] = a
-            setattr(self, name, b)
-
-    def to_json(self, result: MissionResult, meta: dict[str, Any] | None = None) -> dict[str, Any]:
-        """The log as a JSON-ready dict; ``meta`` (scenario, replay inputs) is merged in."""
-
-        def arr(a: np.ndarray, nd: int = 3) -> list:
-            a = np.round(a.astype(float), nd)
-            if np.isfinite(a).all():
-                return a.tolist()
-            # JSON has no inf or NaN: far or inactive is null, so that a
-            # number below 0 means contact and nothing else.
-            return np.where(np.isfinite(a), a, None).tolist()
-
-        res = asdict(result)
-        res["min_clearance"] = result.min_clearance if math.isfinite(result.min_clearance) else None
-        return (meta or {}) | {
-            "result": res,
-            "obstacles": list(self.names),
-            "clearance_note": "metres from the vehicle to each obstacle per sample; null = farther than 10 m or inactive",
-            "t": arr(self.t),
-            "position": arr(self.position),
-            "velocity": arr(self.velocity),
-            "setpoint": arr(self.setpoint),
-            "clearance": arr(self.clearance),
-            "replans": [asdict(r) | {"length": r.length if math.isfinite(r.length) else None} for r in self.replans],
-            "ambushes": [{"t": t, "radar": name, "clearance": c} for t, name, c in self.ambushes],
-            "evades": [{"start": a, "end": b} for a, b in self.evades],
-        }
-
-
 class Mission:
     """One flight through a world.
 
@@ -296,6 +229,9 @@ class Mission:
     egl : bool or None
         None: use EGL where it loads, else TinyRenderer (with a warning);
         True: require EGL; False: TinyRenderer.
+    frames : bool
+        Render frames on demand (:meth:`render_frame`, no file), as the
+        recorder would write them (the Gymnasium environment's ``rgb_array``).
     """
 
     def __init__(
@@ -313,10 +249,16 @@ class Mission:
         size: tuple[int, int] = (640, 480),
         camera: str = "chase",
         egl: bool | None = None,
+        frames: bool = False,
     ):
         seed = spec.mission.seed if seed is None else seed
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        if not isinstance(frames, bool):
+            raise ValueError(f"frames must be True or False, got {frames!r}")
+        self._source = spec
+        self._options = dict(planner=planner, dropout=dropout, iterations=iterations, nominal=nominal, route=route,
+                             safety=safety, record=record, fps=fps, size=size, camera=camera, egl=egl, frames=frames)
         self.seed = int(seed)
         self.nominal = bool(nominal) and spec.drawn_seed is None
         if spec.drawn_seed is None and not nominal:
@@ -325,6 +267,28 @@ class Mission:
         _, planner_seed, sensor_seed = streams(self.seed)
         name = (planner or spec.planner.name).lower().replace("_", "-")
         self.route = None if route is None else np.asarray(route, dtype=float).reshape(-1, 2)
+        self._make_planner(name, planner_seed, iterations)
+        self._make_world(record is not None or frames, egl)
+        self.sensor = Sensor(self.scene, dropout=dropout, rng=sensor_seed)
+        self.dropout = self.sensor.dropout
+        self.frame = self.sensor.frame
+        self._make_control(safety)
+        self._make_video(record, frames, fps, size, camera)
+        if self.planner is not None:
+            _warm_up(name, self.planner_params)
+        self.goal_xy = np.array(spec.goal, dtype=float)
+        self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
+        self.grid: Grid | None = None
+        self._extra = np.zeros(self.frame.shape, dtype=bool)
+        self._panel_maps: tuple[np.ndarray, np.ndarray | None] | None = None
+        self.path_cells: np.ndarray | None = None
+        self._wp_cells: np.ndarray | None = None
+        self._path_to_goal = False
+        self.waypoints: np.ndarray | None = None
+        self._planned = False
+
+    def _make_planner(self, name: str, planner_seed: int, iterations: int | None) -> None:
+        spec = self.spec
         params = dict(spec.planner.params) if name == spec.planner.name else {}
         self.planner_name = "route" if self.route is not None else name
         self.planner_params = params
@@ -341,9 +305,13 @@ class Mission:
             raise ValueError(f"iterations per period must be an integer of at least 1, got {iterations!r}")
         self.iterations = int(iterations)
         self.switch_margin = float(spec.planner.switch_margin)
+
+    def _make_world(self, renders: bool, egl: bool | None) -> None:
+        """The PyBullet client (EGL attached first when frames are rendered), the scene and the vehicle."""
+        spec = self.spec
         self.client = BulletClient(connection_mode=pybullet.DIRECT)
         self._egl = False
-        if record is not None:
+        if renders:
             # The EGL plugin draws only bodies created after it loads.
             self._egl = attach_egl(self.client) if egl is not False else False
             if egl is True and not self._egl:
@@ -362,9 +330,10 @@ class Mission:
         for ob in self.scene.obstacles:
             if ob.kind in ("missile", "radar"):
                 self.client.setCollisionFilterPair(self.vehicle.body, ob.body_id, -1, -1, 0)
-        self.sensor = Sensor(self.scene, dropout=dropout, rng=sensor_seed)
-        self.dropout = self.sensor.dropout
-        self.frame = self.sensor.frame
+
+    def _make_control(self, safety: bool) -> None:
+        """Prediction, tracker and safety layer; the autopilot (follower -> PID) and the velocity hold."""
+        spec, v = self.spec, self.spec.vehicle
         period = spec.sensor.period
         self.inflator = MotionInflator(spec.cell_size, horizon=2.0 * period, max_speed=v.max_speed)
         self.tracker = ThreatTracker(self.frame.origin, spec.cell_size, max_speed=v.max_speed)
@@ -379,22 +348,18 @@ class Mission:
         self.pid = gains.make_pid(self.accel_limit)
         self._gains = gains
         self.follower = WaypointFollower(1.0 / CONTROL_HZ, speed=v.cruise_speed, accel=min(2.5, v.max_accel))
+        self.autopilot = Autopilot(self.vehicle, self.follower, self.pid)
+        self.velocity_hold = VelocityHold(EVADE_GAIN, v.max_accel, gains.kp, gains.kd,
+                                          self.vehicle.drag / self.vehicle.mass, self.altitude)
+
+    def _make_video(self, record: str | Path | None, frames: bool, fps: int, size: tuple[int, int], camera: str) -> None:
         self.fps = int(fps)
         self.recorder: Recorder | None = None
+        self.frame_maker: FrameMaker | None = None
         if record is not None:
             self.recorder = Recorder(self.client, record, fps=self.fps, size=size, camera=camera, egl=self._egl)
-        if self.planner is not None:
-            _warm_up(name, params)
-        self.goal_xy = np.array(spec.goal, dtype=float)
-        self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
-        self.grid: Grid | None = None
-        self._extra = np.zeros(self.frame.shape, dtype=bool)
-        self._panel_maps: tuple[np.ndarray, np.ndarray | None] | None = None
-        self.path_cells: np.ndarray | None = None
-        self._wp_cells: np.ndarray | None = None
-        self._path_to_goal = False
-        self.waypoints: np.ndarray | None = None
-        self._planned = False
+        if frames:
+            self.frame_maker = FrameMaker(self.client, size, camera, egl=self._egl, fps=self.fps)
 
     @property
     def meta(self) -> dict[str, Any]:
@@ -566,212 +531,54 @@ class Mission:
         wp_n = 0 if self.waypoints is None else len(self.waypoints)
         return Replan(round(t, 4), reason, n, seconds, length, wp_n, decision)
 
-    def _evade_command(self, pos: np.ndarray, vel: np.ndarray, target: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Acceleration (m/s^2, (3,)) flying the horizontal velocity ``target`` at the cruise altitude."""
-        out[0] = EVADE_GAIN * (target[0] - vel[0])
-        out[1] = EVADE_GAIN * (target[1] - vel[1])
-        norm = math.hypot(out[0], out[1])
-        if norm > self.spec.vehicle.max_accel:
-            out[:2] *= self.spec.vehicle.max_accel / norm
-        out[:2] += vel[:2] * (self.vehicle.drag / self.vehicle.mass)
-        g = self._gains
-        out[2] = g.kp * (self.altitude - pos[2]) - g.kd * vel[2] + vel[2] * (self.vehicle.drag / self.vehicle.mass)
-        return out
-
     # -- the loop -----------------------------------------------------------
-    def run(self, max_time: float | None = None, progress: Callable[[float, float], None] | None = None) -> tuple[MissionResult, FlightLog]:
-        """Fly until arrival, collision or the time limit (s).
+    def run(self, max_time: float | None = None, progress: Callable[[float, float], None] | None = None) -> tuple[MissionResult, MissionLog]:
+        """Fly until arrival, collision or the time limit (s); the steps are sim/flight.py's.
 
         ``progress(t, limit)`` is called about once per simulated second.
         """
-        limit = self.spec.mission.time_limit if max_time is None else max_time
-        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not (0 < limit <= MAX_TIME):
-            raise ValueError(f"max_time must be seconds in (0, {MAX_TIME:g}], got {limit!r}")
-        limit = float(limit)
-        dt = 1.0 / CONTROL_HZ
-        substeps = PHYSICS_HZ // CONTROL_HZ
-        dt_phys = 1.0 / PHYSICS_HZ
-        n_steps = int(math.ceil(limit / dt))
-        n_obs = len(self.scene.obstacles)
-        # The log grows in chunks (a minute at a time), not preallocated for the whole limit.
-        cap = min(n_steps, LOG_CHUNK)
-        log = FlightLog(
-            self.scene.names, np.zeros(cap), np.zeros((cap, 3)), np.zeros((cap, 3)),
-            np.zeros((cap, 3)), np.full((cap, n_obs), np.inf, dtype=np.float32),
-        )
-        drag_over_m = self.vehicle.drag / self.vehicle.mass
-        ff = np.zeros(3)
-        u_evade = np.zeros(3)
-        period = self.spec.sensor.period
-        steps_per_scan = max(1, int(round(period / dt)))
-        steps_per_watch = max(1, int(round(WATCH_PERIOD / dt)))
-        next_scan = 0
-        frame_every = 1.0 / self.fps
-        next_frame = 0.0
-        tol = self.spec.mission.goal_tolerance
-        distance = 0.0
-        min_clear, min_to = float("inf"), ""
-        arrived, reason, outcome = False, "", "timeout"
-        frames = 0
-        was_active = self.scene.active.copy()
-        switches = self.scene.switches
-        clear_buf = np.empty(n_obs)
-        ambushed = np.zeros(n_obs, dtype=bool)
-        ambush_reach = self.spec.vehicle.cruise_speed * AMBUSH_REACTION
-        evading = False
-        wall0 = time.perf_counter()
-        pos, vel = self.vehicle.read_state()
-        self.pid.reset(pos.copy())
-        self.follower.hold(pos.copy())
-        last = pos.copy()
-        k = 0
-        t = 0.0
-        next_progress = 1.0
-        trigger = ""
-        for k in range(n_steps):
-            t = k * dt
-            pos, vel = self.vehicle.read_state()
-            if k >= next_scan and not evading:
-                log.replans.append(self._sense_and_plan(t, pos.copy(), trigger))
-                next_scan, trigger = k + steps_per_scan, ""
-            elif k >= next_scan:
-                self._sense(t, pos)  # keep sensing while evading; plan once clear
-                next_scan = k + steps_per_scan
-            elif k % steps_per_watch == 0 and not evading and self._watch(pos):
-                # A newly occupied cell on the way: scan and replan now, and
-                # start a new sensing period from here.
-                log.replans.append(self._sense_and_plan(t, pos.copy(), trigger="watch"))
-                next_scan = k + steps_per_scan
-            sp = self.follower.update(pos, vel)
-            target = None if self.safety is None else self.safety.check(t, pos, vel, sp.velocity, self.tracker, evading)
-            if target is not None:
-                if not evading:
-                    evading = True
-                    log.evades.append([round(t, 4), None])
-                u = self._evade_command(pos, vel, target, u_evade)
-            else:
-                if evading:
-                    # Clear again: fly on from here, replanning at once.
-                    evading = False
-                    log.evades[-1][1] = round(t, 4)
-                    self.pid.reset(pos.copy())
-                    self.follower.hold(pos.copy())
-                    log.replans.append(self._sense_and_plan(t, pos.copy(), trigger="evade"))
-                    next_scan = k + steps_per_scan
-                    sp = self.follower.update(pos, vel)
-                np.multiply(sp.velocity, drag_over_m, out=ff)
-                ff += sp.acceleration
-                u = self.pid.update(sp.position, pos, sp.velocity, ff)
-            self.vehicle.command(u)
-            self.vehicle.update_attitude()
-            for s in range(substeps):
-                self.scene.update(t + (s + 1) * dt_phys)
-                self.vehicle.apply_forces()
-                self.client.stepSimulation()
-            pos, vel = self.vehicle.read_state()
-            clear = self.scene.clearances(self.vehicle.body, out=clear_buf)
-            if self.scene.switches != switches:
-                # A radar that switches on around the vehicle (closer than it can
-                # react) is an ambush: logged, and not counted as a collision
-                # until the vehicle has got clear of it once.
-                switches = self.scene.switches
-                active = self.scene.active
-                for i in np.flatnonzero(active & ~was_active):
-                    if clear[i] < ambush_reach:
-                        ambushed[i] = True
-                        log.ambushes.append((round(t + dt, 4), self.scene.names[i], round(float(clear[i]), 3)))
-                was_active[:] = active
-            if any_ambush := bool(ambushed.any()):
-                ambushed &= ~(clear > 0.0)
-            if k == len(log.t):
-                log.grow(min(n_steps, k + LOG_CHUNK))
-            log.t[k] = t + dt
-            log.position[k] = pos
-            log.velocity[k] = vel
-            log.setpoint[k] = sp.position
-            log.clearance[k] = clear
-            distance += math.dist(pos, last)
-            last[:] = pos
-            if len(clear):
-                counted = np.where(ambushed, np.inf, clear) if any_ambush else clear
-                i = int(np.argmin(counted))
-                if counted[i] < min_clear:
-                    min_clear, min_to = float(counted[i]), self.scene.names[i]
-            if self.recorder is not None and t + dt >= next_frame - 1e-9:
-                self._record(t + dt, pos, vel, log.replans, log.position[: k + 1 : 4])
-                frames += 1
-                next_frame += frame_every
-            if progress is not None and t + dt >= next_progress:
-                progress(t + dt, limit)
-                next_progress += 1.0
-            if min_clear <= 0.0:
-                reason, outcome = f"collision with {min_to} at t = {t + dt:.2f} s", "collision"
-                break
-            if math.hypot(pos[0] - self.goal_xy[0], pos[1] - self.goal_xy[1]) <= tol:
-                arrived, outcome = True, "arrived"
-                reason = f"reached the goal within {tol:g} m"
-                break
-        else:
-            why = log.replans[-1].reason if log.replans else ""
-            reason = f"time limit of {limit:g} s reached" + (" with no path to the goal" if why == "no path" else "")
-        if evading:
-            log.evades[-1][1] = round(t + dt, 4)
-        n = k + 1
-        for name in ("t", "position", "velocity", "setpoint", "clearance"):
-            setattr(log, name, getattr(log, name)[:n])
-        wall = time.perf_counter() - wall0
-        plan_s = sum(r.seconds for r in log.replans)
-        decisions = [r.decision for r in log.replans]
-        result = MissionResult(
-            world=self.spec.name, planner=self.planner_name, seed=self.seed, arrived=arrived, reason=reason,
-            flight_time=float(log.t[-1]), distance=distance, replans=len(log.replans), min_clearance=min_clear,
-            min_clearance_to=min_to, planning_seconds=plan_s, wall_seconds=wall,
-            max_period_planning=max((r.seconds for r in log.replans), default=0.0), frames=frames,
-            ambushes=len(log.ambushes), outcome=outcome, reversals=route_reversals(log.position, dt),
-            evades=len(log.evades), kept=decisions.count("kept"), switched=decisions.count("switched"),
-            blocked=decisions.count("blocked"), nominal=self.nominal,
-        )
-        return result, log
+        flight = Flight(self, max_time, progress)
+        while not flight.step():
+            pass
+        return flight.result()
 
-    def _record(self, t: float, pos: np.ndarray, vel: np.ndarray, replans: list[Replan], flown: np.ndarray) -> None:
-        """One video frame. The panel puts row 0 at the top; our rows grow
-        north, so every row index is mirrored to draw north up."""
-        frame, rows = self.frame, self.frame.shape[0]
-        top = rows - 1.0
+    def rebuilt(self, seed: int) -> "Mission":
+        """Close this mission and build it again for ``seed``, with the same options
+        (a new scenario draw unless the spec was drawn already or ``nominal``)."""
+        self.close()
+        return Mission(self._source, seed=seed, **self._options)
 
-        def north_up(rc: np.ndarray) -> np.ndarray:
-            out = np.asarray(rc, dtype=float).copy()
-            out[..., 0] = top - out[..., 0]
-            return out
-
-        threats = []
-        for s in threat_states(self.spec, t):
-            r, c = frame.world_to_fractional(s.position[:2])
-            threats.append((top - float(r), float(c), s.radius / self.spec.cell_size, s.active))
-        if self._panel_maps is None:  # once per replan, not per frame
+    def _panel_layers(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """The map panel's occupancy and pheromone (north up), once per replan, not per frame."""
+        if self._panel_maps is None:
             tau = getattr(self.planner, "pheromone", None)
             self._panel_maps = (self.grid.occupied[::-1], None if tau is None else tau.sum(axis=2)[::-1])
-        panel = MapPanel(
-            occupancy=self._panel_maps[0],
-            pheromone=self._panel_maps[1],
-            path=None if self.path_cells is None else north_up(self.path_cells),
-            flown=north_up(frame.world_to_fractional(flown[:, :2])) if len(flown) > 1 else None,
-            threats=threats,
-            vehicle=tuple(north_up(frame.world_to_fractional(pos[:2]))),
-            goal=(top - self.goal_cell[0], float(self.goal_cell[1])),
-            time=t,
-            replans=len(replans),
-            status=f"{self.planner_name}: {replans[-1].reason}" if replans else self.planner_name,
-        )
-        x0, x1, y0, y1 = frame.extent
-        centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0)
-        self.recorder.frame(pos, vel, panel, world_center=centre, world_extent=max(x1 - x0, y1 - y0))
+        return self._panel_maps
+
+    def _panel(self, t: float, pos: np.ndarray, replans: list[Replan], flown: np.ndarray):
+        """The map panel at ``t`` (s) with the vehicle at ``pos`` (m) after ``flown`` ((k, 3) m)."""
+        status = f"{self.planner_name}: {replans[-1].reason}" if replans else self.planner_name
+        return flight_panel(self.spec, self.frame, self._panel_layers(), self.path_cells, self.goal_cell,
+                            t, pos, flown, len(replans), status)
+
+    def _record(self, t: float, pos: np.ndarray, vel: np.ndarray, replans: list[Replan], flown: np.ndarray) -> None:
+        """One video frame."""
+        self.recorder.frame(pos, vel, self._panel(t, pos, replans, flown), **world_view(self.frame))
+
+    def render_frame(self, t: float, replans: list[Replan], flown: np.ndarray) -> np.ndarray:
+        """The (H, W + H, 3) uint8 frame a recorder would write now (needs ``frames=True``)."""
+        if self.frame_maker is None:
+            raise RuntimeError("this mission renders no frames: build it with frames=True (or record=PATH)")
+        pos, vel = self.vehicle.read_state()
+        return self.frame_maker.frame(pos, vel, self._panel(t, pos, replans, flown), **world_view(self.frame))
 
     def close(self) -> None:
         """Finish the video (playable even after a crash) and disconnect."""
         try:
             if self.recorder is not None:
                 self.recorder.close()
+            if self.frame_maker is not None:
+                self.frame_maker.close()
         finally:
             self.scene.close()
             if self.client.isConnected():
@@ -803,7 +610,7 @@ def _warm_up(name: str, params: dict) -> None:
     astar(grid, (0, 0), (5, 5))
 
 
-def save_log(path: str | Path, result: MissionResult, log: FlightLog, meta: dict[str, Any] | None = None) -> Path:
+def save_log(path: str | Path, result: MissionResult, log: MissionLog, meta: dict[str, Any] | None = None) -> Path:
     """Write the log as JSON (``meta``, e.g. :attr:`Mission.meta`, merged in); returns the path."""
     path = check_output_path(path, "log")
     return atomic_write_text(path, json.dumps(log.to_json(result, meta)), what="log")  # never half-written

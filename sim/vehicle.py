@@ -17,7 +17,7 @@ keeps contacts from spinning it up.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import pybullet as p
@@ -91,31 +91,8 @@ class Vehicle:
         yaw_min_speed: float = 0.3,
     ):
         pos = np.asarray(position, dtype=float)
-        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
-            raise ValueError(f"position must be 3 finite numbers (x, y, z) in metres, got {position!r}")
-        for name, v in (("radius", radius), ("mass", mass)):
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"vehicle {name} must be a positive number, got {v!r}")
-        if not (math.isfinite(drag) and drag >= 0):
-            raise ValueError(f"drag must be >= 0 N s/m, got {drag!r}")
-        if not (math.isfinite(max_thrust_ratio) and max_thrust_ratio > 1.0):
-            raise ValueError(
-                f"max_thrust_ratio must exceed 1 (thrust/weight) or the vehicle cannot hover, got {max_thrust_ratio!r}"
-            )
-        if not (math.isfinite(max_tilt_deg) and 0.0 < max_tilt_deg < 90.0):
-            raise ValueError(f"max_tilt_deg must lie in (0, 90) degrees, got {max_tilt_deg!r}")
-        if not (math.isfinite(yaw_min_speed) and yaw_min_speed >= 0):
-            raise ValueError(f"yaw_min_speed must be >= 0 m/s, got {yaw_min_speed!r}")
-        for name, v in (("physics_hz", physics_hz), ("control_hz", control_hz)):
-            if int(v) != v or v <= 0:
-                raise ValueError(f"{name} must be a positive integer number of hertz, got {v!r}")
-        physics_hz, control_hz = int(physics_hz), int(control_hz)
-        if physics_hz % control_hz != 0:
-            divisors = [d for d in range(1, physics_hz + 1) if physics_hz % d == 0]
-            raise ValueError(
-                f"control rate {control_hz} Hz does not divide the physics rate {physics_hz} Hz; "
-                f"choose one of {divisors}"
-            )
+        _check_parameters(pos, position, radius, mass, drag, max_thrust_ratio, max_tilt_deg, yaw_min_speed)
+        physics_hz, control_hz = _check_rates(physics_hz, control_hz)
         self.client = client
         self.radius = float(radius)
         self.mass = float(mass)
@@ -269,26 +246,66 @@ class Vehicle:
         c.resetBasePositionAndOrientation(self.body, (self._pos[0], self._pos[1], self._pos[2]), _quat_yaw(self.yaw))
         c.resetBaseVelocity(self.body, (self._vel[0], self._vel[1], self._vel[2]), (0.0, 0.0, 0.0))
 
-    def step(self, accel: np.ndarray | None = None) -> None:
+    def step(self, accel: np.ndarray | None = None, before_substep: Callable[[int], None] | None = None) -> None:
         """One control period: command ``accel`` (if given) and run the physics.
 
         Runs :attr:`substeps` physics steps of the whole world, applying the
-        vehicle's forces before each; worlds with other moving bodies can
-        instead call :meth:`apply_forces` and ``stepSimulation`` themselves.
+        vehicle's forces before each.
 
         Parameters
         ----------
         accel : ndarray, shape (3,), optional
             Desired acceleration [m/s^2]; omitted, the last thrust is kept.
+        before_substep : callable(s), optional
+            Called with the substep's index ``s`` (0 .. substeps - 1) before
+            each physics step, e.g. to move the world's other bodies to the
+            time that step ends at.
         """
         if accel is not None:
             self.command(accel)
         self.update_attitude()
         c = self.client
-        for _ in range(self.substeps):
+        for s in range(self.substeps):
+            if before_substep is not None:
+                before_substep(s)
             self.apply_forces()
             c.stepSimulation()
         self._fresh = False
+
+
+def _check_parameters(pos: np.ndarray, position, radius: float, mass: float, drag: float,
+                      max_thrust_ratio: float, max_tilt_deg: float, yaw_min_speed: float) -> None:
+    """Raise ValueError, saying what to change, for a bad vehicle parameter."""
+    if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+        raise ValueError(f"position must be 3 finite numbers (x, y, z) in metres, got {position!r}")
+    for name, v in (("radius", radius), ("mass", mass)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"vehicle {name} must be a positive number, got {v!r}")
+    if not (math.isfinite(drag) and drag >= 0):
+        raise ValueError(f"drag must be >= 0 N s/m, got {drag!r}")
+    if not (math.isfinite(max_thrust_ratio) and max_thrust_ratio > 1.0):
+        raise ValueError(
+            f"max_thrust_ratio must exceed 1 (thrust/weight) or the vehicle cannot hover, got {max_thrust_ratio!r}"
+        )
+    if not (math.isfinite(max_tilt_deg) and 0.0 < max_tilt_deg < 90.0):
+        raise ValueError(f"max_tilt_deg must lie in (0, 90) degrees, got {max_tilt_deg!r}")
+    if not (math.isfinite(yaw_min_speed) and yaw_min_speed >= 0):
+        raise ValueError(f"yaw_min_speed must be >= 0 m/s, got {yaw_min_speed!r}")
+
+
+def _check_rates(physics_hz: int, control_hz: int) -> tuple[int, int]:
+    """The two rates as ints; ValueError unless the control rate divides the physics rate."""
+    for name, v in (("physics_hz", physics_hz), ("control_hz", control_hz)):
+        if int(v) != v or v <= 0:
+            raise ValueError(f"{name} must be a positive integer number of hertz, got {v!r}")
+    physics_hz, control_hz = int(physics_hz), int(control_hz)
+    if physics_hz % control_hz != 0:
+        divisors = [d for d in range(1, physics_hz + 1) if physics_hz % d == 0]
+        raise ValueError(
+            f"control rate {control_hz} Hz does not divide the physics rate {physics_hz} Hz; "
+            f"choose one of {divisors}"
+        )
+    return physics_hz, control_hz
 
 
 def _quad_visual(client, radius: float) -> int:

@@ -1,0 +1,235 @@
+"""A steppable flight: ``reset(seed)``, then ``step()`` one control period at a time.
+
+:class:`Flight` flies a :class:`~sim.mission.Mission` (the world, the
+sensor, the planner and the plan decisions) through its parts: the vehicle
+step (sim/autopilot.py), the flight's books (sim/monitor.py), the log
+writer (sim/mission_log.py) and the recorder's frame clock
+(sim/flight_video.py). ``Mission.run`` is a loop around it; so is the
+Gymnasium environment (sim/env.py), which passes its own velocity command
+to :meth:`Flight.step` instead of the follower's.
+
+Per control period: the follower's setpoint (or the given velocity), the
+safety layer's check (it may override the follower with an evasion), the
+PID, the physics (the world's threats moved before every physics step), the
+clearances, the log and a video frame when due; then, unless the flight is
+over, what the next period starts with: a full scan and replan every
+sensing period, a short look every ``WATCH_PERIOD`` that replans at once
+when the remaining plan is blocked, and scans without planning while the
+safety layer evades.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import TYPE_CHECKING, Callable
+
+import numpy as np
+
+from sim.flight_metrics import route_reversals
+from sim.flight_video import FrameClock
+from sim.mission_log import LogWriter, MissionLog
+from sim.monitor import FlightMonitor
+from worlds.spec import MAX_TIME
+
+if TYPE_CHECKING:
+    from sim.mission import Mission, MissionResult
+
+#: Between full scans the sensor takes a short look every this many seconds.
+WATCH_PERIOD = 0.125
+#: Seconds the vehicle needs to react to a threat that appears (a short look,
+#: a replan and the controller's lag); a radar switching on closer than
+#: cruise speed times this is an unavoidable ambush, not a collision.
+AMBUSH_REACTION = 0.6
+#: Seconds of samples the flight log grows by.
+LOG_CHUNK_SECONDS = 60
+
+
+class Flight:
+    """One flight of ``mission``, stepped from outside.
+
+    Parameters
+    ----------
+    mission : Mission
+        Freshly built (not flown yet).
+    max_time : float, optional
+        Simulated seconds before the flight is over (timeout); default the world's.
+    progress : callable(t, limit), optional
+        Called about once per simulated second.
+
+    Attributes
+    ----------
+    t : float
+        Simulated seconds flown.
+    done : bool
+        Arrived, collided or out of time; then :meth:`result` has the outcome.
+    outcome : {"arrived", "collision", "timeout", ""}
+        "" while flying.
+    """
+
+    def __init__(self, mission: Mission, max_time: float | None = None,
+                 progress: Callable[[float, float], None] | None = None):
+        limit = mission.spec.mission.time_limit if max_time is None else max_time
+        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not (0 < limit <= MAX_TIME):
+            raise ValueError(f"max_time must be seconds in (0, {MAX_TIME:g}], got {limit!r}")
+        self.limit = float(limit)
+        self.progress = progress
+        self.mission = mission
+        self._begin()
+
+    # -- the life of a flight -----------------------------------------------
+    def reset(self, seed: int | None = None) -> None:
+        """Fly again from the start: the mission is rebuilt (sim.mission.Mission.rebuilt)
+        for ``seed`` (None: its own), which draws that seed's scenario with the same options."""
+        m = self.mission
+        self.mission = m.rebuilt(m.seed if seed is None else seed)
+        self._begin()
+
+    def _begin(self) -> None:
+        m = self.mission
+        self.dt = m.vehicle.dt
+        self.n_steps = int(math.ceil(self.limit / self.dt))
+        self.k, self.t, self.done = 0, 0.0, False
+        self.arrived, self.outcome, self.reason = False, "", ""
+        self.frames = 0
+        self._evading = False
+        self._next_scan = 0
+        self._steps_per_scan = max(1, int(round(m.spec.sensor.period / self.dt)))
+        self._steps_per_watch = max(1, int(round(WATCH_PERIOD / self.dt)))
+        self._next_progress = 1.0
+        self._clock = FrameClock(m.fps) if m.recorder is not None else None
+        self._u = np.zeros(3)
+        self._clear = np.empty(len(m.scene.obstacles))
+        self._switches = m.scene.switches
+        self._wall0 = time.perf_counter()
+        pos, vel = m.vehicle.read_state()
+        m.autopilot.hold(pos)
+        reach = m.spec.vehicle.cruise_speed * AMBUSH_REACTION
+        self.monitor = FlightMonitor(m.scene.names, m.scene.active, pos, reach)
+        self.writer = LogWriter(m.scene.names, self.n_steps, LOG_CHUNK_SECONDS * m.vehicle.control_hz)
+        self.writer.log.ambushes = self.monitor.ambushes  # one list, kept by the monitor
+        self._schedule(0.0, pos)
+
+    @property
+    def log(self) -> MissionLog:
+        """The log so far (its arrays hold spare room until the flight is over)."""
+        return self.writer.log
+
+    # -- one control period ---------------------------------------------------
+    def step(self, velocity: np.ndarray | None = None) -> bool:
+        """Fly one control period; True when the flight is over.
+
+        Parameters
+        ----------
+        velocity : (2,) m/s, optional
+            Fly this horizontal velocity at the cruise altitude instead of
+            the follower's plan (the safety layer is bypassed too); the
+            sensor and the planner go on as usual.
+        """
+        if self.done:
+            raise RuntimeError(f"the flight is over ({self.outcome}); reset() it to fly again")
+        m = self.mission
+        pos, vel = m.vehicle.read_state()
+        t = self.k * self.dt
+        sp, u = self._control(t, pos, vel, velocity)
+        dt_phys = 1.0 / m.vehicle.physics_hz
+        m.vehicle.step(u, before_substep=lambda s: m.scene.update(t + (s + 1) * dt_phys))
+        self._books(t + self.dt, sp.position)
+        self.k += 1
+        if not self.done:
+            self._schedule(self.k * self.dt, m.vehicle.read_state()[0])
+        return self.done
+
+    def _schedule(self, t: float, pos: np.ndarray) -> None:
+        """What the period starting at ``t`` (s) starts with: scan and replan, scan, or a short look."""
+        m, k = self.mission, self.k
+        if k >= self._next_scan and not self._evading:
+            self._replan(t, pos)
+        elif k >= self._next_scan:
+            m._sense(t, pos)  # keep sensing while evading; plan once clear
+            self._next_scan = k + self._steps_per_scan
+        elif k % self._steps_per_watch == 0 and not self._evading and m._watch(pos):
+            # A newly occupied cell on the way: scan and replan now, and
+            # start a new sensing period from here.
+            self._replan(t, pos, "watch")
+
+    def _replan(self, t: float, pos: np.ndarray, trigger: str = "") -> None:
+        self.log.replans.append(self.mission._sense_and_plan(t, pos.copy(), trigger))
+        self._next_scan = self.k + self._steps_per_scan
+
+    def _control(self, t: float, pos: np.ndarray, vel: np.ndarray, velocity: np.ndarray | None):
+        """The setpoint and the acceleration command (m/s^2) of this period."""
+        m = self.mission
+        sp = m.autopilot.setpoint(pos, vel)
+        if velocity is not None:
+            return sp, m.velocity_hold.command(pos, vel, velocity, self._u)
+        target = None if m.safety is None else m.safety.check(t, pos, vel, sp.velocity, m.tracker, self._evading)
+        if target is not None:
+            if not self._evading:
+                self._evading = True
+                self.log.evades.append([round(t, 4), None])
+            return sp, m.velocity_hold.command(pos, vel, target, self._u)
+        if self._evading:
+            # Clear again: fly on from here, replanning at once.
+            self._evading = False
+            self.log.evades[-1][1] = round(t, 4)
+            m.autopilot.hold(pos)
+            self._replan(t, pos, "evade")
+            sp = m.autopilot.setpoint(pos, vel)
+        return sp, m.autopilot.track(sp, pos)
+
+    def _books(self, t: float, setpoint: np.ndarray) -> None:
+        """After the physics, at ``t`` (s): clearances, ambushes, the log, a frame, progress, the end."""
+        m = self.mission
+        pos, vel = m.vehicle.read_state()
+        clear = m.scene.clearances(m.vehicle.body, out=self._clear)
+        if m.scene.switches != self._switches:
+            self._switches = m.scene.switches
+            self.monitor.switched(t, m.scene.active, clear)
+        self.monitor.observe(pos, clear)
+        self.writer.append(t, pos, vel, setpoint, clear)
+        self.t = t
+        if self._clock is not None and self._clock.due(t):
+            m._record(t, pos, vel, self.log.replans, self.writer.flown[::4])
+            self.frames += 1
+        if self.progress is not None and t >= self._next_progress:
+            self.progress(t, self.limit)
+            self._next_progress += 1.0
+        self._check_end(t, pos)
+
+    def _check_end(self, t: float, pos: np.ndarray) -> None:
+        mon, goal, tol = self.monitor, self.mission.goal_xy, self.mission.spec.mission.goal_tolerance
+        if mon.contact:
+            self.reason, self.outcome = f"collision with {mon.min_clearance_to} at t = {t:.2f} s", "collision"
+        elif math.hypot(pos[0] - goal[0], pos[1] - goal[1]) <= tol:
+            self.arrived, self.outcome = True, "arrived"
+            self.reason = f"reached the goal within {tol:g} m"
+        elif self.k + 1 == self.n_steps:
+            why = self.log.replans[-1].reason if self.log.replans else ""
+            self.outcome = "timeout"
+            self.reason = f"time limit of {self.limit:g} s reached" + (" with no path to the goal" if why == "no path" else "")
+        self.done = bool(self.outcome)
+
+    # -- the outcome ------------------------------------------------------------
+    def result(self) -> tuple[MissionResult, MissionLog]:
+        """The outcome and the log of the finished flight (call once, when :attr:`done`)."""
+        if not self.done:
+            raise RuntimeError("the flight is not over yet: step() until it returns True")
+        from sim.mission import MissionResult  # here: sim.mission imports this module
+
+        if self._evading:
+            self.log.evades[-1][1] = round(self.t, 4)
+        log = self.writer.finish()
+        m, mon = self.mission, self.monitor
+        decisions = [r.decision for r in log.replans]
+        result = MissionResult(
+            world=m.spec.name, planner=m.planner_name, seed=m.seed, arrived=self.arrived, reason=self.reason,
+            flight_time=float(log.t[-1]), distance=mon.distance, replans=len(log.replans),
+            min_clearance=mon.min_clearance, min_clearance_to=mon.min_clearance_to,
+            planning_seconds=sum(r.seconds for r in log.replans), wall_seconds=time.perf_counter() - self._wall0,
+            max_period_planning=max((r.seconds for r in log.replans), default=0.0), frames=self.frames,
+            ambushes=len(log.ambushes), outcome=self.outcome, reversals=route_reversals(log.position, self.dt),
+            evades=len(log.evades), kept=decisions.count("kept"), switched=decisions.count("switched"),
+            blocked=decisions.count("blocked"), nominal=m.nominal,
+        )
+        return result, log

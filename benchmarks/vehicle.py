@@ -26,6 +26,7 @@ import numpy as np
 from controllers.follower import WaypointFollower
 from controllers.pid import PID
 from controllers.tuning import Gains, LoopReport, analyse, design_gains, step_figures
+from sim.autopilot import Autopilot
 from sim.vehicle import Vehicle, make_world
 
 #: Default design: 2 rad/s, damping 0.8, PD (see controllers/tuning.py).
@@ -37,7 +38,7 @@ ACCEL_LIMIT = 6.0
 
 
 @dataclass
-class FlightLog:
+class TrackingLog:
     """Samples at the control rate, one row per control step.
 
     Attributes
@@ -69,12 +70,9 @@ def run_waypoints(
     steps: int,
     on_step: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
     log: bool = True,
-) -> FlightLog | None:
-    """Fly ``steps`` control steps: follower -> PID (+ feed-forward) -> vehicle.
-
-    The PID's output is ``kp e + kd (v_sp - v) + ki int e`` plus the
-    follower's acceleration and the drag at the setpoint velocity
-    (``b / m * v_sp``), both fed forward.
+) -> TrackingLog | None:
+    """Fly ``steps`` control steps: follower -> PID (+ feed-forward) -> vehicle,
+    through the missions' :class:`~sim.autopilot.Autopilot`.
 
     Parameters
     ----------
@@ -86,12 +84,11 @@ def run_waypoints(
         Called at the start of each step before the follower (e.g. to swap
         the path); the arrays are the vehicle's buffers.
     log : bool
-        Record a :class:`FlightLog` (preallocated); otherwise return None.
+        Record a :class:`TrackingLog` (preallocated); otherwise return None.
     """
     if steps < 0:
         raise ValueError(f"steps must be >= 0, got {steps}")
-    drag_per_mass = vehicle.drag / vehicle.mass
-    ff = np.zeros(3)
+    autopilot = Autopilot(vehicle, follower, pid)
     if log:
         t = np.arange(steps) * vehicle.dt
         P, V, S, U = (np.zeros((steps, 3)) for _ in range(4))
@@ -99,14 +96,12 @@ def run_waypoints(
         pos, vel = vehicle.read_state()
         if on_step is not None:
             on_step(k, pos, vel)
-        sp = follower.update(pos, vel)
-        np.multiply(sp.velocity, drag_per_mass, out=ff)
-        ff += sp.acceleration
-        u = pid.update(sp.position, pos, sp.velocity, ff)
+        sp = autopilot.setpoint(pos, vel)
+        u = autopilot.track(sp, pos)
         if log:
             P[k], V[k], S[k], U[k] = pos, vel, sp.position, u
         vehicle.step(u)
-    return FlightLog(t, P, V, S, U) if log else None
+    return TrackingLog(t, P, V, S, U) if log else None
 
 
 def step_response(
@@ -147,7 +142,7 @@ def square_waypoints(side: float = 20.0, z: float = 2.0) -> np.ndarray:
     return np.array([[side, 0.0, z], [side, side, z], [0.0, side, z], [0.0, 0.0, z]])
 
 
-def cross_track(log: FlightLog, corners: np.ndarray, exclude: float = 3.0) -> tuple[float, int]:
+def cross_track(log: TrackingLog, corners: np.ndarray, exclude: float = 3.0) -> tuple[float, int]:
     """Largest distance [m] from the polyline ``corners`` (closed through the
     first point) over samples farther than ``exclude`` metres from every corner.
 
@@ -170,7 +165,7 @@ def cross_track(log: FlightLog, corners: np.ndarray, exclude: float = 3.0) -> tu
 
 def fly_square(
     vehicle: Vehicle, pid: PID, speed: float = 5.0, side: float = 20.0, duration: float = 30.0
-) -> tuple[FlightLog, WaypointFollower, np.ndarray]:
+) -> tuple[TrackingLog, WaypointFollower, np.ndarray]:
     """Fly one square from the vehicle's position (which should be (0, 0, z))."""
     pos = vehicle.position
     wps = square_waypoints(side, float(pos[2]))

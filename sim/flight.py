@@ -65,6 +65,9 @@ class Flight:
         Arrived, collided or out of time; then :meth:`result` has the outcome.
     outcome : {"arrived", "collision", "timeout", ""}
         "" while flying.
+    setpoint : controllers.follower.Setpoint or None
+        The follower's setpoint of the last step (its buffers: copy to keep),
+        what the plan asked for even when :meth:`step` was given a velocity.
     """
 
     def __init__(self, mission: Mission, max_time: float | None = None,
@@ -92,6 +95,7 @@ class Flight:
         self.k, self.t, self.done = 0, 0.0, False
         self.arrived, self.outcome, self.reason = False, "", ""
         self.frames = 0
+        self.setpoint = None
         self._evading = False
         self._next_scan = 0
         self._steps_per_scan = max(1, int(round(m.spec.sensor.period / self.dt)))
@@ -111,6 +115,11 @@ class Flight:
         self._schedule(0.0, pos)
 
     @property
+    def evading(self) -> bool:
+        """Whether the safety layer overrides the command now."""
+        return self._evading
+
+    @property
     def log(self) -> MissionLog:
         """The log so far (its arrays hold spare room until the flight is over)."""
         return self.writer.log
@@ -123,8 +132,9 @@ class Flight:
         ----------
         velocity : (2,) m/s, optional
             Fly this horizontal velocity at the cruise altitude instead of
-            the follower's plan (the safety layer is bypassed too); the
-            sensor and the planner go on as usual.
+            the follower's plan; the sensor and the planner go on as usual,
+            and the mission's safety layer (if it has one) checks this
+            command as it checks the follower's and may override it.
         """
         if self.done:
             raise RuntimeError(f"the flight is over ({self.outcome}); reset() it to fly again")
@@ -132,6 +142,7 @@ class Flight:
         pos, vel = m.vehicle.read_state()
         t = self.k * self.dt
         sp, u = self._control(t, pos, vel, velocity)
+        self.setpoint = sp
         dt_phys = 1.0 / m.vehicle.physics_hz
         m.vehicle.step(u, before_substep=lambda s: m.scene.update(t + (s + 1) * dt_phys))
         self._books(t + self.dt, sp.position)
@@ -161,9 +172,8 @@ class Flight:
         """The setpoint and the acceleration command (m/s^2) of this period."""
         m = self.mission
         sp = m.autopilot.setpoint(pos, vel)
-        if velocity is not None:
-            return sp, m.velocity_hold.command(pos, vel, velocity, self._u)
-        target = None if m.safety is None else m.safety.check(t, pos, vel, sp.velocity, m.tracker, self._evading)
+        wanted = sp.velocity if velocity is None else velocity
+        target = None if m.safety is None else m.safety.check(t, pos, vel, wanted, m.tracker, self._evading)
         if target is not None:
             if not self._evading:
                 self._evading = True
@@ -176,6 +186,8 @@ class Flight:
             m.autopilot.hold(pos)
             self._replan(t, pos, "evade")
             sp = m.autopilot.setpoint(pos, vel)
+        if velocity is not None:
+            return sp, m.velocity_hold.command(pos, vel, velocity, self._u)
         return sp, m.autopilot.track(sp, pos)
 
     def _books(self, t: float, setpoint: np.ndarray) -> None:

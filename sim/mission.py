@@ -35,6 +35,13 @@ ends on arrival, on a collision, or at its time limit with a reason.
 
 Simulated time stops while the planner thinks; the wall time it takes is
 logged per replan, so planning cost is measured, not hidden.
+
+This module builds the flight (world, vehicle, sensor, planner, safety
+layer) and makes the plan decisions; the control loop is sim/flight.py
+(``Flight``: ``reset(seed)`` and ``step()``), whose parts are the vehicle
+step (sim/autopilot.py), the flight's books (sim/monitor.py), the log
+(sim/mission_log.py) and the video's clock and panel (sim/flight_video.py).
+``Mission.run`` is a loop around ``Flight.step``.
 """
 
 from __future__ import annotations

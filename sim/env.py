@@ -169,7 +169,10 @@ class FlightEnv(gym.Env):
         """One control period flying the velocity ``action`` (normalised, see the module docstring)."""
         if self.flight is None:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=float)
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            a = np.full(1, np.nan)
         if a.shape != (2,) or not np.isfinite(a).all():
             raise ValueError(f"action must be 2 finite numbers in [-1, 1], got {action!r}")
         velocity = np.clip(a, -1.0, 1.0) * self.spec_world.vehicle.max_speed

@@ -8,7 +8,8 @@ step response plot to ``results/vehicle_step.png`` and the table to
 ``results/vehicle.md``.
 
 The small flight loop here (:func:`run_waypoints`, :func:`step_response`) is
-what the tests use too; the mission's closed loop lives in sim/mission.py.
+what the tests use too; the mission's closed loop lives in sim/flight.py,
+through the same :class:`~sim.autopilot.Autopilot`.
 """
 
 from __future__ import annotations

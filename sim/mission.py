@@ -78,7 +78,7 @@ from sim.scene import Scene
 from sim.sensor import Sensor
 from sim.vehicle import Vehicle
 from worlds.scenario import describe, draw, streams
-from worlds.spec import MAX_TIME, WorldError, WorldSpec
+from worlds.spec import WorldError, WorldSpec
 
 #: Planners whose one iteration is already the optimum: one per period.
 DETERMINISTIC = {"astar", "dijkstra", "dstar-lite", "theta-star"}

@@ -258,15 +258,13 @@ class Mission:
         egl: bool | None = None,
         frames: bool = False,
     ):
-        seed = spec.mission.seed if seed is None else seed
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        seed = _check_seed(spec.mission.seed if seed is None else seed)
         if not isinstance(frames, bool):
             raise ValueError(f"frames must be True or False, got {frames!r}")
         self._source = spec
         self._options = dict(planner=planner, dropout=dropout, iterations=iterations, nominal=nominal, route=route,
                              safety=safety, record=record, fps=fps, size=size, camera=camera, egl=egl, frames=frames)
-        self.seed = int(seed)
+        self.seed = seed
         self.nominal = bool(nominal) and spec.drawn_seed is None
         if spec.drawn_seed is None and not nominal:
             spec = draw(spec, self.seed)
@@ -552,6 +550,7 @@ class Mission:
     def rebuilt(self, seed: int) -> "Mission":
         """Close this mission and build it again for ``seed``, with the same options
         (a new scenario draw unless the spec was drawn already or ``nominal``)."""
+        seed = _check_seed(seed)  # before closing this one
         self.close()
         return Mission(self._source, seed=seed, **self._options)
 
@@ -596,6 +595,13 @@ class Mission:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _check_seed(seed: Any) -> int:
+    """``seed`` as an int, or a ValueError unless it is a non-negative integer."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    return int(seed)
 
 
 def _polyline_length(cells: np.ndarray) -> float:

@@ -165,3 +165,13 @@ def test_velocity_hold_limits_the_horizontal_acceleration_and_holds_altitude():
     assert out[2] == pytest.approx(2.0)  # kp x 1 m below
     with pytest.raises(ValueError, match="gain"):
         VelocityHold(gain=float("nan"), max_accel=3.0, kp=2.0, kd=1.0, drag_per_mass=0.0, altitude=5.0)
+
+
+def test_reset_with_a_bad_seed_is_refused_and_keeps_the_flight():
+    with Mission(load("static"), seed=SEEDS[0]) as m:
+        flight = Flight(m, max_time=1.0)
+        for bad in (-1, 2.5, True):
+            with pytest.raises(ValueError, match="seed"):
+                flight.reset(bad)
+        assert flight.mission is m and m.client.isConnected()
+        assert stepped(flight)[0].outcome == "timeout"

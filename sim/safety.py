@@ -249,7 +249,7 @@ class SafetyMonitor:
     """
 
     def __init__(self, clearance: float, horizon: float, accel: float, speed: float, vehicle_radius: float,
-                 samples: int = 12, spread: float = 0.5):
+                 samples: int = 12, spread: float = 0.25):
         if not (clearance > 0 and horizon > 0 and accel > 0 and speed > 0 and vehicle_radius > 0 and samples >= 2
                 and spread >= 0):
             raise ValueError("safety monitor: clearance, horizon, accel, speed and vehicle_radius must be positive, "

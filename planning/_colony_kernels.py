@@ -20,16 +20,10 @@ default) or in threads (:func:`colony_pass_parallel`).
 
 from __future__ import annotations
 
-
 import numpy as np
 from numba import njit, prange
 
-from planning.grid import MOVES, MOVE_COSTS, SQRT2
-
-# The one move table (planning.grid): numba freezes these globals at compile time.
-DR = np.ascontiguousarray(MOVES[:, 0])
-DC = np.ascontiguousarray(MOVES[:, 1])
-COST = MOVE_COSTS.copy()
+from planning._geometry import COST, DC, DR, direction, flat_length
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -114,18 +108,8 @@ def _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, vis, pat
         pos += 1
         pth[pos] = cur
         vis[cur] = stamp
-    # Length of the walked path (backtracked cells are no longer on it): a
-    # flat step of +-1 or +-cols is orthogonal, any other (+-cols +-1) diagonal.
-    length = 0.0
-    if cols > 2:
-        for i in range(pos):
-            d = abs(pth[i + 1] - pth[i])
-            length += 1.0 if (d == 1 or d == cols) else SQRT2
-    else:  # two columns or one: a flat step of 1 can be diagonal
-        for i in range(pos):
-            a, b = pth[i], pth[i + 1]
-            length += SQRT2 if (a // cols != b // cols and a % cols != b % cols) else 1.0
-    return pos + 1, length
+    # Length of the walked path (backtracked cells are no longer on it).
+    return pos + 1, flat_length(pth, pos + 1, cols)
 
 
 @njit(cache=True)
@@ -188,19 +172,8 @@ def global_update(tau, rho, q, tau_min, paths, counts, lengths, cols):
         for i in range(counts[m] - 1):
             a, b = paths[m, i], paths[m, i + 1]
             r, c = a // cols, a % cols
-            k = _direction(b // cols - r, b % cols - c)
+            k = direction(b // cols - r, b % cols - c)
             tau[r, c, k] += dep
-
-
-# Direction index of a unit step: _DIR[(dr + 1) * 3 + dc + 1] (-1 for no move).
-_DIR = np.full(9, -1, np.int64)
-for _k in range(8):
-    _DIR[(DR[_k] + 1) * 3 + DC[_k] + 1] = _k
-
-
-@njit(cache=True, inline="always")
-def _direction(dr, dc):
-    return _DIR[(dr + 1) * 3 + dc + 1]
 
 
 @njit(cache=True)
@@ -222,7 +195,7 @@ def diffuse(tau, allowed, path, count, sigma, cols):
     for i in range(n):
         a, b = path[i], path[i + 1]
         r, c = a // cols, a % cols
-        k = _direction(b // cols - r, b % cols - c)
+        k = direction(b // cols - r, b % cols - c)
         rs[i], cs[i], ks[i] = r, c, k
         amount[i] = sigma * tau[r, c, k]
     for i in range(n):
@@ -313,13 +286,13 @@ def global_update_plus(tau, rho, q, tau_floor, paths, counts, lengths, cols, bes
         for i in range(counts[m] - 1):
             a, b = paths[m, i], paths[m, i + 1]
             r, c = a // cols, a % cols
-            tau[r, c, _direction(b // cols - r, b % cols - c)] += dep
+            tau[r, c, direction(b // cols - r, b % cols - c)] += dep
     if elite_weight > 0.0 and elite_count > 1 and np.isfinite(elite_length) and elite_length > 0.0:
         dep = elite_weight * q / elite_length
         for i in range(elite_count - 1):
             a, b = elite[i], elite[i + 1]
             r, c = a // cols, a % cols
-            tau[r, c, _direction(b // cols - r, b % cols - c)] += dep
+            tau[r, c, direction(b // cols - r, b % cols - c)] += dep
 
 
 @njit(cache=True)
@@ -399,6 +372,6 @@ def raise_path(tau, path, count, value, cols):
     for i in range(count - 1):
         a, b = path[i], path[i + 1]
         r, c = a // cols, a % cols
-        k = _direction(b // cols - r, b % cols - c)
+        k = direction(b // cols - r, b % cols - c)
         if tau[r, c, k] < value:
             tau[r, c, k] = value

@@ -5,7 +5,7 @@ float (row, col) in cells. ``snap`` is (rows, cols, 2) int: for each cell the
 nearest free cell that can reach the goal, so every via-point lands where a
 path exists. Consecutive points (start, via-points, goal) are joined by the
 straight segment between cell centres when every cell it touches is free
-(walked as in :mod:`planning._rrt_kernels`), otherwise by an A* repair; each
+(walked as in :mod:`planning._geometry`), otherwise by an A* repair; each
 repair is a penalised "infeasible part".
 """
 
@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planning._rrt_kernels import _push_smoothed, cell_length, remove_loops, segment_free, walk_segment
+from planning._geometry import cell_length, push_smoothed, remove_loops, segment_free, walk_segment
 from planning._search_kernels import astar_kernel
 
 
@@ -67,7 +67,7 @@ def decode(occupied, allowed, snap, via, sr, sc, gr, gc, seen):
                 return np.empty((0, 2), np.int64), np.inf, repairs
             buf = _grow(buf, m, sub.shape[0])
             for j in range(1, sub.shape[0]):
-                m = _push_smoothed(buf, m, sub[j, 0], sub[j, 1], allowed)
+                m = push_smoothed(buf, m, sub[j, 0], sub[j, 1], allowed)
     m = remove_loops(buf, m, cols, seen)
     return buf[:m].copy(), cell_length(buf, m), repairs
 

@@ -13,13 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planning.grid import MOVES, MOVE_COSTS, SQRT2
-
-# The one move table (planning.grid): numba freezes these globals at compile time.
-DR = np.ascontiguousarray(MOVES[:, 0])
-DC = np.ascontiguousarray(MOVES[:, 1])
-COST = MOVE_COSTS.copy()
-
+from planning._geometry import COST, DC, DR, octile
 
 
 @njit(cache=True, inline="always")
@@ -42,9 +36,7 @@ def _greedy_random_ties(q, s):
 @njit(cache=True)
 def _potential(s, cols, gr, gc):
     """Minus the octile distance (cells) from flat cell ``s`` to the goal."""
-    dr = abs(s // cols - gr)
-    dc = abs(s % cols - gc)
-    return -((SQRT2 - 1.0) * min(dr, dc) + max(dr, dc))
+    return -octile(s // cols, s % cols, gr, gc)
 
 
 @njit(cache=True)

@@ -1,15 +1,12 @@
-"""Numba kernels of RRT and the continuous-plane geometry PSO shares.
+"""Numba kernels of RRT: trees grown in the continuous plane, nearest
+neighbours by square buckets.
 
-Plain-array signatures only. The plane: cell ``(r, c)`` occupies the unit
-square ``[r, r + 1) x [c, c + 1)``; a point is ``(y, x)`` = (row, col) in
-cells; a cell's centre is ``(r + 0.5, c + 0.5)``. ``occupied`` is the Grid's
-(rows, cols) bool array, ``allowed`` its (rows, cols, 8) move table.
-
-Collision checks are conservative: a segment is free only if every cell it
-touches is free, corner touches included. Because of that, the cells a free
-segment crosses form a 4-connected walk of free cells, which is valid under
-either corner rule; :func:`_push_smoothed` then turns L-shaped steps into
-diagonals where ``allowed`` permits, so cell lengths compare fairly.
+Plain-array signatures only. The plane, the collision check of a segment
+(:func:`segment_free`) and the cells it crosses (:func:`walk_segment`, then
+:func:`remove_loops` and :func:`cell_length`) are planning._geometry's:
+cell ``(r, c)`` occupies the unit square ``[r, r + 1) x [c, c + 1)``; a point
+is ``(y, x)`` = (row, col) in cells. ``occupied`` is the Grid's (rows, cols)
+bool array, ``allowed`` its (rows, cols, 8) move table.
 """
 
 from __future__ import annotations
@@ -19,153 +16,9 @@ import math
 import numpy as np
 from numba import njit
 
-from planning.grid import MOVES, SQRT2
+from planning._geometry import cell_length, remove_loops, segment_free, walk_segment
 
-# The one move table (planning.grid): numba freezes these globals at compile time.
-DR = np.ascontiguousarray(MOVES[:, 0])
-DC = np.ascontiguousarray(MOVES[:, 1])
-
-#: Tolerance on the crossing parameter t in [0, 1] below which two crossings
-#: count as one lattice-corner touch.
-_TIE = 1e-9
-
-
-@njit(cache=True, inline="always")
-def _blocked(occupied, r, c):
-    return r < 0 or c < 0 or r >= occupied.shape[0] or c >= occupied.shape[1] or occupied[r, c]
-
-
-@njit(cache=True, inline="always")
-def _setup(p0, p1, cell):
-    """Amanatides-Woo traversal constants along one axis: step, t of first crossing, t per cell."""
-    d = p1 - p0
-    if d > 0.0:
-        return 1, (cell + 1.0 - p0) / d, 1.0 / d
-    if d < 0.0:
-        return -1, (p0 - cell) / (-d), 1.0 / (-d)
-    return 0, np.inf, np.inf
-
-
-@njit(cache=True)
-def segment_free(occupied, y0, x0, y1, x1):
-    """Whether the segment (y0, x0)-(y1, x1) touches only free in-grid cells."""
-    r, c = int(math.floor(y0)), int(math.floor(x0))
-    r1, c1 = int(math.floor(y1)), int(math.floor(x1))
-    if _blocked(occupied, r, c) or _blocked(occupied, r1, c1):
-        return False
-    sr, tr, dtr = _setup(y0, y1, r)
-    sc, tc, dtc = _setup(x0, x1, c)
-    guard = abs(r1 - r) + abs(c1 - c) + 2
-    while (r != r1 or c != c1) and guard > 0:
-        guard -= 1
-        if tr < tc - _TIE:
-            r += sr
-            tr += dtr
-        elif tc < tr - _TIE:
-            c += sc
-            tc += dtc
-        else:
-            # Through a lattice corner: all four cells around it are touched.
-            if _blocked(occupied, r + sr, c) or _blocked(occupied, r, c + sc):
-                return False
-            r += sr
-            c += sc
-            tr += dtr
-            tc += dtc
-        if _blocked(occupied, r, c):
-            return False
-    return True
-
-
-@njit(cache=True)
-def _push_smoothed(buf, m, r, c, allowed):
-    """Append cell (r, c) to buf[:m]; replace an L-turn by an allowed diagonal. Returns new m."""
-    if m > 0 and buf[m - 1, 0] == r and buf[m - 1, 1] == c:
-        return m
-    if m >= 2:
-        ar, ac = buf[m - 2, 0], buf[m - 2, 1]
-        dr, dc = r - ar, c - ac
-        if abs(dr) == 1 and abs(dc) == 1:
-            for k in range(8):
-                if DR[k] == dr and DC[k] == dc:
-                    if allowed[ar, ac, k]:
-                        buf[m - 1, 0] = r
-                        buf[m - 1, 1] = c
-                        return m
-                    break
-    buf[m, 0] = r
-    buf[m, 1] = c
-    return m + 1
-
-
-@njit(cache=True)
-def walk_segment(buf, m, y0, x0, y1, x1, allowed):
-    """Append the cells a free segment crosses to buf[:m] (4-connected, smoothed). Returns new m.
-
-    The caller has checked :func:`segment_free`; ``buf`` must have room for
-    ``|dr| + |dc| + 2`` more cells.
-    """
-    r, c = int(math.floor(y0)), int(math.floor(x0))
-    r1, c1 = int(math.floor(y1)), int(math.floor(x1))
-    m = _push_smoothed(buf, m, r, c, allowed)
-    sr, tr, dtr = _setup(y0, y1, r)
-    sc, tc, dtc = _setup(x0, x1, c)
-    guard = abs(r1 - r) + abs(c1 - c) + 2
-    while (r != r1 or c != c1) and guard > 0:
-        guard -= 1
-        if tr < tc - _TIE:
-            r += sr
-            tr += dtr
-        elif tc < tr - _TIE:
-            c += sc
-            tc += dtc
-        else:
-            # Corner: go via the row neighbour (free, as segment_free checked).
-            r += sr
-            tr += dtr
-            m = _push_smoothed(buf, m, r, c, allowed)
-            c += sc
-            tc += dtc
-        m = _push_smoothed(buf, m, r, c, allowed)
-    return m
-
-
-@njit(cache=True)
-def remove_loops(buf, m, cols, seen):
-    """Cut every loop out of the cell walk buf[:m] in place. Returns the new m.
-
-    ``seen`` is an int64 scratch array of rows*cols entries, all -1 on entry
-    and on exit. Cutting a loop keeps every remaining step a step of the
-    original walk, so validity is preserved and the length never grows.
-    """
-    out = 0
-    for i in range(m):
-        idx = buf[i, 0] * cols + buf[i, 1]
-        j = seen[idx]
-        if j >= 0:
-            for q in range(j + 1, out):
-                seen[buf[q, 0] * cols + buf[q, 1]] = -1
-            out = j + 1
-        else:
-            buf[out, 0] = buf[i, 0]
-            buf[out, 1] = buf[i, 1]
-            seen[idx] = out
-            out += 1
-    for q in range(out):
-        seen[buf[q, 0] * cols + buf[q, 1]] = -1
-    return out
-
-
-@njit(cache=True)
-def cell_length(buf, m):
-    """Length in cells of the walk buf[:m] (a diagonal step costs sqrt(2))."""
-    s = 0.0
-    for i in range(1, m):
-        if buf[i, 0] != buf[i - 1, 0] and buf[i, 1] != buf[i - 1, 1]:
-            s += SQRT2
-        else:
-            s += 1.0
-    return s
+__all__ = ["cell_length", "remove_loops", "rrt_batch", "segment_free", "walk_segment"]
 
 
 @njit(cache=True)

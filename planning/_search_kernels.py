@@ -12,12 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planning.grid import MOVES, MOVE_COSTS, SQRT2
-
-# The one move table (planning.grid): numba freezes these globals at compile time.
-DR = np.ascontiguousarray(MOVES[:, 0])
-DC = np.ascontiguousarray(MOVES[:, 1])
-COST = MOVE_COSTS.copy()
+from planning._geometry import COST, DC, DR, octile
 
 INF = np.inf
 
@@ -85,15 +80,6 @@ def _fpop(k1, k2, val, size):
     return tv
 
 
-@njit(cache=True, inline="always")
-def _octile(r0, c0, r1, c1):
-    dr = abs(r0 - r1)
-    dc = abs(c0 - c1)
-    if dr < dc:
-        return (SQRT2 - 1.0) * dr + dc
-    return (SQRT2 - 1.0) * dc + dr
-
-
 # -- A* and Dijkstra ----------------------------------------------------------
 @njit(cache=True)
 def astar_kernel(allowed, start, goal, use_heuristic):
@@ -110,7 +96,7 @@ def astar_kernel(allowed, start, goal, use_heuristic):
     k1, k2, val, size = _new_heap(n)
     gr, gc = goal // cols, goal % cols
     g[start] = 0.0
-    h0 = _octile(start // cols, start % cols, gr, gc) if use_heuristic else 0.0
+    h0 = octile(start // cols, start % cols, gr, gc) if use_heuristic else 0.0
     _fpush(k1, k2, val, size, h0, 0.0, start)
     while size[0] > 0:
         u = _fpop(k1, k2, val, size)
@@ -131,7 +117,7 @@ def astar_kernel(allowed, start, goal, use_heuristic):
             if nd < g[v]:
                 g[v] = nd
                 parent[v] = u
-                h = _octile(vr, vc, gr, gc) if use_heuristic else 0.0
+                h = octile(vr, vc, gr, gc) if use_heuristic else 0.0
                 # Tie-break on larger g (key2 = -g): goes deeper first, fewer expansions.
                 _fpush(k1, k2, val, size, nd + h, -nd, v)
     if not closed[goal]:
@@ -204,7 +190,7 @@ def _dsl_key(g, rhs, u, cols, sr, sc, km):
     m = min(g[u], rhs[u])
     if m == INF:
         return INF, INF
-    return math.floor((m + _octile(u // cols, u % cols, sr, sc) + km) * 1e9 + 0.5), math.floor(m * 1e9 + 0.5)
+    return math.floor((m + octile(u // cols, u % cols, sr, sc) + km) * 1e9 + 0.5), math.floor(m * 1e9 + 0.5)
 
 
 @njit(cache=True, inline="always")

@@ -15,7 +15,7 @@ exactly through a cell corner. The segment is in line of sight when every
 one of those steps is an allowed move: all crossed cells are free and, at a
 corner, the grid's corner rule holds (without corner cutting, both cells
 beside the corner are free: the conservative supercover of
-planning/_smoothing_kernels.py). The traced cells are therefore a valid
+planning/_geometry.py). The traced cells are therefore a valid
 8-connected path.
 """
 
@@ -26,15 +26,8 @@ import math
 import numpy as np
 from numba import njit
 
+from planning._geometry import COST, DC, DR, direction
 from planning._search_kernels import _fpop, _fpush, _new_heap
-from planning.grid import MOVES, MOVE_COSTS
-
-DR = np.ascontiguousarray(MOVES[:, 0])
-DC = np.ascontiguousarray(MOVES[:, 1])
-COST = MOVE_COSTS.copy()
-_DIR = np.full(9, -1, np.int64)
-for _k in range(8):
-    _DIR[(DR[_k] + 1) * 3 + DC[_k] + 1] = _k
 
 
 @njit(cache=True)
@@ -70,7 +63,7 @@ def trace(allowed, r0, c0, r1, c1, out, n):
         else:
             mr, mc = 0, sc
             j += 1
-        k = _DIR[(mr + 1) * 3 + mc + 1]
+        k = direction(mr, mc)
         if not allowed[r, c, k]:
             return -1
         r += mr
@@ -79,7 +72,6 @@ def trace(allowed, r0, c0, r1, c1, out, n):
             out[n] = r * cols + c
         n += 1
     return n
-
 
 
 @njit(cache=True)
@@ -218,7 +210,7 @@ def trace_polyline(allowed, waypoints):
             if j + 2 <= m - 1:
                 p, q = seg[j], seg[j + 2]
                 dr, dc = q // cols - p // cols, q % cols - p % cols
-                if abs(dr) == 1 and abs(dc) == 1 and allowed[p // cols, p % cols, _DIR[(dr + 1) * 3 + dc + 1]]:
+                if abs(dr) == 1 and abs(dc) == 1 and allowed[p // cols, p % cols, direction(dr, dc)]:
                     out[n] = q
                     n += 1
                     j += 2

@@ -1,4 +1,4 @@
-"""A tiny dependency-free progress bar on stderr for the benchmark CLIs.
+"""The progress bar of the benchmark CLIs: tqdm on stderr.
 
 Usage::
 
@@ -6,69 +6,62 @@ Usage::
         for task in tasks:
             ...
             bar.update()
+
+tqdm redraws the bar in place on a terminal; on a stream that is not one (a
+CI log, a file) it redraws at most every :data:`PLAIN_INTERVAL` seconds, so
+a log gets a few lines of status, not thousands.
 """
 
 from __future__ import annotations
 
 import sys
-import time
 from typing import TextIO
 
+from tqdm import tqdm
 
-class Progress:
-    """Text bar ``label [#####.....] done/total elapsed eta`` redrawn in place.
+#: Seconds between redraws on a stream that is not a terminal.
+PLAIN_INTERVAL = 10.0
+
+
+def _is_tty(stream: TextIO) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # no isatty, or a closed stream
+        return False
+
+
+class Progress(tqdm):
+    """A tqdm bar ``label |#####     | done/total [elapsed<eta]``.
 
     Parameters
     ----------
     total : int
-        Number of steps.
+        Number of steps (at least 0).
     label : str
+        Text before the bar; :attr:`label` may be set while it runs.
     stream : text stream, default sys.stderr
-    width : int, default 30
-        Bar width in characters.
     min_interval : float, default 0.2
-        Seconds between redraws (the last step always draws).
+        Seconds between redraws on a terminal (the last step always draws).
     """
 
-    def __init__(self, total: int, label: str = "", stream: TextIO | None = None, width: int = 30, min_interval: float = 0.2):
-        if total < 0:
-            raise ValueError(f"total must be >= 0, got {total}")
-        self.total = int(total)
-        self.label = label
-        self.stream = stream if stream is not None else sys.stderr
-        self.width = int(width)
-        self.min_interval = float(min_interval)
-        self.done = 0
-        self._t0 = time.perf_counter()
-        self._last = -1e9
+    def __init__(self, total: int, label: str = "", stream: TextIO | None = None, min_interval: float = 0.2):
+        if isinstance(total, bool) or int(total) != total or total < 0:
+            raise ValueError(f"total must be a whole number >= 0, got {total!r}")
+        stream = stream if stream is not None else sys.stderr
+        interval = float(min_interval) if _is_tty(stream) else max(float(min_interval), PLAIN_INTERVAL)
+        super().__init__(total=int(total), desc=label, file=stream, mininterval=interval, ascii=not _is_tty(stream),
+                         dynamic_ncols=True)
 
-    def update(self, n: int = 1) -> None:
-        """Advance by ``n`` steps and redraw if due."""
-        self.done = min(self.total, self.done + n)
-        now = time.perf_counter()
-        if now - self._last >= self.min_interval or self.done >= self.total:
-            self._last = now
-            self._draw(now)
+    @property
+    def label(self) -> str:
+        """The text before the bar."""
+        return self.desc
 
-    def _draw(self, now: float) -> None:
-        frac = self.done / self.total if self.total else 1.0
-        fill = int(round(frac * self.width))
-        el = now - self._t0
-        eta = el / frac - el if frac > 0 else float("nan")
-        self.stream.write(
-            f"\r{self.label} [{'#' * fill}{'.' * (self.width - fill)}] {self.done}/{self.total} "
-            f"{el:5.0f}s eta {eta:4.0f}s"
-        )
-        self.stream.flush()
+    @label.setter
+    def label(self, text: str) -> None:
+        self.set_description_str(text, refresh=False)
 
-    def close(self) -> None:
-        """Draw the final state and end the line."""
-        self._draw(time.perf_counter())
-        self.stream.write("\n")
-        self.stream.flush()
-
-    def __enter__(self) -> "Progress":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    @property
+    def done(self) -> int:
+        """Steps done so far."""
+        return int(self.n)

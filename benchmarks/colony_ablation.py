@@ -27,16 +27,14 @@ import argparse
 import csv
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from benchmarks._progress import Progress
-from benchmarks.paper import gap_pct, paper_map
+from benchmarks import common
+from benchmarks.common import gap_pct, run_tasks, seeded_changes, seeded_map, seeds_for
 from planning.api import make_planner
-from planning.changes import dynamic_sequence
 from planning.colony import PLUS_DEFAULTS
 from planning.search import astar
 
@@ -71,11 +69,6 @@ VARIANTS: dict[str, tuple[str, dict]] = {
 }
 
 
-def seeds_for(count: int, base: int = 20_260_612) -> list[int]:
-    """``count`` seeds drawn from a wide range (deterministic in ``base``)."""
-    return [int(s) for s in np.random.default_rng(base).integers(1_000, 2**31 - 1, size=count)]
-
-
 def _planner(name: str, seed: int, params: dict):
     p = dict(params)
     if name in ("pdaco", "pdaco-plus"):
@@ -85,7 +78,7 @@ def _planner(name: str, seed: int, params: dict):
 
 def static_run(name: str, params: dict, n: int, seed: int, iterations: int) -> dict:
     """Gap (%) after ``iterations`` on the seed's static map and mean ms per iteration."""
-    grid = paper_map(n, seed)
+    grid = seeded_map(n, seed)
     goal = (n - 1, n - 1)
     opt = astar(grid, (0, 0), goal)[1]
     p = _planner(name, seed, params)
@@ -100,10 +93,9 @@ def static_run(name: str, params: dict, n: int, seed: int, iterations: int) -> d
 
 def dynamic_problem(n: int, seed: int, periods: int):
     """The paper benchmark's change sequence for the seed: (grids, optima)."""
-    g0 = paper_map(n, seed)
+    g0 = seeded_map(n, seed)
     goal = (n - 1, n - 1)
-    rng = np.random.default_rng([seed, n, 9])
-    seq = [g for g, _ in dynamic_sequence(g0, periods, rng, protected=[(0, 0), goal], solvable=True, max_tries=1000)]
+    seq = [g for g, _ in seeded_changes(g0, seed, periods)]
     return seq, np.array([astar(g, (0, 0), goal)[1] for g in seq])
 
 
@@ -136,10 +128,11 @@ def dynamic_run(name: str, params: dict, n: int, seed: int, periods: int, period
 
 
 def warm_up(variants: dict[str, tuple[str, dict]]) -> None:
-    """Compile (or load) every kernel the variants use, outside the timings."""
+    """Compile (or load) every kernel the variants use, outside the timings
+    (``period="run"`` variants use the same kernels as their planner)."""
     for name, params in variants.values():
         if params.get("period") != "run":
-            dynamic_run(name, params, 12, 1234567, 2, period=3)
+            common.warm_up(name, tuple(sorted(params.items())))
 
 
 def _task(args: tuple) -> dict:
@@ -152,9 +145,7 @@ def _task(args: tuple) -> dict:
 
 
 def _worker_init() -> None:
-    import numba
-
-    numba.set_num_threads(1)
+    common.single_numba_thread()
     warm_up(VARIANTS)
 
 
@@ -219,21 +210,10 @@ def main(argv: Sequence[str] | None = None) -> int:
               a.periods)
              for regime in a.regimes for n in a.sizes for s in seeds for v in labels
              if regime == "static" or VARIANTS[v][1].get("period") != "run"]
-    rows: list[dict] = []
-    with Progress(len(tasks), "ablation") as bar:
-        if a.jobs == 1:
-            warm_up({v: VARIANTS[v] for v in labels})
-            for t in tasks:
-                rows.append(_task(t))
-                bar.update()
-        else:
-            import multiprocessing
-
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(a.jobs, mp_context=ctx, initializer=_worker_init) as pool:
-                for r in pool.map(_task, tasks, chunksize=4):
-                    rows.append(r)
-                    bar.update()
+    if a.jobs == 1:
+        warm_up({v: VARIANTS[v] for v in labels})
+    rows: list[dict] = run_tasks([(_task, (t,)) for t in tasks], a.jobs, "ablation", chunksize=4,
+                                 initializer=_worker_init)
     a.out.mkdir(parents=True, exist_ok=True)
     with open(a.out / "colony_ablation.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=["regime", "variant", "n", "seed", "gap", "ms"])
@@ -243,7 +223,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     text = [
         "# Colony ablation",
         "",
-        f"{a.seeds} seeds per size (wide-range seeds, benchmarks.colony_ablation.seeds_for), 25 % obstacles, "
+        f"{a.seeds} seeds per size (wide-range seeds, benchmarks.common.seeds_for), 25 % obstacles, "
         "50 ants unless stated, start (0, 0), goal (n-1, n-1). Cells: median [IQR] over seeds. "
         f"pdaco-plus = pdaco with {plus}. Timings: {a.jobs} process(es), single-threaded colony.",
         "",

@@ -18,36 +18,36 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common import gap_pct, seeded_changes, seeded_map
 from planning.api import make_planner
-from planning.changes import dynamic_sequence, random_grid
 from planning.search import astar
 
 
 def static_gap(size: int, c: float, seed: int, iterations: int) -> float:
-    rng = np.random.default_rng(seed)
+    """Gap (%) to the A* optimum after ``iterations`` on the seed's map."""
     start, goal = (0, 0), (size - 1, size - 1)
-    grid = random_grid(size, size, 0.25, rng, protected=[start, goal], solvable=True)
+    grid = seeded_map(size, seed)
     opt = astar(grid, start, goal)[1]
     p = make_planner("pdaco", seed=seed, c=c)
     p.reset(grid, start, goal)
     for _ in range(iterations):
         p.iterate()
-    return 100.0 * (p.best_length / opt - 1.0)
+    return float(gap_pct(p.best_length, opt))
 
 
 def dynamic_gap(size: int, c: float, seed: int, periods: int, period: int = 30) -> float:
-    rng = np.random.default_rng(seed)
+    """Mean over periods 2..P of the gap (%) at each period's end, on the seed's changes."""
     start, goal = (0, 0), (size - 1, size - 1)
-    grid = random_grid(size, size, 0.25, rng, protected=[start, goal], solvable=True)
+    grid = seeded_map(size, seed)
     p = make_planner("pdaco", seed=seed, c=c, period=period)
     p.reset(grid, start, goal)
     gaps = []
-    for i, (g, _) in enumerate(dynamic_sequence(grid, periods, rng, protected=[start, goal])):
+    for i, (g, _) in enumerate(seeded_changes(grid, seed, periods)):
         opt = astar(g, start, goal)[1]
-        for _ in range(period):
-            p.iterate(g)
+        for t in range(period):
+            p.iterate(g if t == 0 else None)
         if i > 0:
-            gaps.append(100.0 * (p.best_length / opt - 1.0))
+            gaps.append(float(gap_pct(p.best_length, opt)))
     return float(np.mean(gaps))
 
 

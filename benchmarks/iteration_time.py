@@ -29,22 +29,14 @@ from pathlib import Path
 import numpy as np
 
 from planning.api import make_planner
-from planning.changes import random_grid
 from planning.grid import Grid
 from planning.search import DStarLite, astar
 
-from benchmarks.colony_ablation import dynamic_problem, dynamic_run, seeds_for, warm_up
+from benchmarks.colony_ablation import dynamic_problem, dynamic_run, warm_up
+from benchmarks.common import PAPER_SIZES, PAPER_TABLE1, seeded_map, seeds_for
 from benchmarks.timing import ms_per_iteration
 
-SIZES = (10, 20, 50, 100)
-#: Table 1 of the paper (ms per iteration).
-PAPER_MS = {
-    "pdaco": (3.2, 24.3, 655.2, 9192.7),
-    "aco": (2.6, 18.2, 601.3, 8237.6),
-    "astar": (None, None, None, None),
-    "pdaco-plus": (None, None, None, None),
-    "theta-star": (None, None, None, None),
-}
+SIZES = PAPER_SIZES
 #: Dynamic-regime rows: label -> (planner, parameters).
 DYNAMIC_ROWS = {
     "pdaco (single-threaded, default)": ("pdaco", {}),
@@ -100,9 +92,8 @@ def _med_iqr(x: list[float]) -> str:
 
 
 def problem(size: int, seed: int) -> tuple[Grid, tuple[int, int], tuple[int, int]]:
-    start, goal = (0, 0), (size - 1, size - 1)
-    rng = np.random.default_rng(seed)
-    return random_grid(size, size, 0.25, rng, protected=[start, goal], solvable=True), start, goal
+    """The seed's map (benchmarks.common.seeded_map, 25 % obstacles), start and goal."""
+    return seeded_map(size, seed), (0, 0), (size - 1, size - 1)
 
 
 def dstar_repair_ms(near_start: bool, size: int = 100, changed: int = 5, repeats: int = 30, seed: int = 0) -> tuple[float, float, float]:
@@ -181,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     emit("|---|" + "---|---|" * len(SIZES))
     for name in ("pdaco", "aco", "astar", "pdaco-plus", "theta-star"):
         cells = []
-        for size, paper in zip(SIZES, PAPER_MS[name]):
+        for size, paper in zip(SIZES, PAPER_TABLE1.get(name, (None,) * len(SIZES))):
             grid, start, goal = problem(size, 0)
             mean, median = ms_per_iteration(name, grid, start, goal, a.repeats)
             cells += [f"{mean:.3f} / {median:.3f}", "-" if paper is None else f"{paper:g}"]

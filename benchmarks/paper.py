@@ -27,20 +27,18 @@ and so keeps its learnt state.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from benchmarks._progress import Progress
+from benchmarks.common import PAPER_SIZES, PAPER_TABLE1, gap_pct, mean_interval, run_tasks, seeded_changes, seeded_map
 from benchmarks.timing import ms_per_iteration
 from planning.api import make_planner
-from planning.changes import dynamic_sequence, random_grid
 from planning.grid import Grid
 from planning.search import astar
 
@@ -50,15 +48,6 @@ COLOURS = {"pdaco": "tab:red", "aco": "tab:green", "pso": "tab:blue", "qlearning
            "pdaco-plus": "tab:orange", "theta-star": "tab:grey", "pdaco-trun": "tab:brown"}
 #: Static-experiment pseudo-method: PDACO with eq. 5's T equal to the run's length.
 T_RUN = "pdaco-trun"
-#: The paper's Table 1 (ms per iteration at 10, 20, 50, 100 cells square).
-PAPER_TABLE1 = {
-    "pdaco": (3.2, 24.3, 655.2, 9192.7),
-    "aco": (2.6, 18.2, 601.3, 8237.6),
-    "pso": (23.4, 130.9, 6595.4, 174228.5),
-    "qlearning": (0.7, 1.5, 3.3, 12.3),
-    "rrt": (2.3, 3.1, 12.0, 24.4),
-}
-PAPER_SIZES = (10, 20, 50, 100)
 
 
 @dataclass(frozen=True)
@@ -79,7 +68,6 @@ class Config:
     dynamic_methods: tuple[str, ...] = ("pdaco", "aco", "pso", "rrt", "qlearning", "pdaco-plus")
     early: int = 5
     jobs: int = 2
-    extra: dict = field(default_factory=dict)
 
 
 def quick_config(seeds: int, jobs: int) -> Config:
@@ -92,9 +80,8 @@ def quick_config(seeds: int, jobs: int) -> Config:
 
 # -- problems -------------------------------------------------------------------
 def paper_map(n: int, seed: int, density: float = 0.25) -> Grid:
-    """The seed's n x n map with (0, 0) and (n-1, n-1) free and joined."""
-    rng = np.random.default_rng([seed, n, 7])
-    return random_grid(n, n, density, rng, protected=[(0, 0), (n - 1, n - 1)], solvable=True, max_tries=1000)
+    """The seed's n x n map with (0, 0) and (n-1, n-1) free and joined (benchmarks.common.seeded_map)."""
+    return seeded_map(n, seed, density)
 
 
 #: Planners whose eq. 5 takes the change period T.
@@ -139,8 +126,7 @@ def run_dynamic(method: str, seed: int, n: int, periods: int, period: int, densi
     """Fig. 9 run: per-iteration and best-in-period lengths (cells) over all periods."""
     g0 = paper_map(n, seed, density)
     goal = (n - 1, n - 1)
-    rng = np.random.default_rng([seed, n, 9])
-    seq = list(dynamic_sequence(g0, periods, rng, protected=[(0, 0), goal], solvable=True, max_tries=1000))
+    seq = seeded_changes(g0, seed, periods)
     opts = np.array([astar(g, (0, 0), goal)[1] for g, _ in seq])
     p = _planner(method, seed, period)
     p.reset(g0, (0, 0), goal)
@@ -152,36 +138,6 @@ def run_dynamic(method: str, seed: int, n: int, periods: int, period: int, densi
             per[i] = p.iterate(g if t == 0 else None)
             best[i] = p.best_length
     return {"method": method, "seed": seed, "n": n, "opts": opts, "per": per, "best": best, "what": [w for _, w in seq]}
-
-
-def _worker_init() -> None:
-    # The workers already fill the cores; nested numba threads would only contend.
-    import numba
-
-    numba.set_num_threads(1)
-
-
-def _call(task: tuple[Callable, tuple]) -> dict:
-    fn, args = task
-    return fn(*args)
-
-
-def run_tasks(tasks: list[tuple[Callable, tuple]], jobs: int, label: str) -> list[dict]:
-    """Run tasks (in order of the list, whatever ``jobs``), with a progress bar."""
-    out: list[dict] = []
-    with Progress(len(tasks), label) as bar:
-        if jobs <= 1:
-            for t in tasks:
-                out.append(_call(t))
-                bar.update()
-        else:
-            # spawn, not fork: the parent's numba OpenMP runtime must not be forked.
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init) as pool:
-                for r in pool.map(_call, tasks, chunksize=1):
-                    out.append(r)
-                    bar.update()
-    return out
 
 
 # -- Table 1 -----------------------------------------------------------------------
@@ -221,27 +177,15 @@ def table1(cfg: Config) -> tuple[dict[str, dict[int, float]], str]:
 
 
 # -- statistics ----------------------------------------------------------------------
-def gap_pct(length: np.ndarray, opt: np.ndarray | float) -> np.ndarray:
-    """Gap to the optimum in % (inf where there is no path)."""
-    g = 100.0 * (np.asarray(length, float) - opt) / opt
-    # Sums of sqrt(2) in another order differ in the last bits: that is no gap.
-    return np.where(np.abs(g) < 1e-9, 0.0, g)
-
-
 def mean_ci(x: np.ndarray) -> tuple[float, float, float, int]:
-    """Mean and 95 % t-interval of the finite values; (mean, lo, hi, n)."""
-    from scipy import stats
+    """Mean and 95 % percentile bootstrap interval of the finite values; (mean, lo, hi, n).
 
+    The bounds lie within the values' range, so a gap (never negative) never
+    gets a negative bound (benchmarks.common.bootstrap_interval).
+    """
     x = np.asarray(x, float)
-    x = x[np.isfinite(x)]
-    n = len(x)
-    if n == 0:
-        return float("nan"), float("nan"), float("nan"), 0
-    m = float(x.mean())
-    if n == 1:
-        return m, float("nan"), float("nan"), 1
-    h = float(stats.t.ppf(0.975, n - 1) * x.std(ddof=1) / np.sqrt(n))
-    return m, m - h, m + h, n
+    m, lo, hi = mean_interval(x[np.isfinite(x)])
+    return m, lo, hi, int(np.isfinite(x).sum())
 
 
 def paired(a: np.ndarray, b: np.ndarray, tol: float = 1e-9) -> dict:
@@ -410,7 +354,7 @@ def summary(static: list[dict], dynamic: list[dict], cfg: Config) -> str:
         f"{cfg.seeds} seeds (one random map and one change sequence per seed and size, shared by all methods); "
         f"{int(cfg.density * 100)} % obstacles; start (0, 0), goal (n-1, n-1). Gap = 100 (L - L*) / L* "
         "with L the best length found in the period so far and L* the A* optimum of that period's grid. "
-        "Cells show mean [95 % t-interval] over seeds that have a path.",
+        "Cells show mean [95 % percentile bootstrap interval] over seeds that have a path.",
         "",
         f"## Static (Fig. 7), {cfg.static_size}x{cfg.static_size}",
         "",

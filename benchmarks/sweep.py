@@ -31,7 +31,7 @@ raises is a row with its error and the sweep goes on; such failed rows count
 as done unless ``--retry-failed`` is given. A results file that is not a
 sweep's (other columns, binary, malformed lines) is refused and never
 modified. At the end a summary per scenario and planner
-(success rate, mean and 95 % t-interval of the gap to the A* optimum and of
+(success rate, mean and 95 % bootstrap interval of the gap to the A* optimum and of
 the planning time) is printed and written beside the CSV as
 ``<stem>_summary.md``, and box plots as ``<stem>.png``.
 
@@ -73,6 +73,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
+from benchmarks import common
 from benchmarks._progress import Progress
 from benchmarks.sweep_runs import (
     COLUMNS,
@@ -90,7 +91,7 @@ from sim.files import atomic_write_bytes, atomic_write_text, check_output_path
 EXECUTORS = ("local", "dask", "inline")
 FILE_KEYS = ("scenarios", "planners", "seeds", "iterations", "out", "executor", "jobs", "scheduler")
 DEFAULT_OUT = "results/sweep.csv"
-#: Level of the summary's intervals (Student t over seeds: a function of the rows, no resampling seed).
+#: Level of the summary's intervals (percentile bootstrap over seeds, resampling seed 0: a function of the rows).
 CONFIDENCE = 0.95
 #: Bounds of a sweep: seeds, runs in all, worker processes, the largest seed.
 MAX_SEEDS = 100_000
@@ -732,17 +733,9 @@ def _num(s: str) -> float:
 
 
 def mean_interval(values: Sequence[float], confidence: float = CONFIDENCE) -> tuple[float, float, float]:
-    """Mean and two-sided t-interval of the finite values (nan where undefined)."""
-    x = np.asarray([v for v in values if math.isfinite(v)], dtype=float)
-    if len(x) == 0:
-        return (float("nan"),) * 3
-    m = float(x.mean())
-    if len(x) < 2:
-        return m, float("nan"), float("nan")
-    from scipy import stats
-
-    h = float(stats.t.ppf(0.5 + confidence / 2, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
-    return m, m - h, m + h
+    """Mean and percentile bootstrap interval of the finite values (nan where
+    undefined); within the values' range, so a time never gets a negative bound."""
+    return common.mean_interval(values, confidence)
 
 
 def summarize(rows: Sequence[dict[str, str]]) -> list[dict[str, Any]]:
@@ -805,7 +798,7 @@ def write_summary(rows: Sequence[dict[str, str]], path: str | Path, command: str
         + "Gap: path (grid) or flown (world) length over the A* optimum, in percent, over the runs "
         "that found a path (dynamic: summed over change periods; world: A* on the fully observed map "
         "at t = 0, a reference a pruned flight can beat). Planning time: wall seconds of the "
-        "planner per run. Intervals: two-sided 95 % Student t over seeds. Success: a valid path "
+        "planner per run. Intervals: 95 % percentile bootstrap of the mean over seeds. Success: a valid path "
         "(grid), one in every period (dynamic), arrival (world). Failed: runs that raised.\n\n"
         + table
     )

@@ -35,10 +35,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from benchmarks.common import seeded_changes, seeded_map, warm_up
 from planning.api import PLANNERS, make_planner, solve
-from planning.changes import dynamic_sequence, random_grid
 from planning.grid import Grid
 from planning.search import astar
 
@@ -269,19 +267,10 @@ def effective_params(sc: Scenario, name: str, params: dict[str, Any], iterations
     return full_params(name, params)
 
 
-def square_or_rect_rng(seed: int, rows: int, cols: int, salt: int) -> np.random.Generator:
-    """The seed's stream for a map (salt 7) or its changes (salt 9); square
-    maps use ``benchmarks.paper``'s streams, so both draw the same maps."""
-    return np.random.default_rng([seed, rows, salt] if rows == cols else [seed, rows, cols, salt])
-
-
 def scenario_map(sc: Scenario, seed: int) -> Grid:
-    """The seed's initial map of a grid or dynamic scenario."""
-    goal = (sc.rows - 1, sc.cols - 1)
-    return random_grid(
-        sc.rows, sc.cols, sc.density, square_or_rect_rng(seed, sc.rows, sc.cols, 7),
-        protected=[(0, 0), goal], solvable=True, max_tries=1000,
-    )
+    """The seed's initial map of a grid or dynamic scenario (the same map as
+    every benchmark's seed, benchmarks.common.seeded_map)."""
+    return seeded_map(sc.rows, seed, sc.density, sc.cols)
 
 
 def _gap(length: float, optimum: float) -> float:
@@ -301,22 +290,11 @@ def _row(spec: RunSpec, kind: str, unit: str) -> dict[str, Any]:
     return row
 
 
-@functools.lru_cache(maxsize=64)
-def _warm_up(name: str, params: tuple[tuple[str, Any], ...]) -> None:
-    """Load (or compile) a planner's numba kernels once per process on a
-    6 x 6 grid, so that a worker's first run times the planner, not the JIT."""
-    grid = Grid(np.zeros((6, 6), dtype=bool))
-    p = make_planner(name, seed=0, **dict(params))
-    p.reset(grid, (0, 0), (5, 5))
-    p.iterate()
-    p.iterate(grid.with_occupied(np.eye(6, k=3, dtype=bool)))
-
-
 def _run_grid(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     grid = scenario_map(sc, spec.seed)
     goal = (sc.rows - 1, sc.cols - 1)
     optimum = astar(grid, (0, 0), goal)[1]
-    _warm_up(spec.planner_name, spec.params)
+    warm_up(spec.planner_name, spec.params)
     res = solve(spec.planner_name, grid, (0, 0), goal, iterations=spec.iterations, seed=spec.seed,
                 **dict(spec.params))
     secs = float(res.iteration_seconds.sum())
@@ -330,13 +308,11 @@ def _run_dynamic(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     # first iteration of its period and keeps what it learnt.
     g0 = scenario_map(sc, spec.seed)
     goal = (sc.rows - 1, sc.cols - 1)
-    rng = square_or_rect_rng(spec.seed, sc.rows, sc.cols, 9)
-    seq = [g for g, _ in dynamic_sequence(g0, sc.periods, rng, protected=[(0, 0), goal], solvable=True,
-                                          max_tries=1000)]
+    seq = [g for g, _ in seeded_changes(g0, spec.seed, sc.periods)]
     params = dict(spec.params)
     if spec.planner_name in DIFFUSING:
         params.setdefault("period", spec.iterations)  # eq. 5's T is the change period
-    _warm_up(spec.planner_name, tuple(sorted(params.items())))
+    warm_up(spec.planner_name, tuple(sorted(params.items())))
     planner = make_planner(spec.planner_name, seed=spec.seed, **params)
     planner.reset(g0, (0, 0), goal)
     total, optimum, secs, ok = 0.0, 0.0, 0.0, True

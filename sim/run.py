@@ -13,9 +13,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
+
+from tqdm import tqdm
 
 from planning.api import PLANNERS
 from sim.files import atomic_write_text, check_output_path
@@ -23,30 +24,42 @@ from sim.mission import CONTROL_HZ, Mission
 from worlds import WorldError, available, load, loads
 from worlds.spec import MAX_TIME
 
+#: Wall seconds between redraws of the bar on a stream that is not a terminal.
+PLAIN_INTERVAL = 10.0
+
 
 class Progress:
-    """A one-line progress bar on stderr (simulated seconds of the limit)."""
+    """A tqdm bar on stderr of the simulated seconds flown out of the limit.
 
-    def __init__(self, label: str, stream=sys.stderr, width: int = 30):
-        self.label, self.stream, self.width = label, stream, width
-        self.t0 = time.perf_counter()
-        self.tty = stream.isatty()
+    Called as ``progress(t, limit)`` by :meth:`Mission.run`. On a stream that
+    is not a terminal (a CI log) it redraws at most every
+    :data:`PLAIN_INTERVAL` wall seconds, so a log gets a few lines, not thousands.
+    """
+
+    def __init__(self, label: str, stream: TextIO | None = None):
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.bar: tqdm | None = None
 
     def __call__(self, t: float, limit: float) -> None:
-        frac = min(t / limit, 1.0)
-        bar = "#" * int(frac * self.width)
-        wall = time.perf_counter() - self.t0
-        line = f"{self.label} [{bar:<{self.width}}] {t:5.1f}/{limit:g} s sim, {wall:5.1f} s wall"
-        if self.tty:
-            self.stream.write("\r" + line)
-        elif int(t) % 10 == 0:
-            self.stream.write(line + "\n")
-        self.stream.flush()
+        if self.bar is None:
+            tty = _is_tty(self.stream)
+            self.bar = tqdm(total=float(limit), desc=self.label, file=self.stream, ascii=not tty,
+                            mininterval=0.2 if tty else PLAIN_INTERVAL, dynamic_ncols=True,
+                            bar_format="{desc} |{bar}| {n:5.1f}/{total:g} s sim, {elapsed} wall")
+        self.bar.update(min(float(t), self.bar.total) - self.bar.n)
 
     def done(self) -> None:
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+        """Draw the final state and end the line."""
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _is_tty(stream: TextIO) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # no isatty, or a closed stream
+        return False
 
 
 class _Parser(argparse.ArgumentParser):

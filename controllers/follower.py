@@ -141,11 +141,6 @@ class WaypointFollower:
         return self._length - self._s
 
     @property
-    def reference_speed(self) -> float:
-        """Speed of the reference point [m/s]."""
-        return self._v
-
-    @property
     def arrived(self) -> bool:
         """True once the reference is at the goal and the vehicle is within the
         acceptance radius and slower than ``arrive_speed`` (as of the last update)."""

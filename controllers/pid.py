@@ -14,9 +14,9 @@ through a first-order low-pass of time constant ``tf`` discretised by
 backward Euler; a setpoint rate ``r_dot`` (a feed-forward velocity) may be
 given, and defaults to zero. Anti-windup is conditional integration: an axis
 whose output is saturated does not integrate an error that pushes it further
-into saturation. The transfer functions of exactly this law are built by
-:func:`controllers.tuning.pid_blocks`, so python-control predicts what the
-simulation does.
+into saturation. The state-space model of exactly this law (saturation
+left out) is built by :func:`controllers.tuning.controller_ss`, so
+python-control predicts what the simulation does.
 """
 
 from __future__ import annotations

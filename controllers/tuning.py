@@ -40,8 +40,6 @@ import numpy as np
 
 from controllers.pid import PID
 
-GRAVITY = 9.81
-
 
 @dataclass(frozen=True)
 class Gains:

@@ -1,6 +1,6 @@
 """The planner protocol every method answers, and ``solve()`` around it.
 
-Protocol (ARCHITECTURE.md):
+Protocol (docs/architecture.md):
 
 - ``reset(grid, start, goal)`` starts a new problem and forgets everything.
 - ``iterate(grid=None, start=None)`` runs one iteration. Handing a new grid
@@ -22,7 +22,7 @@ import importlib
 import inspect
 from abc import ABC, abstractmethod
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Iterable
 
 import numpy as np
@@ -198,7 +198,6 @@ class PlanResult:
     iteration_lengths: np.ndarray
     iteration_seconds: np.ndarray
     planner: str = ""
-    extra: dict = field(default_factory=dict)
 
 
 def solve(

@@ -360,10 +360,6 @@ class Colony:
         if len(path) > 1:
             K.raise_path(self.tau, path.astype(np.int64), len(path), self._high_value(), cols)
 
-    def set_goal(self, goal: tuple[int, int]) -> None:
-        self.goal = goal
-        self._build_heuristic()
-
     def update(self, grid: Grid, start: tuple[int, int]) -> None:
         """A new change period: the grid and/or the start moved on; pheromone is kept.
 
@@ -438,10 +434,6 @@ class Colony:
             return None
         flat = self._paths[best, : self.counts[best]]
         return np.stack((flat // cols, flat % cols), axis=1)
-
-    def cell_pheromone(self) -> np.ndarray:
-        """(rows, cols) total pheromone on the edges leaving each cell (for pictures)."""
-        return self.tau.sum(axis=2)
 
 
 class ACOPlanner(Planner):

@@ -1,4 +1,4 @@
-"""Seeing the replanning: an off-screen camera, a 2-D map panel and an MP4 writer.
+"""The flight's video: :class:`Recorder` composes each frame and writes the MP4.
 
 Each video frame is the 3-D view of the PyBullet world (``W x H`` pixels)
 with a square map panel (``H x H``) on its right: the sensed occupancy, the
@@ -9,7 +9,7 @@ text line (time, replans, status).
 The 3-D view is sim/camera.py (PyBullet's EGL plugin, hardware or Mesa's
 llvmpipe, with a TinyRenderer fallback and one warning), the map panel
 sim/panel.py (numpy and PIL); this module writes the frames as an MP4 and
-re-exports the names a caller needs.
+re-exports their names a caller needs, so ``from sim.render import ...`` keeps working.
 
 .. important::
 

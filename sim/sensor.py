@@ -1,7 +1,9 @@
 """Ray-cast sensor: rasterizes the PyBullet scene into the planner's occupancy Grid.
 
-This module is the one place that maps cells to metres and back
-(:class:`GridFrame`). Convention: the grid's lower-left corner is the world
+:class:`GridFrame` says where the grid lies in the world and maps points to
+cells and back; sim/safety.py computes cell centres from the same origin and
+cell size, and the mission, the threat prediction and the flight sweeps
+scale lengths and speeds by the cell size. Convention: the grid's lower-left corner is the world
 point ``origin = (x0, y0)``; a cell is ``(row, col)`` with
 
     row = floor((y - y0) / cell),   col = floor((x - x0) / cell)
@@ -169,11 +171,6 @@ class GridFrame:
         col = (p[..., 0] - self.origin[0]) / self.cell - 0.5
         return np.stack([row, col], axis=-1)
 
-    def contains(self, xy: Sequence[float]) -> bool:
-        """Whether the point (x, y) metres lies on the grid."""
-        x0, x1, y0, y1 = self.extent
-        return bool(x0 <= xy[0] <= x1 and y0 <= xy[1] <= y1)
-
 
 def cell_to_world(frame: GridFrame, cells: Sequence[int] | np.ndarray) -> np.ndarray:
     """Cell centres in metres; see :meth:`GridFrame.cell_to_world`."""
@@ -307,11 +304,6 @@ class Sensor:
     def grid(self) -> Grid:
         """The current inflated occupancy as a planning Grid."""
         return Grid(self.occupied, corner_cutting=self.corner_cutting)
-
-    @property
-    def raw_grid(self) -> Grid:
-        """The current uninflated occupancy as a planning Grid."""
-        return Grid(self.raw, corner_cutting=self.corner_cutting)
 
     def cell_to_world(self, cells: Sequence[int] | np.ndarray) -> np.ndarray:
         """Cell centres in metres; see :meth:`GridFrame.cell_to_world`."""

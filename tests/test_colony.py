@@ -72,17 +72,19 @@ def test_evaporation_never_underflows_to_zero(grid20):
     for _ in range(3000):
         K.global_update(tau, 0.3, 1.0, 1e-200, np.zeros((1, 2), np.int64), np.array([1]), np.array([np.inf]), 2)
     assert (tau == 1e-200).all()
-    # A colony that ran that long still leaves its start when its trail is cut there.
+    # A colony that ran that long still finds a way when its trail is cut
+    # (every edge off the trail is at the floor), at the trail's first cell
+    # from the start whose loss leaves a way round.
     p = make_planner("aco", seed=0, n_ants=5)
     p.reset(grid20, (0, 0), (19, 19))
     for _ in range(3000):
         p.iterate()
-    occ = grid20.occupied.copy()
-    occ[tuple(p.best[1])] = True
-    cut = Grid(occ)
-    if astar(cut, (0, 0), (19, 19))[0] is not None:
-        p.iterate(cut)
-        assert p.best is not None and is_valid_path(cut, p.best, (0, 0), (19, 19))
+    cuts = [Grid(np.where(np.arange(400).reshape(20, 20) == r * 20 + c, True, grid20.occupied))
+            for r, c in p.best[1:-1]]
+    cut = next(g for g in cuts if astar(g, (0, 0), (19, 19))[0] is not None)
+    assert not is_valid_path(cut, p.best, (0, 0), (19, 19))  # the trail is cut
+    p.iterate(cut)
+    assert p.best is not None and is_valid_path(cut, p.best, (0, 0), (19, 19))
 
 
 def test_heuristic_is_inverse_distance_finite_at_goal():

@@ -55,13 +55,13 @@ def test_paths_valid_no_shorter_than_astar_and_seeded(name, p):
     optimum = astar(grid, start, goal)[1]
     iterations, params = RUNS[name]
     a = solve(name, grid, start, goal, iterations=iterations, seed=p[3], **params)
-    if name in ("dstar-lite", "theta-star"):
-        assert a.success
+    # Every map is solvable, and a colony's ants backtrack out of dead ends
+    # (a depth-first walk of the free cells), so every planner finds a path.
+    assert a.success
     if name == "dstar-lite":
         assert a.length == pytest.approx(optimum, abs=1e-9)
-    if a.success:
-        assert is_valid_path(grid, a.path, start, goal)
-        assert a.length >= optimum - 1e-9
+    assert is_valid_path(grid, a.path, start, goal)
+    assert a.length >= optimum - 1e-9
     b = solve(name, grid, start, goal, iterations=iterations, seed=p[3], **params)
     assert np.array_equal(a.path, b.path)
 

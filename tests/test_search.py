@@ -75,15 +75,34 @@ def test_dstar_lite_follows_a_moving_start_and_blocked_paths():
         assert is_valid_path(grid, path, pos, goal)
 
 
-def test_dstar_lite_repair_is_local():
-    rng = np.random.default_rng(2)
+@pytest.mark.parametrize("seed", [48_611, 1_370_265_113])
+def test_dstar_lite_repair_is_local(seed):
+    rng = np.random.default_rng(seed)
     start, goal = (0, 0), (99, 99)
     grid = random_grid(100, 100, 0.25, rng, protected=[start, goal], solvable=True)
     d = DStarLite(grid, start, goal)
-    d.plan()
+    path, _ = d.plan()
     first = d.expanded
-    far = toggle(grid, rng, fraction=0.0)  # no change: nothing to expand
-    d.update(far)
+    assert first > 1000
+    d.update(grid.with_occupied(grid.occupied.copy()))  # the same cells: nothing to expand
     d.plan()
     assert d.expanded == 0
-    assert first > 1000
+    # Block path cells next to the start (where a vehicle's sensor finds changes;
+    # D* Lite searches from the goal, so only the start's end is searched again).
+    occ = grid.occupied.copy()
+    blocked = 0
+    for cell in path[2:20]:
+        occ[tuple(cell)] = True
+        if astar(Grid(occ), start, goal)[0] is None:
+            occ[tuple(cell)] = False  # that one would cut every path
+            continue
+        blocked += 1
+        if blocked == 3:
+            break
+    assert blocked == 3
+    new = Grid(occ)
+    d.update(new)
+    repaired, length = d.plan()
+    assert 0 < d.expanded < first / 4
+    assert length == pytest.approx(astar(new, start, goal)[1], abs=1e-9)
+    assert is_valid_path(new, repaired, start, goal)

@@ -10,13 +10,12 @@ intervals, the paper's Table 1, the JIT warm-up and a process pool.
   within the sample's range: a positive quantity (a time, a length, a gap)
   never gets a negative bound, as a t interval of a skewed sample can.
 - :data:`PAPER_TABLE1`: the paper's ms per iteration (its Table 1).
-- :func:`warm_up`, :func:`run_tasks`: compile the kernels outside the timings;
-  run tasks in order in spawned worker processes with numba on one thread.
+- :func:`warm_up` (planning.warmup's), :func:`run_tasks`: compile the kernels outside the
+  timings; run tasks in order in spawned worker processes with numba on one thread.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 import multiprocessing
 import os
@@ -26,9 +25,9 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from benchmarks._progress import Progress
-from planning.api import make_planner
 from planning.changes import dynamic_sequence, random_grid
 from planning.grid import Grid
+from planning.warmup import warm_up
 
 __all__ = [
     "PAPER_TABLE1", "PAPER_SIZES", "map_rng", "seeded_map", "seeded_changes", "seeds_for", "gap_pct",
@@ -179,18 +178,6 @@ def wilson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float, floa
 
 
 # -- running ------------------------------------------------------------------------
-@functools.lru_cache(maxsize=64)
-def warm_up(name: str, params: tuple[tuple[str, Any], ...] = ()) -> None:
-    """Load (or compile) a planner's numba kernels once per process on a 6 x 6
-    grid (a static iteration, then a changed grid), so that a timed run
-    measures the planner, not the JIT. ``params`` as sorted (key, value) pairs."""
-    grid = Grid(np.zeros((6, 6), dtype=bool))
-    p = make_planner(name, seed=0, **dict(params))
-    p.reset(grid, (0, 0), (5, 5))
-    p.iterate()
-    p.iterate(grid.with_occupied(np.eye(6, k=3, dtype=bool)))
-
-
 def single_numba_thread() -> None:
     """Worker set-up: numba on one thread (the workers already fill the cores;
     nested threads would only contend)."""

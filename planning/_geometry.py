@@ -98,31 +98,46 @@ def _setup(p0, p1, cell):
     return 0, np.inf, np.inf
 
 
+@njit(cache=True, inline="always")
+def _start(y0, x0, y1, x1):
+    """Traversal state of a segment: its first and last cell, then per axis
+    (step, t of the first crossing, t per cell)."""
+    r, c = int(math.floor(y0)), int(math.floor(x0))
+    r1, c1 = int(math.floor(y1)), int(math.floor(x1))
+    sr, tr, dtr = _setup(y0, y1, r)
+    sc, tc, dtc = _setup(x0, x1, c)
+    return r, c, r1, c1, sr, tr, dtr, sc, tc, dtc
+
+
+@njit(cache=True, inline="always")
+def _next_crossing(tr, tc):
+    """The boundary the segment crosses next: 0 a row's, 1 a column's, 2 both at once (a lattice corner)."""
+    if tr < tc - _TIE:
+        return 0
+    if tc < tr - _TIE:
+        return 1
+    return 2
+
+
 @njit(cache=True)
 def segment_free(occupied, y0, x0, y1, x1):
     """Whether the segment (y0, x0)-(y1, x1) touches only free in-grid cells."""
-    r, c = int(math.floor(y0)), int(math.floor(x0))
-    r1, c1 = int(math.floor(y1)), int(math.floor(x1))
+    r, c, r1, c1, sr, tr, dtr, sc, tc, dtc = _start(y0, x0, y1, x1)
     if _blocked(occupied, r, c) or _blocked(occupied, r1, c1):
         return False
-    sr, tr, dtr = _setup(y0, y1, r)
-    sc, tc, dtc = _setup(x0, x1, c)
-    guard = abs(r1 - r) + abs(c1 - c) + 2
-    while (r != r1 or c != c1) and guard > 0:
-        guard -= 1
-        if tr < tc - _TIE:
+    # At most |dr| + |dc| + 2 crossings: a bound, should rounding miss the last cell.
+    for _ in range(abs(r1 - r) + abs(c1 - c) + 2):
+        if r == r1 and c == c1:
+            break
+        k = _next_crossing(tr, tc)
+        # Through a lattice corner: all four cells around it are touched.
+        if k == 2 and (_blocked(occupied, r + sr, c) or _blocked(occupied, r, c + sc)):
+            return False
+        if k != 1:
             r += sr
             tr += dtr
-        elif tc < tr - _TIE:
+        if k != 0:
             c += sc
-            tc += dtc
-        else:
-            # Through a lattice corner: all four cells around it are touched.
-            if _blocked(occupied, r + sr, c) or _blocked(occupied, r, c + sc):
-                return False
-            r += sr
-            c += sc
-            tr += dtr
             tc += dtc
         if _blocked(occupied, r, c):
             return False
@@ -162,25 +177,19 @@ def walk_segment(buf, m, y0, x0, y1, x1, allowed):
     The caller has checked :func:`segment_free`; ``buf`` must have room for
     ``|dr| + |dc| + 2`` more cells.
     """
-    r, c = int(math.floor(y0)), int(math.floor(x0))
-    r1, c1 = int(math.floor(y1)), int(math.floor(x1))
+    r, c, r1, c1, sr, tr, dtr, sc, tc, dtc = _start(y0, x0, y1, x1)
     m = push_smoothed(buf, m, r, c, allowed)
-    sr, tr, dtr = _setup(y0, y1, r)
-    sc, tc, dtc = _setup(x0, x1, c)
-    guard = abs(r1 - r) + abs(c1 - c) + 2
-    while (r != r1 or c != c1) and guard > 0:
-        guard -= 1
-        if tr < tc - _TIE:
+    for _ in range(abs(r1 - r) + abs(c1 - c) + 2):
+        if r == r1 and c == c1:
+            break
+        k = _next_crossing(tr, tc)
+        if k != 1:
             r += sr
             tr += dtr
-        elif tc < tr - _TIE:
-            c += sc
-            tc += dtc
-        else:
+        if k == 2:
             # Corner: go via the row neighbour (free, as segment_free checked).
-            r += sr
-            tr += dtr
             m = push_smoothed(buf, m, r, c, allowed)
+        if k != 0:
             c += sc
             tc += dtc
         m = push_smoothed(buf, m, r, c, allowed)

@@ -71,8 +71,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
-import numpy as np
-
 from benchmarks import common
 from benchmarks._progress import Progress
 from benchmarks.sweep_runs import (

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from planning.api import solve
-from planning.changes import dynamic_sequence, random_grid, toggle
+from planning.changes import dynamic_sequence, random_grid
 from planning.grid import Grid, is_valid_path, path_length
 from planning.search import DStarLite, astar, cost_to_go, dijkstra
 

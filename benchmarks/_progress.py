@@ -51,6 +51,8 @@ class Progress(tqdm):
         interval = float(min_interval) if _is_tty(stream) else max(float(min_interval), PLAIN_INTERVAL)
         super().__init__(total=int(total), desc=label, file=stream, mininterval=interval, ascii=not _is_tty(stream),
                          dynamic_ncols=True)
+        #: The stream it writes to (the caller's to close).
+        self.stream = stream
 
     @property
     def label(self) -> str:

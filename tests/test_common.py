@@ -95,7 +95,7 @@ def test_progress_bar_is_tqdm_and_keeps_its_label():
         bar.update(3)
         bar.label = "sweep 1 failed"
         bar.update()
-        assert bar.done == 4 and bar.label == "sweep 1 failed"
+        assert bar.done == 4 and bar.label == "sweep 1 failed" and bar.stream is buf
     assert "4/4" in buf.getvalue() and "sweep 1 failed" in buf.getvalue()
     with pytest.raises(ValueError):
         Progress(-1)

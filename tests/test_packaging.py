@@ -1,0 +1,48 @@
+"""pyproject.toml: the entry points resolve, and every third-party import is a declared dependency."""
+
+import ast
+import importlib
+import re
+import sys
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+#: Import name -> distribution name, where they differ.
+DISTRIBUTION = {"PIL": "pillow", "pybullet_utils": "pybullet", "pybullet_data": "pybullet", "imageio_ffmpeg": "imageio-ffmpeg"}
+
+
+def _names(requirements):
+    return {re.split(r"[<>=!\[ ;]", r, maxsplit=1)[0].lower() for r in requirements}
+
+
+def test_entry_points_name_callables():
+    scripts = PROJECT["scripts"]
+    assert set(scripts) == {"pdaco-fly", "pdaco-sweep", "pdaco-arena", "pdaco-paper"}
+    for target in scripts.values():
+        module, func = target.split(":")
+        assert callable(getattr(importlib.import_module(module), func)), target
+
+
+def test_every_third_party_import_is_declared():
+    declared = _names(PROJECT["dependencies"])
+    for extra in PROJECT.get("optional-dependencies", {}).values():
+        declared |= _names(extra)
+    ours = {"planning", "controllers", "worlds", "sim", "benchmarks", "tests"}
+    missing = {}
+    for package in ("planning", "controllers", "worlds", "sim", "benchmarks"):
+        for path in (ROOT / package).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.Import):
+                    tops = [a.name.split(".")[0] for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                    tops = [node.module.split(".")[0]]
+                else:
+                    continue
+                for top in tops:
+                    if top in sys.stdlib_module_names or top in ours or top == "__future__":
+                        continue
+                    if DISTRIBUTION.get(top, top).lower() not in declared:
+                        missing.setdefault(top, str(path.relative_to(ROOT)))
+    assert not missing, f"imported but not declared in pyproject.toml: {missing}"

@@ -1,6 +1,6 @@
 """The planner protocol every method answers, the registry of planners, and ``solve()``.
 
-Protocol (docs/adding_a_planner.md):
+Protocol (docs/adding_a_planner.md; the house: docs/architecture.md):
 
 - ``reset(grid, start, goal)`` starts a new problem and forgets everything.
 - ``iterate(grid=None, start=None)`` runs one iteration. Handing a new grid
@@ -33,7 +33,7 @@ import importlib
 import importlib.metadata
 import time
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Iterable
 
 import numpy as np
@@ -392,7 +392,6 @@ class PlanResult:
     iteration_lengths: np.ndarray
     iteration_seconds: np.ndarray
     planner: str = ""
-    extra: dict = field(default_factory=dict)
 
 
 def solve(

@@ -65,6 +65,7 @@ from planning import _smoothing_kernels as LOS
 from planning.grid import Grid
 from planning.search import astar, cost_to_go
 from planning.smoothing import prune
+from planning.warmup import warm_up
 from sim.autopilot import Autopilot, VelocityHold
 from sim.camera import attach_egl
 from sim.files import atomic_write_text, check_output_path
@@ -279,7 +280,7 @@ class Mission:
         self._make_control(safety)
         self._make_video(record, frames, fps, size, camera)
         if self.planner is not None:
-            _warm_up(self.planner)
+            warm_up(type(self.planner), self.planner.params)
         self.goal_xy = np.array(spec.goal, dtype=float)
         self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
         self.grid: Grid | None = None
@@ -617,16 +618,6 @@ def _polyline_length(cells: np.ndarray) -> float:
     """Length (cells) of the straight segments through ``cells`` (m, 2)."""
     d = np.diff(np.asarray(cells, dtype=float), axis=0)
     return float(np.hypot(d[:, 0], d[:, 1]).sum())
-
-
-def _warm_up(planner: Planner) -> None:
-    """Load (or compile) the numba kernels of the flight on a 6 x 6 grid, so
-    that the first replan's time is the planner's, not the JIT's."""
-    grid = Grid(np.zeros((6, 6), dtype=bool))
-    type(planner).warm_up(**planner.params)
-    prune(grid, np.array([[0, 0], [1, 1], [2, 2]]))
-    cost_to_go(grid, (0, 0))
-    astar(grid, (0, 0), (5, 5))
 
 
 def save_log(path: str | Path, result: MissionResult, log: MissionLog, meta: dict[str, Any] | None = None) -> Path:

@@ -24,6 +24,7 @@ import contextlib
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -164,7 +165,17 @@ def main(argv: list[str] | None = None) -> int:
         out.append(line)
         print(line, flush=True)
 
-    emit(f"## Milliseconds per iteration: mean / median over the first {a.repeats} iterations of a fresh run")
+    _time_table(emit, a.repeats)
+    _gap_table(emit, a.seeds, a.iterations)
+    _dynamic_table(emit, a.dynamic_seeds)
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "iteration_time.md").write_text("\n".join(out) + "\n")
+    return 0
+
+
+def _time_table(emit: Callable[..., None], repeats: int) -> None:
+    """Table 1's sizes: ms per iteration of a fresh run, ours beside the paper's; D* Lite repairs."""
+    emit(f"## Milliseconds per iteration: mean / median over the first {repeats} iterations of a fresh run")
     emit()
     emit("25 % obstacles, 50 ants, one map per size (seed 0); the JIT warmed up beforehand (benchmarks/timing.py).")
     emit()
@@ -174,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         cells = []
         for size, paper in zip(SIZES, PAPER_TABLE1.get(name, (None,) * len(SIZES))):
             grid, start, goal = problem(size, 0)
-            mean, median = ms_per_iteration(name, grid, start, goal, a.repeats)
+            mean, median = ms_per_iteration(name, grid, start, goal, repeats)
             cells += [f"{mean:.3f} / {median:.3f}", "-" if paper is None else f"{paper:g}"]
         emit(f"| {name} | " + " | ".join(cells) + " |")
     emit()
@@ -184,16 +195,24 @@ def main(argv: list[str] | None = None) -> int:
         rep, full, exp = dstar_repair_ms(near)
         emit(f"| {label} | {rep:.3f} | {full:.3f} | {exp:.0f} |")
     emit()
-    emit(f"## Gap to the A* optimum after {a.iterations} iterations (%, median over {a.seeds} seeds)")
+
+
+def _gap_table(emit: Callable[..., None], seeds: int, iterations: int) -> None:
+    """Gap (%) to the A* optimum after ``iterations``, median over ``seeds`` maps."""
+    emit(f"## Gap to the A* optimum after {iterations} iterations (%, median over {seeds} seeds)")
     emit()
     emit("| method | " + " | ".join(f"{s}x{s}" for s in SIZES) + " |")
     emit("|---|" + "---|" * len(SIZES))
     for name in ("pdaco", "aco", "pdaco-plus"):
-        emit(f"| {name} | " + " | ".join(f"{gap_after(name, s, a.seeds, a.iterations):.2f}" for s in SIZES) + " |")
+        emit(f"| {name} | " + " | ".join(f"{gap_after(name, s, seeds, iterations):.2f}" for s in SIZES) + " |")
     emit()
+
+
+def _dynamic_table(emit: Callable[..., None], dynamic_seeds: int) -> None:
+    """The dynamic regime's ms per iteration, idle and with one core busy."""
     emit("## Dynamic regime, 100x100: mean ms per iteration over a whole run (8 periods of 30 iterations)")
     emit()
-    emit(f"Median [IQR] over {a.dynamic_seeds} seeds (maps and change sequences of benchmarks.paper); "
+    emit(f"Median [IQR] over {dynamic_seeds} seeds (maps and change sequences of benchmarks.paper); "
          "busy: one other process spinning on one core, started and stopped by this benchmark around each "
          "busy run (idle and busy alternate seed by seed). Idle means no spinner: whatever else the machine "
          f"runs still runs (load average at the start: {_load()}).")
@@ -203,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     emit()
     emit("| colony | idle wall ms | busy wall ms | busy / idle wall (median) | idle CPU ms | busy CPU ms |")
     emit("|---|---:|---:|---:|---:|---:|")
-    dseeds = seeds_for(a.dynamic_seeds, base=4_127_913)
+    dseeds = seeds_for(dynamic_seeds, base=4_127_913)
     warm_up(DYNAMIC_ROWS)
     for label, (name, params) in DYNAMIC_ROWS.items():
         idle, busy = dynamic_ms(name, params, dseeds)
@@ -211,9 +230,6 @@ def main(argv: list[str] | None = None) -> int:
         ratio = float(np.median(np.asarray(bw) / np.asarray(iw)))
         emit(f"| {label} | {_med_iqr(iw)} | {_med_iqr(bw)} | {ratio:.2f} | "
              f"{_med_iqr([r['cpu_ms'] for r in idle])} | {_med_iqr([r['cpu_ms'] for r in busy])} |")
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "iteration_time.md").write_text("\n".join(out) + "\n")
-    return 0
 
 
 if __name__ == "__main__":

@@ -238,6 +238,41 @@ def _split(values: Iterable[str]) -> list[str]:
     return [v.strip() for s in values for v in s.split(",") if v.strip()]
 
 
+def _read_toml(path: Path) -> dict[str, Any]:
+    """The TOML table of a sweep file, or SweepError saying why it cannot be read."""
+    try:
+        if path.exists() and not path.is_file():
+            raise SweepError(f"sweep file {path} is not a regular file")
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise SweepError(f"cannot read sweep file {path}: {err.strerror}") from None
+    except UnicodeDecodeError:
+        raise SweepError(f"sweep file {path} is not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as err:
+        raise SweepError(f"sweep file {path} is not valid TOML: {err}") from None
+
+
+def _file_planners(v: Any, where: str) -> list:
+    """A sweep file's ``planners``: a list of names, or a table of labelled variants (name and/or params)."""
+    if isinstance(v, list):
+        if not (v and all(isinstance(s, str) for s in v)):
+            raise SweepError(f"{where}: planners must be a non-empty list of names, got {v!r}")
+        return [parse_planner(s, where=where) for s in v]
+    if not (isinstance(v, dict) and v):
+        raise SweepError(f"{where}: planners must be a list of names or a table of variants, got {v!r}")
+    choices = []
+    for label, body in v.items():
+        if not isinstance(body, dict):
+            raise SweepError(f"{where}: planners.{label} must be a table with name and/or params")
+        bad = sorted(set(body) - {"name", "params"})
+        if bad:
+            raise SweepError(f"{where}: planners.{label}: unknown key {bad[0]!r}; known keys: name, params")
+        if not isinstance(body.get("name", label), str) or not isinstance(body.get("params", {}), dict):
+            raise SweepError(f"{where}: planners.{label}: name must be a string and params a table")
+        choices.append(parse_planner(label, body.get("name"), body.get("params"), where=where))
+    return choices
+
+
 def load_file(path: str | Path) -> dict[str, Any]:
     """Read and check a sweep file; returns the keys it sets, parsed.
 
@@ -247,16 +282,7 @@ def load_file(path: str | Path) -> dict[str, Any]:
         For a missing or malformed file, an unknown key or a value of the wrong type.
     """
     path = Path(path)
-    try:
-        if path.exists() and not path.is_file():
-            raise SweepError(f"sweep file {path} is not a regular file")
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise SweepError(f"cannot read sweep file {path}: {err.strerror}") from None
-    except UnicodeDecodeError:
-        raise SweepError(f"sweep file {path} is not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as err:
-        raise SweepError(f"sweep file {path} is not valid TOML: {err}") from None
+    data = _read_toml(path)
     where = f"sweep file {path}"
     unknown = sorted(set(data) - set(FILE_KEYS))
     if unknown:
@@ -273,24 +299,7 @@ def load_file(path: str | Path) -> dict[str, Any]:
              "a non-empty list of scenario strings")
         out["scenarios"] = list(v)
     if "planners" in data:
-        v = data["planners"]
-        if isinstance(v, list):
-            need("planners", bool(v) and all(isinstance(s, str) for s in v), "a non-empty list of names")
-            out["planners"] = [parse_planner(s, where=where) for s in v]
-        elif isinstance(v, dict) and v:
-            choices = []
-            for label, body in v.items():
-                if not isinstance(body, dict):
-                    raise SweepError(f"{where}: planners.{label} must be a table with name and/or params")
-                bad = sorted(set(body) - {"name", "params"})
-                if bad:
-                    raise SweepError(f"{where}: planners.{label}: unknown key {bad[0]!r}; known keys: name, params")
-                if not isinstance(body.get("name", label), str) or not isinstance(body.get("params", {}), dict):
-                    raise SweepError(f"{where}: planners.{label}: name must be a string and params a table")
-                choices.append(parse_planner(label, body.get("name"), body.get("params"), where=where))
-            out["planners"] = choices
-        else:
-            need("planners", False, "a list of names or a table of variants")
+        out["planners"] = _file_planners(data["planners"], where)
     if "seeds" in data:
         try:
             out["seeds"] = parse_seeds(data["seeds"])

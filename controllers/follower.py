@@ -228,18 +228,7 @@ class WaypointFollower:
             seg = pts[1:] - pts[:-1]
             lens = np.linalg.norm(seg, axis=1)
             dirs = seg / lens[:, None]
-            # Tangent distance of the arc at each interior waypoint.
-            cut = np.zeros(n)
-            turn = np.zeros(n)
-            for i in range(1, n - 1):
-                cos_t = float(np.clip(np.dot(dirs[i - 1], dirs[i]), -1.0, 1.0))
-                th = math.acos(cos_t)
-                turn[i] = th
-                if th < 1e-6 or th > _MAX_TURN:
-                    continue
-                lin = lens[i - 1] if i - 1 == 0 else 0.5 * lens[i - 1]
-                lout = lens[i] if i + 1 == n - 1 else 0.5 * lens[i]
-                cut[i] = min(self.acceptance_radius, lin, lout)
+            cut, turn = self._corner_cuts(dirs, lens)
             cur = pts[0].copy()
             for i in range(n - 1):
                 end_line = pts[i + 1] - dirs[i] * cut[i + 1]
@@ -251,20 +240,14 @@ class WaypointFollower:
                 if i + 1 < n - 1:
                     th = turn[i + 1]
                     if cut[i + 1] > 0.0:
-                        d_in, d_out = dirs[i], dirs[i + 1]
-                        radius = cut[i + 1] / math.tan(0.5 * th)
-                        nrm = d_out - np.dot(d_out, d_in) * d_in
-                        nrm /= np.linalg.norm(nrm)
-                        a_pt = pts[i + 1] - d_in * cut[i + 1]
-                        centre = a_pt + nrm * radius
-                        arc_len = radius * th
-                        v_arc = min(self.speed, math.sqrt(self.accel * radius))
-                        prims.append(("arc", centre, nrm.copy(), d_in.copy(), radius, arc_len))
+                        prim, v_arc = self._arc(pts[i + 1], dirs[i], dirs[i + 1], cut[i + 1], th)
+                        arc_len = prim[5]
+                        prims.append(prim)
                         starts.append(s)
                         limits.append((s, v_arc))
                         arcs.append((s, s + arc_len, v_arc))
                         s += arc_len
-                        cur = pts[i + 1] + d_out * cut[i + 1]
+                        cur = pts[i + 1] + dirs[i + 1] * cut[i + 1]
                     else:
                         cur = pts[i + 1].copy()
                         if th > _MAX_TURN:
@@ -282,6 +265,35 @@ class WaypointFollower:
         self._length = s
         self._s = 0.0
         self._k = 0
+
+    def _corner_cuts(self, dirs: np.ndarray, lens: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(tangent distance m of the arc, turn angle rad) at each waypoint of a polyline with
+        segment directions ``dirs`` (k - 1, 3) and lengths ``lens`` (k - 1,); 0 at the ends."""
+        n = len(lens) + 1
+        cut = np.zeros(n)
+        turn = np.zeros(n)
+        for i in range(1, n - 1):
+            cos_t = float(np.clip(np.dot(dirs[i - 1], dirs[i]), -1.0, 1.0))
+            th = math.acos(cos_t)
+            turn[i] = th
+            if th < 1e-6 or th > _MAX_TURN:
+                continue
+            lin = lens[i - 1] if i - 1 == 0 else 0.5 * lens[i - 1]
+            lout = lens[i] if i + 1 == n - 1 else 0.5 * lens[i]
+            cut[i] = min(self.acceptance_radius, lin, lout)
+        return cut, turn
+
+    def _arc(self, corner: np.ndarray, d_in: np.ndarray, d_out: np.ndarray, cut: float,
+             th: float) -> tuple[tuple, float]:
+        """(the arc primitive rounding ``corner`` (3,) m, its speed limit m/s)."""
+        radius = cut / math.tan(0.5 * th)
+        nrm = d_out - np.dot(d_out, d_in) * d_in
+        nrm /= np.linalg.norm(nrm)
+        a_pt = corner - d_in * cut
+        centre = a_pt + nrm * radius
+        arc_len = radius * th
+        v_arc = min(self.speed, math.sqrt(self.accel * radius))
+        return ("arc", centre, nrm.copy(), d_in.copy(), radius, arc_len), v_arc
 
     # -- evaluation -----------------------------------------------------------
     def _allowed_speed(self, s: float) -> float:

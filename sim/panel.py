@@ -280,6 +280,30 @@ def render_panel(
         RGB, row 0 of the grid at the top; cell (r, c) is centred at
         :func:`cell_to_pixel` ``(r, c, occupancy.shape, size)``.
     """
+    occ, size = _check_panel_inputs(occupancy, pheromone, size, out)
+    shape = occ.shape
+    path_a = _as_cells("path", path, shape)
+    flown_a = _as_cells("flown", flown, shape)
+
+    pt = _painter(shape, size)
+    pt.base(occ, pheromone)
+    im = Image.fromarray(pt.panel)
+    draw = ImageDraw.Draw(im, "RGBA")  # RGBA colours blend onto the RGB image
+    _draw_threats(draw, pt, threats)
+    _draw_lines(draw, pt, flown_a, path_a)
+    _draw_markers(draw, pt, goal, vehicle)
+    text = MapPanel(occ, time=time, replans=replans, status=status).text()
+    if text:
+        draw.text((6, pt.band / 2.0), text, fill=TEXT_RGB, font=pt.font, anchor="lm")
+
+    result = out if out is not None else np.empty((size, size, 3), np.uint8)
+    result[...] = np.asarray(im)
+    return result
+
+
+def _check_panel_inputs(occupancy: np.ndarray, pheromone: np.ndarray | None, size: int,
+                        out: np.ndarray | None) -> tuple[np.ndarray, int]:
+    """(occupancy as a (rows, cols) bool array, size as an int), or ValueError saying what is wrong."""
     occ = np.asarray(occupancy)
     if occ.ndim != 2 or occ.size == 0:
         raise ValueError(f"occupancy must be a non-empty (rows, cols) bool array, got shape {occ.shape}")
@@ -292,38 +316,45 @@ def render_panel(
         raise ValueError(f"pheromone must have the occupancy's shape {shape}, got {np.shape(pheromone)}")
     if out is not None and (out.shape != (size, size, 3) or out.dtype != np.uint8):
         raise ValueError(f"out must be a ({size}, {size}, 3) uint8 array, got {out.shape} {out.dtype}")
-    path_a = _as_cells("path", path, shape)
-    flown_a = _as_cells("flown", flown, shape)
+    return occ, size
 
-    pt = _painter(shape, size)
-    pt.base(occ, pheromone)
-    im = Image.fromarray(pt.panel)
-    draw = ImageDraw.Draw(im, "RGBA")  # RGBA colours blend onto the RGB image
-    s = pt.s
 
+def _draw_threats(draw: ImageDraw.ImageDraw, pt: _PanelPainter,
+                  threats: Sequence[tuple[float, float, float, bool]]) -> None:
+    """Active threats filled translucent red with a red rim, inactive ones a faint grey rim."""
     for threat in threats:
         try:
             r, c, rad, active = threat
         except (TypeError, ValueError):
             raise ValueError(f"a threat must be (row, col, radius_cells, active), got {threat!r}") from None
         (x, y), = pt.xy(np.array([[r, c]]))
-        rp = float(rad) * s
+        rp = float(rad) * pt.s
         box = (x - rp, y - rp, x + rp, y + rp)
         if active:
             draw.ellipse(box, fill=THREAT_RGB + (_THREAT_FILL_ALPHA,), outline=THREAT_RGB + (255,), width=2)
         else:
             draw.ellipse(box, outline=INACTIVE_RGB + (150,), width=1)
 
-    if flown_a is not None and len(flown_a) >= 2:
-        draw.line(pt.xy(flown_a), fill=FLOWN_RGB, width=max(1, int(round(s * 0.12))), joint="curve")
-    if path_a is not None:
-        pts = pt.xy(path_a)
+
+def _draw_lines(draw: ImageDraw.ImageDraw, pt: _PanelPainter, flown: np.ndarray | None, path: np.ndarray | None) -> None:
+    """The path flown (thin magenta) and the planned path (bright orange; a dot when it is one cell)."""
+    s = pt.s
+    if flown is not None and len(flown) >= 2:
+        draw.line(pt.xy(flown), fill=FLOWN_RGB, width=max(1, int(round(s * 0.12))), joint="curve")
+    if path is not None:
+        pts = pt.xy(path)
         wpath = max(3, int(round(s * 0.3)))
         if len(pts) >= 2:
             draw.line(pts, fill=PATH_RGB, width=wpath, joint="curve")
         else:
             x, y = pts[0]
             draw.ellipse((x - wpath, y - wpath, x + wpath, y + wpath), fill=PATH_RGB)
+
+
+def _draw_markers(draw: ImageDraw.ImageDraw, pt: _PanelPainter, goal: Sequence[float] | None,
+                  vehicle: Sequence[float] | None) -> None:
+    """The goal (a green diamond) and the vehicle (a dark dot with a white rim)."""
+    s = pt.s
     if goal is not None:
         (x, y), = pt.xy(np.asarray(goal, dtype=float))
         g = max(7.0, 0.6 * s)
@@ -332,14 +363,6 @@ def render_panel(
         (x, y), = pt.xy(np.asarray(vehicle, dtype=float))
         v = max(5.0, 0.45 * s)
         draw.ellipse((x - v, y - v, x + v, y + v), fill=VEHICLE_RGB, outline=(255, 255, 255), width=2)
-
-    text = MapPanel(occ, time=time, replans=replans, status=status).text()
-    if text:
-        draw.text((6, pt.band / 2.0), text, fill=TEXT_RGB, font=pt.font, anchor="lm")
-
-    result = out if out is not None else np.empty((size, size, 3), np.uint8)
-    result[...] = np.asarray(im)
-    return result
 
 
 def compose(view: np.ndarray, panel: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

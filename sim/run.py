@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from planning.api import known_names, planner_class
 from sim.files import atomic_write_text, check_output_path
-from sim.mission import CONTROL_HZ, Mission
+from sim.mission import CONTROL_HZ, Mission, MissionResult
 from worlds import WorldError, available, load, loads
 from worlds.spec import MAX_TIME
 
@@ -183,36 +183,19 @@ def main(argv: list[str] | None = None) -> int:
     try:
         spec, kw, max_time, text, old = _missions_args(a)
         fps = _integer("--fps", a.fps, 1, CONTROL_HZ)
-        if a.no_video and a.record is not None:
-            raise ValueError("--record and --no-video contradict each other; give one")
-        try:
-            w, h = (int(v) for v in a.size.lower().split("x"))
-        except ValueError:
-            raise ValueError(f"--size must look like 640x480, got {a.size!r}") from None
-        if not (16 <= w <= 4096 and 16 <= h <= 4096):
-            raise ValueError(f"--size must be between 16x16 and 4096x4096 pixels, got {a.size!r}")
-        replaying = old is not None
-        video = None
-        if not a.no_video and not (replaying and a.record is None):
-            video = check_output_path(a.record or Path("videos") / f"{spec.name}.mp4", "--record")
-        log_path = a.log
-        if log_path is None and not replaying:
-            log_path = video.with_suffix(".json") if video else Path("videos") / f"{spec.name}.json"
-        if log_path is not None:
-            log_path = check_output_path(log_path, "--log")
-            if video is not None and log_path.resolve() == video.resolve():
-                raise ValueError(f"--log and --record name the same file {log_path}")
+        size = _size(a.size)
+        video, log_path = _outputs(a, spec.name, replaying=old is not None)
         if not a.quiet:
             # Building the world and loading the planner's numba kernels takes
             # seconds (and a first run compiles them): say so instead of sitting silent.
             print(f"preparing {spec.name} (scene, sensor, planner kernels)...", file=sys.stderr, flush=True)
-        mission = Mission(spec, record=video, fps=fps, size=(w, h), camera=a.camera, **kw)
+        mission = Mission(spec, record=video, fps=fps, size=size, camera=a.camera, **kw)
     except (WorldError, ValueError, OSError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     bar = None if a.quiet else Progress(f"{mission.spec.name}/{mission.planner_name}")
     with mission:
-        if replaying and json.loads(json.dumps(mission.meta["scenario"])) != old["scenario"]:
+        if old is not None and json.loads(json.dumps(mission.meta["scenario"])) != old["scenario"]:
             print("error: --replay: this version of the project draws a different scenario from the logged "
                   "seed; the log cannot be flown again as it was", file=sys.stderr)
             return 2
@@ -234,14 +217,46 @@ def main(argv: list[str] | None = None) -> int:
     where += [f"log {log_path}"] if log_path is not None else []
     if where:
         print("  " + ", ".join(where))
-    if replaying:
-        was = old["result"]
-        same = (was["outcome"] == result.outcome and abs(was["flight_time"] - result.flight_time) < 1e-9
-                and abs(was["distance"] - result.distance) < 1e-6)
-        print(f"  replay {'matches' if same else 'DIFFERS FROM'} the log: {was['outcome']}, "
-              f"{was['flight_time']:.3f} s, {was['distance']:.3f} m logged; {result.outcome}, "
-              f"{result.flight_time:.3f} s, {result.distance:.3f} m now")
+    if old is not None:
+        print(_replay_verdict(old["result"], result))
     return 0 if result.arrived else 1
+
+
+def _size(text: str) -> tuple[int, int]:
+    """(width, height) pixels from ``--size`` text like "640x480"."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--size must look like 640x480, got {text!r}") from None
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise ValueError(f"--size must be between 16x16 and 4096x4096 pixels, got {text!r}")
+    return w, h
+
+
+def _outputs(a: argparse.Namespace, world: str, replaying: bool) -> tuple[Path | None, Path | None]:
+    """(video path or None, log path or None), checked before anything is flown."""
+    if a.no_video and a.record is not None:
+        raise ValueError("--record and --no-video contradict each other; give one")
+    video = None
+    if not a.no_video and not (replaying and a.record is None):
+        video = check_output_path(a.record or Path("videos") / f"{world}.mp4", "--record")
+    log_path = a.log
+    if log_path is None and not replaying:
+        log_path = video.with_suffix(".json") if video else Path("videos") / f"{world}.json"
+    if log_path is not None:
+        log_path = check_output_path(log_path, "--log")
+        if video is not None and log_path.resolve() == video.resolve():
+            raise ValueError(f"--log and --record name the same file {log_path}")
+    return video, log_path
+
+
+def _replay_verdict(was: dict[str, Any], result: MissionResult) -> str:
+    """One line: does the flight flown again match the logged one?"""
+    same = (was["outcome"] == result.outcome and abs(was["flight_time"] - result.flight_time) < 1e-9
+            and abs(was["distance"] - result.distance) < 1e-6)
+    return (f"  replay {'matches' if same else 'DIFFERS FROM'} the log: {was['outcome']}, "
+            f"{was['flight_time']:.3f} s, {was['distance']:.3f} m logged; {result.outcome}, "
+            f"{result.flight_time:.3f} s, {result.distance:.3f} m now")
 
 
 if __name__ == "__main__":

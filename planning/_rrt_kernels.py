@@ -70,6 +70,28 @@ def _insert(head, nxt, box, bcols, bsize, i, y, x):
 
 
 @njit(cache=True)
+def _tree_path(ny, nx, parent, chain, goal_node, allowed, cols, seen):
+    """(buffer (cap, 2) int64, count m): the cells walked from the root to ``goal_node``
+    along the tree's segments, loops removed (``chain`` and ``seen`` are scratch)."""
+    n = 0
+    u = goal_node
+    while u >= 0:
+        chain[n] = u
+        n += 1
+        u = parent[u]
+    cap = 2
+    for i in range(n - 1, 0, -1):
+        a, b = chain[i], chain[i - 1]
+        cap += abs(int(math.floor(ny[a])) - int(math.floor(ny[b]))) + abs(int(math.floor(nx[a])) - int(math.floor(nx[b]))) + 3
+    buf = np.empty((cap, 2), np.int64)
+    m = 0
+    for i in range(n - 1, 0, -1):
+        a, b = chain[i], chain[i - 1]
+        m = walk_segment(buf, m, ny[a], nx[a], ny[b], nx[b], allowed)
+    return buf, remove_loops(buf, m, cols, seen)
+
+
+@njit(cache=True)
 def rrt_batch(occupied, allowed, sy, sx, gy, gx, n_trees, max_nodes, max_samples, step, goal_bias, seed):
     """Grow ``n_trees`` independent RRTs from (sy, sx) to (gy, gx); keep the shortest cell path.
 
@@ -131,22 +153,7 @@ def rrt_batch(occupied, allowed, sy, sx, gy, gx, n_trees, max_nodes, max_samples
         if goal_node < 0:
             continue
         reached += 1
-        n = 0
-        u = goal_node
-        while u >= 0:
-            chain[n] = u
-            n += 1
-            u = parent[u]
-        cap = 2
-        for i in range(n - 1, 0, -1):
-            a, b = chain[i], chain[i - 1]
-            cap += abs(int(math.floor(ny[a])) - int(math.floor(ny[b]))) + abs(int(math.floor(nx[a])) - int(math.floor(nx[b]))) + 3
-        buf = np.empty((cap, 2), np.int64)
-        m = 0
-        for i in range(n - 1, 0, -1):
-            a, b = chain[i], chain[i - 1]
-            m = walk_segment(buf, m, ny[a], nx[a], ny[b], nx[b], allowed)
-        m = remove_loops(buf, m, cols, seen)
+        buf, m = _tree_path(ny, nx, parent, chain, goal_node, allowed, cols, seen)
         length = cell_length(buf, m)
         if length < best_len:
             best_len = length

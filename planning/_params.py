@@ -87,7 +87,7 @@ def check_real(name: str, value: Any, lo: float = -math.inf, hi: float = math.in
         raise ValueError(f"{where}, got {'nan' if math.isnan(x) else _num(x)}")
     if x < lo or x > hi or (lo_open and x == lo) or (hi_open and x == hi):
         raise ValueError(f"{where}, got {x!r}")
-    return x
+    return x + 0.0  # -0.0 becomes 0.0 (numpy refuses a normal scale of -0.0)
 
 
 def check_int(name: str, value: Any, lo: int | None = None, hi: int | None = None,

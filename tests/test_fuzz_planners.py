@@ -320,3 +320,15 @@ def test_every_planner_kernel_runs_clean_under_numba_boundscheck(tmp_path):
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-4000:]
     assert done.stdout.startswith("ok ") and int(done.stdout.split()[1]) >= 100
+
+
+def test_negative_zero_is_zero_for_a_real_parameter():
+    # Found by the fuzzer: init_noise = -0.0 passed the range check and numpy
+    # refused it as a normal distribution's scale.
+    from planning.api import make_planner, solve
+    from planning.grid import Grid
+
+    p = make_planner("pso", seed=7, init_noise=-0.0)
+    assert math.copysign(1.0, p.params["init_noise"]) == 1.0
+    res = solve("pso", Grid(np.zeros((1, 2), dtype=bool)), (0, 0), (0, 1), iterations=2, seed=7, init_noise=-0.0)
+    assert res.success

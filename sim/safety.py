@@ -293,26 +293,33 @@ class SafetyMonitor:
                 + dv[:, None, :] * coast[..., None])
         return p[None, None, :] + disp
 
-    def _threat_clear(self, traj: np.ndarray, tracker: ThreatTracker, t: float) -> np.ndarray:
-        """(k,) least distance (m) minus ``clearance`` from each trajectory to the predicted fronts."""
+    def _threat_clearances(self, traj: np.ndarray, tracker: ThreatTracker, t: float) -> np.ndarray:
+        """(k, n) least distance (m) minus ``clearance`` from each trajectory's samples to the predicted fronts."""
         ahead = (t - tracker.times)[None, :] + self.taus[:, None]  # (n, m)
         pred = tracker.points[None, :, :] + tracker.velocities[None, :, :] * ahead[..., None]  # (n, m, 2)
         d = np.hypot(traj[:, :, None, 0] - pred[None, :, :, 0], traj[:, :, None, 1] - pred[None, :, :, 1])
         # A moving front may turn: the farther ahead, the wider it may be.
         d -= self.spread * ahead[None, :, :]
-        return d.min(axis=(1, 2)) - self.clearance
+        return d.min(axis=2) - self.clearance
 
-    def _static_clear(self, traj: np.ndarray) -> np.ndarray:
-        """(k,) least clearance (m) of each trajectory to the sensed static occupancy."""
+    def _threat_clear(self, traj: np.ndarray, tracker: ThreatTracker, t: float) -> np.ndarray:
+        """(k,) least distance (m) minus ``clearance`` from each trajectory to the predicted fronts."""
+        return self._threat_clearances(traj, tracker, t).min(axis=1)
+
+    def _static_clearances(self, traj: np.ndarray) -> np.ndarray:
+        """(k, n) clearance (m) of each trajectory's samples to the sensed static occupancy
+        (the first two samples count as clear: the vehicle cannot be elsewhere by then)."""
         if self._static is None:
-            return np.full(len(traj), np.inf)
+            return np.full(traj.shape[:2], np.inf)
         x0, y0, cell = self._frame
         rows, cols = self._static.shape
         r = np.clip(((traj[..., 1] - y0) / cell).astype(int), 0, rows - 1)
         c = np.clip(((traj[..., 0] - x0) / cell).astype(int), 0, cols - 1)
         outside = (traj[..., 0] < x0) | (traj[..., 1] < y0) | (traj[..., 0] > x0 + cols * cell) | (traj[..., 1] > y0 + rows * cell)
         val = np.where(outside, -1.0, self._static[r, c])
-        return val[:, 2:].min(axis=1) if val.shape[1] > 2 else val.min(axis=1)
+        if val.shape[1] > 2:
+            val[:, :2] = np.inf
+        return val
 
     def check(self, t: float, position: np.ndarray, velocity: np.ndarray, command: np.ndarray,
               tracker: ThreatTracker, evading: bool = False) -> np.ndarray | None:
@@ -350,17 +357,17 @@ class SafetyMonitor:
             return None
         targets = np.vstack([cmd, np.zeros((1, 2)), self.speed * self._dirs, 0.5 * self.speed * self._dirs])
         traj = self._trajectories(p, v, targets)
-        static = self._static_clear(traj)
-        score = np.minimum(self._threat_clear(traj, sub, t), static)
+        clear = np.minimum(self._threat_clearances(traj, sub, t), self._static_clearances(traj))  # (k, n)
+        score = clear.min(axis=1)
         # Of the moves that keep a buffer, the one nearest the commanded
-        # velocity; with none, the one that keeps the most, among those that
-        # hit no sensed obstacle if there are any: a building is certain, a
-        # threat's predicted position is not.
+        # velocity. With none, the one whose first predicted contact (with a
+        # threat or a sensed obstacle) comes latest, then the one that keeps
+        # the most: every step chooses again, so time bought is a later choice.
         good = np.flatnonzero(score >= self.buffer)
         if len(good) == 0:
-            pool = np.flatnonzero(static >= 0.0)
-            if len(pool) == 0:
-                pool = np.arange(len(score))
+            hit = clear < 0.0
+            first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
+            pool = np.flatnonzero(first == first.max())
             return targets[pool[int(np.argmax(score[pool]))]].copy()
         return targets[good[int(np.argmin(np.hypot(*(targets[good] - cmd).T)))]].copy()
 

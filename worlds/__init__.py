@@ -1,30 +1,10 @@
 """World files (TOML) and their schema; see :mod:`worlds.spec`.
 
 ``worlds.load("battlefield")`` loads a shipped world by name, or any TOML
-file by path. This package imports nothing else of the project.
+file by path; the dataclasses it returns are in :mod:`worlds.schema`. This
+package imports nothing else of the project.
 """
 
-from worlds.spec import (
-    BoxSpec,
-    MissileSpec,
-    MissionSpec,
-    MoverSpec,
-    PathSpec,
-    PlannerSpec,
-    RadarFieldSpec,
-    RadarSpec,
-    SensorSpec,
-    VehicleSpec,
-    WorldError,
-    WorldSpec,
-    available,
-    load,
-    loads,
-    nominal_position,
-)
+from worlds.spec import WorldError, WorldSpec, available, load, loads
 
-__all__ = [
-    "BoxSpec", "MissileSpec", "MissionSpec", "MoverSpec", "PathSpec", "PlannerSpec",
-    "RadarFieldSpec", "RadarSpec", "SensorSpec", "VehicleSpec", "WorldError", "WorldSpec",
-    "available", "load", "loads", "nominal_position",
-]
+__all__ = ["WorldError", "WorldSpec", "available", "load", "loads"]

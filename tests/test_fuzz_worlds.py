@@ -207,7 +207,9 @@ def test_any_number_anywhere_loads_or_is_one_world_error(key, value):
     assert all(math.isfinite(x) for x in (spec.cell_size, v.mass, v.cruise_speed, spec.sensor.period))
 
 
-FLAG_VALUE = st.one_of(st.text(max_size=6), st.floats(allow_nan=True, allow_infinity=True).map(repr),
+# An argv cannot carry a NUL byte (exec refuses it): no user can type one.
+FLAG_VALUE = st.one_of(st.text(st.characters(exclude_characters="\x00"), max_size=6),
+                       st.floats(allow_nan=True, allow_infinity=True).map(repr),
                        st.integers(-10**6, 10**20).map(str))
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import re
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field, fields
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -219,16 +220,16 @@ def _path() -> Any:
 _INLINE = {"path": PathSpec}
 
 
-class ThreatSpec:
+class ThreatSpec(ABC):
     """Base of the specs of threat kinds: what loading needs to know of one, geometrically.
 
     A subclass is a frozen dataclass with a ``name`` field; its flight
     behaviour (shape, pose, solidity) registers in :mod:`sim.threats`.
     """
 
+    @abstractmethod
     def footprint_distance(self, p: tuple[float, float], t: float) -> float:
         """Horizontal distance (m) from point ``p`` to the footprint at ``t`` (0 inside; inf when absent)."""
-        raise NotImplementedError
 
     def top(self, world: "WorldSpec") -> float:
         """Highest point (m), at most the flight band's top for kinds spanning the band."""

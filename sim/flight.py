@@ -91,6 +91,8 @@ class Flight:
     def _begin(self) -> None:
         m = self.mission
         self.dt = m.vehicle.dt
+        self._dt_phys = 1.0 / m.vehicle.physics_hz
+        self._t_step = 0.0
         self.n_steps = int(math.ceil(self.limit / self.dt))
         self.k, self.t, self.done = 0, 0.0, False
         self.arrived, self.outcome, self.reason = False, "", ""
@@ -143,13 +145,17 @@ class Flight:
         t = self.k * self.dt
         sp, u = self._control(t, pos, vel, velocity)
         self.setpoint = sp
-        dt_phys = 1.0 / m.vehicle.physics_hz
-        m.vehicle.step(u, before_substep=lambda s: m.scene.update(t + (s + 1) * dt_phys))
-        self._books(t + self.dt, sp.position)
+        self._t_step = t
+        m.vehicle.step(u, before_substep=self._move_threats)
+        pos = self._books(t + self.dt, sp.position)
         self.k += 1
         if not self.done:
-            self._schedule(self.k * self.dt, m.vehicle.read_state()[0])
+            self._schedule(self.k * self.dt, pos)
         return self.done
+
+    def _move_threats(self, s: int) -> None:
+        """Before physics substep ``s`` of this period: the world's threats at the time it ends at."""
+        self.mission.scene.update(self._t_step + (s + 1) * self._dt_phys)
 
     def _schedule(self, t: float, pos: np.ndarray) -> None:
         """What the period starting at ``t`` (s) starts with: scan and replan, scan, or a short look."""
@@ -190,8 +196,9 @@ class Flight:
             return sp, m.velocity_hold.command(pos, vel, velocity, self._u)
         return sp, m.autopilot.track(sp, pos)
 
-    def _books(self, t: float, setpoint: np.ndarray) -> None:
-        """After the physics, at ``t`` (s): clearances, ambushes, the log, a frame, progress, the end."""
+    def _books(self, t: float, setpoint: np.ndarray) -> np.ndarray:
+        """After the physics, at ``t`` (s): clearances, ambushes, the log, a frame, progress, the end.
+        Returns the vehicle's position (3,) m (its buffer)."""
         m = self.mission
         pos, vel = m.vehicle.read_state()
         clear = m.scene.clearances(m.vehicle.body, out=self._clear)
@@ -208,6 +215,7 @@ class Flight:
             self.progress(t, self.limit)
             self._next_progress += 1.0
         self._check_end(t, pos)
+        return pos
 
     def _check_end(self, t: float, pos: np.ndarray) -> None:
         mon, goal, tol = self.monitor, self.mission.goal_xy, self.mission.spec.mission.goal_tolerance

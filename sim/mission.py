@@ -73,11 +73,12 @@ from sim.flight import Flight
 from sim.flight_video import FrameMaker, flight_panel, world_view
 from sim.mission_log import MissionLog
 from sim.prediction import MotionInflator
-from sim.render import Recorder
 from sim.safety import SafetyMonitor, ThreatTracker
 from sim.scene import Scene
 from sim.sensor import Sensor
 from sim.vehicle import Vehicle
+from sim.video_process import VideoProcess
+from sim.video_replay import VehicleLook
 from worlds.scenario import describe, draw, streams
 from worlds.spec import WorldError, WorldSpec
 
@@ -228,7 +229,8 @@ class Mission:
     safety : bool
         Run the reactive safety layer (default True).
     record : path, optional
-        Write an MP4 of the flight there (sim/render.py).
+        Write an MP4 of the flight there; a second process renders and
+        encodes it while the flight goes on (sim/video_process.py).
     fps : int
         Frames per simulated second of the video.
     size : (width, height)
@@ -273,7 +275,7 @@ class Mission:
         _, planner_seed, sensor_seed = streams(self.seed)
         self.route = None if route is None else np.asarray(route, dtype=float).reshape(-1, 2)
         self._make_planner(planner, planner_seed, iterations)
-        self._make_world(record is not None or frames, egl)
+        self._make_world(frames, egl)  # the video process renders a recording in its own client
         self.sensor = Sensor(self.scene, dropout=dropout, rng=sensor_seed)
         self.dropout = self.sensor.dropout
         self.frame = self.sensor.frame
@@ -368,11 +370,14 @@ class Mission:
                                           self.vehicle.drag / self.vehicle.mass, self.altitude)
 
     def _make_video(self, record: str | Path | None, frames: bool, fps: int, size: tuple[int, int], camera: str) -> None:
+        """The video process (``record``) and the in-process frame maker (``frames``)."""
         self.fps = int(fps)
-        self.recorder: Recorder | None = None
+        self.recorder: VideoProcess | None = None
         self.frame_maker: FrameMaker | None = None
         if record is not None:
-            self.recorder = Recorder(self.client, record, fps=self.fps, size=size, camera=camera, egl=self._egl)
+            look = VehicleLook.of(self.vehicle, (self.spec.start[0], self.spec.start[1], self.altitude))
+            self.recorder = VideoProcess(self.spec, record, self.frame, look, fps=self.fps, size=size, camera=camera,
+                                         egl=self._options["egl"])
         if frames:
             self.frame_maker = FrameMaker(self.client, size, camera, egl=self._egl, fps=self.fps)
 
@@ -571,15 +576,19 @@ class Mission:
             self._panel_maps = (self.grid.occupied[::-1], None if heat is None else heat[::-1])
         return self._panel_maps
 
+    def _panel_status(self, replans: list[Replan]) -> str:
+        return f"{self.planner_name}: {replans[-1].reason}" if replans else self.planner_name
+
     def _panel(self, t: float, pos: np.ndarray, replans: list[Replan], flown: np.ndarray):
         """The map panel at ``t`` (s) with the vehicle at ``pos`` (m) after ``flown`` ((k, 3) m)."""
-        status = f"{self.planner_name}: {replans[-1].reason}" if replans else self.planner_name
         return flight_panel(self.spec, self.frame, self._panel_layers(), self.path_cells, self.goal_cell,
-                            t, pos, flown, len(replans), status)
+                            t, pos, flown, len(replans), self._panel_status(replans))
 
     def _record(self, t: float, pos: np.ndarray, vel: np.ndarray, replans: list[Replan], flown: np.ndarray) -> None:
-        """One video frame."""
-        self.recorder.frame(pos, vel, self._panel(t, pos, replans, flown), **world_view(self.frame))
+        """One video frame: what the video process draws it from (poses, the panel's data)."""
+        orn = self.client.getBasePositionAndOrientation(self.vehicle.body)[1]
+        self.recorder.frame(t, self.scene.time, pos, orn, vel, self._panel_layers(), self.path_cells, flown,
+                            len(replans), self._panel_status(replans))
 
     def render_frame(self, t: float, replans: list[Replan], flown: np.ndarray) -> np.ndarray:
         """The (H, W + H, 3) uint8 frame a recorder would write now (needs ``frames=True``)."""
@@ -589,7 +598,7 @@ class Mission:
         return self.frame_maker.frame(pos, vel, self._panel(t, pos, replans, flown), **world_view(self.frame))
 
     def close(self) -> None:
-        """Finish the video (playable even after a crash) and disconnect."""
+        """Finish the video (the frames sent so far; raises if the video process failed) and disconnect."""
         try:
             if self.recorder is not None:
                 self.recorder.close()

@@ -59,6 +59,7 @@ __all__ = [
     "Renderer",
     "attach_egl",
     "cell_to_pixel",
+    "check_recording",
     "compose",
     "detach_egl",
     "egl_available",
@@ -69,6 +70,39 @@ _X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium
 
 
 # -- the video ----------------------------------------------------------------------
+def check_recording(
+    path: str | Path, fps: int, size: Sequence[int], camera: str, quality: float, preset: str
+) -> tuple[Path, int, tuple[int, int]]:
+    """Check a recording's settings (as :class:`Recorder` takes them) before anything starts.
+
+    Returns
+    -------
+    path : Path
+        The ``.mp4`` path.
+    fps : int
+        Frames per second of video.
+    size : (int, int)
+        (W, H) of the 3-D view, pixels.
+
+    Raises
+    ------
+    ValueError
+        Naming the setting that is wrong and what it accepts.
+    """
+    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps <= 0:
+        raise ValueError(f"fps must be a positive whole number of frames per second, e.g. 24; got {fps!r}")
+    if not 1.0 <= quality <= 10.0:
+        raise ValueError(f"quality must lie in [1, 10] (imageio's scale), got {quality!r}")
+    if preset not in _X264_PRESETS:
+        raise ValueError(f"unknown x264 preset {preset!r}; choose one of {', '.join(_X264_PRESETS)}")
+    wh = _check_size(size)
+    _check_camera(camera)
+    out = Path(path)
+    if out.suffix.lower() != ".mp4":
+        raise ValueError(f"path must end in .mp4 (the writer makes H.264 MP4), got {str(path)!r}")
+    return out, int(fps), wh
+
+
 class Recorder:
     """Records the flight as an H.264 MP4 (yuv420p, plays in a browser).
 
@@ -120,18 +154,7 @@ class Recorder:
         quality: float = 7.0,
         preset: str = "superfast",
     ):
-        if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps <= 0:
-            raise ValueError(f"fps must be a positive whole number of frames per second, e.g. 24; got {fps!r}")
-        if not 1.0 <= quality <= 10.0:
-            raise ValueError(f"quality must lie in [1, 10] (imageio's scale), got {quality!r}")
-        if preset not in _X264_PRESETS:
-            raise ValueError(f"unknown x264 preset {preset!r}; choose one of {', '.join(_X264_PRESETS)}")
-        self.width, self.height = _check_size(size)
-        _check_camera(camera)
-        self.path = Path(path)
-        if self.path.suffix.lower() != ".mp4":
-            raise ValueError(f"path must end in .mp4 (the writer makes H.264 MP4), got {str(path)!r}")
-        self.fps = int(fps)
+        self.path, self.fps, (self.width, self.height) = check_recording(path, fps, size, camera, quality, preset)
         self.period = 1.0 / self.fps  # seconds of simulated time per frame
         self.frames = 0
         self._next_t: float | None = None

@@ -17,6 +17,7 @@ import sim.env  # noqa: E402  (registers the ids)
 from sim.env import ENV_IDS, FlightEnv  # noqa: E402
 from sim.flight_video import world_view  # noqa: E402
 from sim.mission import Mission  # noqa: E402
+from sim.render import Recorder  # noqa: E402
 from worlds import load  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "gym_policies.py"
@@ -109,12 +110,14 @@ def test_rgb_array_render_is_the_frame_a_recorder_writes(tmp_path):
     finally:
         env.close()
     # The same world and state through a Recorder and through the frame maker: the same pixels.
-    with Mission(load("static"), seed=SEEDS[0], record=tmp_path / "f.mp4", frames=True, size=(160, 128)) as m:
+    # (A mission's own recording is drawn in a second process: tests/test_video_process.py.)
+    with Mission(load("static"), seed=SEEDS[0], frames=True, size=(160, 128)) as m, \
+            Recorder(m.client, tmp_path / "f.mp4", size=(160, 128), egl=m._egl) as recorder:
         m.vehicle.read_state()
         m._sense_and_plan(0.0, m.vehicle.read_state()[0].copy())
         pos, vel = m.vehicle.read_state()
         panel = m._panel(0.0, pos, [], np.zeros((0, 3)))
-        written = m.recorder.frame(pos, vel, panel, **world_view(m.frame)).copy()
+        written = recorder.frame(pos, vel, panel, **world_view(m.frame)).copy()
         made = m.frame_maker.frame(pos, vel, panel, **world_view(m.frame))
         assert np.array_equal(written, made)
 

@@ -1,0 +1,153 @@
+"""The video process draws the frames the in-process recorder draws, and fails loudly."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import subprocess
+import sys
+import textwrap
+import time
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from sim.mission import Mission
+from sim.video_process import VideoProcess, VideoProcessError, _dump_spec
+from sim.video_replay import RawFrameSink, VehicleLook
+from worlds import load
+from worlds.scenario import draw
+
+SIZE = (160, 128)  # (W, H); frames are H x (W + H)
+
+
+def _read(path) -> np.ndarray:
+    return iio.imread(path, plugin="pyav") if importlib.util.find_spec("av") else iio.imread(path)
+
+
+def _raw(path) -> np.ndarray:
+    w, h = SIZE
+    return np.fromfile(path, np.uint8).reshape(-1, h, w + h, 3)
+
+
+def _video_process(m: Mission, path, sink=None) -> VideoProcess:
+    look = VehicleLook.of(m.vehicle, (m.spec.start[0], m.spec.start[1], m.altitude))
+    return VideoProcess(m.spec, path, m.frame, look, fps=m.fps, size=SIZE, sink=sink)
+
+
+def test_spec_crosses_the_process_boundary():
+    import pickle
+
+    spec = draw(load("battlefield"), 5)
+    assert pickle.loads(_dump_spec(spec)) == spec
+
+
+# The in-process reference runs in a fresh interpreter: PyBullet's EGL plugin
+# draws differently once a process has loaded and unloaded it before (the
+# sky turns white), and pytest's process has built many clients by now.
+_COMPARE = """
+import sys, numpy as np
+from sim.mission import Mission
+from sim.video_process import VideoProcess
+from sim.video_replay import RawFrameSink, VehicleLook
+from worlds import load
+world, seconds, size, egl, tmp = sys.argv[1], float(sys.argv[2]), (160, 128), eval(sys.argv[3]), sys.argv[4]
+m = Mission(load(world), seed=7, frames=True, size=size, egl=egl)   # frames=True: the in-process FrameMaker
+look = VehicleLook.of(m.vehicle, (m.spec.start[0], m.spec.start[1], m.altitude))
+m.recorder = VideoProcess(m.spec, tmp + "/v.mp4", m.frame, look, fps=m.fps, size=size, egl=egl,
+                          sink=RawFrameSink(tmp + "/process.rgb"))
+send, ref = m._record, RawFrameSink(tmp + "/in_process.rgb")
+def both(t, pos, vel, replans, flown):
+    ref(m.render_frame(t, replans, flown))
+    send(t, pos, vel, replans, flown)
+m._record = both
+try:
+    result, _ = m.run(seconds)
+finally:
+    m.close()
+print("FRAMES", result.frames, m.frame_maker._renderer.backend, m.recorder.backend)
+"""
+
+
+@pytest.mark.parametrize("world, seconds, egl", [("battlefield", 3.0, None), ("popup", 2.0, False)])
+def test_process_frames_equal_in_process_frames(tmp_path, world, seconds, egl):
+    """A short flight: every raw frame of the video process equals the in-process one, pixel for pixel."""
+    r = subprocess.run([sys.executable, "-c", _COMPARE, world, str(seconds), repr(egl), str(tmp_path)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    n, backend_here, backend_there = re.search(r"FRAMES (\d+) (\w+) (\w+)", r.stdout).groups()
+    assert backend_here == backend_there == ("tiny" if egl is False else backend_here)
+    reference, got = _raw(tmp_path / "in_process.rgb"), _raw(tmp_path / "process.rgb")
+    assert int(n) == reference.shape[0] == got.shape[0] >= int(seconds * 24) - 1
+    assert reference.std() > 5
+    for i, (a, b) in enumerate(zip(reference, got)):
+        assert np.array_equal(a, b), f"frame {i} differs in {int((a != b).any(axis=2).sum())} pixels"
+    assert _read(tmp_path / "v.mp4").shape[0] == int(n)
+    assert not list(tmp_path.glob(".*partial*")), "the partial file was not moved into place"
+
+
+def test_mission_records_through_the_process(tmp_path):
+    out = tmp_path / "sub" / "flight.mp4"
+    with Mission(load("static"), seed=3, record=out, size=SIZE) as m:
+        assert m.recorder is not None and m.frame_maker is None
+        result, _ = m.run(1.0)
+    assert result.frames == m.recorder.frames >= 24
+    assert np.isfinite(m.recorder.startup_seconds)
+    assert _read(out).shape == (result.frames, SIZE[1], SIZE[0] + SIZE[1], 3)
+
+
+def test_a_failing_render_process_raises_an_actionable_error(tmp_path):
+    m = Mission(load("static"), seed=3, size=SIZE)
+    try:
+        vp = _video_process(m, tmp_path / "v.mp4")
+        layers = (np.zeros(m.frame.shape, bool), None)
+        bad = np.zeros(m.frame.shape + (2,), float)  # not an (r, c) map: the panel refuses it
+        with pytest.raises(VideoProcessError, match="record=None"):
+            for i in range(200):
+                vp.frame(i / 24, i / 24, (0, 0, 1), (0, 0, 0, 1), (1, 0, 0), (bad, None) if i else layers, None,
+                         np.zeros((0, 3)), 0, "")
+            vp.close()
+        vp.close()  # idempotent after the failure
+    finally:
+        m.close()
+
+
+def test_killed_flight_leaves_a_finished_video(tmp_path):
+    """The flight's process dies (os._exit): the render process finishes the MP4 and ends."""
+    out = tmp_path / "killed.mp4"
+    code = textwrap.dedent(f"""
+        import os
+        from sim.mission import Mission
+        from worlds import load
+        m = Mission(load("static"), seed=3, record={str(out)!r}, size={SIZE!r})
+        m.run(0.5)
+        print("SENT", m.recorder.frames, m.recorder._process.pid, flush=True)
+        os._exit(3)
+    """)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120, text=True)
+    assert r.returncode == 3, r.stderr[-2000:]
+    sent, pid = (int(v) for v in re.search(r"SENT (\d+) (\d+)", r.stdout).groups())
+    for _ in range(300):  # the render process drains its pipe, finishes the file, exits
+        if out.exists():
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+        time.sleep(0.1)
+    else:
+        pytest.fail("the render process of a killed flight did not finish the video and end")
+    assert _read(out).shape[0] == sent
+
+
+def test_bad_settings_raise_before_a_process_starts(tmp_path):
+    m = Mission(load("static"), seed=3)
+    try:
+        look = VehicleLook.of(m.vehicle, (0.0, 0.0, 1.0))
+        with pytest.raises(ValueError, match="mp4"):
+            VideoProcess(m.spec, tmp_path / "v.avi", m.frame, look)
+        with pytest.raises(ValueError, match="queue_frames"):
+            VideoProcess(m.spec, tmp_path / "v.mp4", m.frame, look, queue_frames=0)
+    finally:
+        m.close()

@@ -413,6 +413,20 @@ class Renderer:
         np.copyto(self._view, rgba.reshape(self.height, self.width, 4)[:, :, :3])
         return self._view
 
+    def advance(self, vehicle_pos: Sequence[float], vehicle_vel: Sequence[float]) -> None:
+        """Move the camera on by one frame as :meth:`render` would, without rendering.
+
+        A renderer that draws every n-th frame of a video calls this for the
+        others, so its chase camera's smoothing sees every frame.
+
+        Parameters
+        ----------
+        vehicle_pos : (3,) array, metres
+        vehicle_vel : (3,) array, metres per second
+        """
+        if isinstance(self.camera, ChaseCamera):
+            self.camera.view_matrix(np.asarray(vehicle_pos, dtype=float), np.asarray(vehicle_vel, dtype=float))
+
     def close(self) -> None:
         """Let go of the EGL plugin (unloaded when no one else uses it). Idempotent."""
         if self._holds_egl and self.client is not None:

@@ -60,6 +60,7 @@ __all__ = [
     "attach_egl",
     "cell_to_pixel",
     "check_recording",
+    "VideoWriter",
     "compose",
     "detach_egl",
     "egl_available",
@@ -101,6 +102,56 @@ def check_recording(
     if out.suffix.lower() != ".mp4":
         raise ValueError(f"path must end in .mp4 (the writer makes H.264 MP4), got {str(path)!r}")
     return out, int(fps), wh
+
+
+class VideoWriter:
+    """The H.264 MP4 writer of :class:`Recorder` (imageio's ffmpeg), without a renderer.
+
+    Parameters
+    ----------
+    path : Path
+        Output ``.mp4``; its folder is created.
+    fps : int
+    quality : float
+        imageio's 1-10 quality (7 maps to x264 CRF 15).
+    preset : str
+        x264 speed preset.
+
+    Notes
+    -----
+    ffmpeg runs in its own process group and finishes the file when its
+    input ends, so even a killed Python leaves a playable MP4.
+    """
+
+    def __init__(self, path: Path, fps: int, quality: float = 7.0, preset: str = "superfast"):
+        import imageio.v2 as iio
+
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self._writer = iio.get_writer(
+            path,
+            format="FFMPEG",
+            mode="I",
+            fps=fps,
+            codec="libx264",
+            pixelformat="yuv420p",
+            quality=quality,
+            macro_block_size=16,
+            ffmpeg_log_level="error",
+            # faststart puts the index first so a browser plays it while loading;
+            # a keyframe a second keeps seeking cheap.
+            # One encoder thread: llvmpipe renders on every core, and a
+            # single x264 thread overlaps with our Python instead of
+            # fighting the renderer (0.9x against 0.75-0.8x real time here).
+            output_params=["-preset", preset, "-threads", "1", "-g", str(fps), "-movflags", "+faststart"],
+        )
+
+    def append(self, frame: np.ndarray) -> None:
+        """Append one (H, W, 3) uint8 frame (the same size every time)."""
+        self._writer.append_data(frame)
+
+    def close(self) -> None:
+        """Finish the file (ffmpeg writes the index)."""
+        self._writer.close()
 
 
 class Recorder:
@@ -163,26 +214,7 @@ class Recorder:
         self._frame = np.zeros((self.height, self.width + self.height, 3), np.uint8)
         self._panel = np.zeros((self.height, self.height, 3), np.uint8)
         try:
-            import imageio.v2 as iio
-
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._writer = iio.get_writer(
-                self.path,
-                format="FFMPEG",
-                mode="I",
-                fps=self.fps,
-                codec="libx264",
-                pixelformat="yuv420p",
-                quality=quality,
-                macro_block_size=16,
-                ffmpeg_log_level="error",
-                # faststart puts the index first so a browser plays it while loading;
-                # a keyframe a second keeps seeking cheap.
-                # One encoder thread: llvmpipe renders on every core, and a
-                # single x264 thread overlaps with our Python instead of
-                # fighting the renderer (0.9x against 0.75-0.8x real time here).
-                output_params=["-preset", preset, "-threads", "1", "-g", str(self.fps), "-movflags", "+faststart"],
-            )
+            self._writer: VideoWriter | None = VideoWriter(self.path, self.fps, quality, preset)
         except BaseException:
             self._renderer.close()
             raise
@@ -258,7 +290,7 @@ class Recorder:
             out=self._panel,
         )
         compose(view, self._panel, out=self._frame)
-        self._writer.append_data(self._frame)
+        self._writer.append(self._frame)
         self.frames += 1
         return self._frame
 

@@ -3,12 +3,13 @@
 A :class:`Replay` holds its own PyBullet DIRECT client with the same bodies,
 built in the same order, as the flight's (the EGL plugin first, then
 ``Scene(spec, client)``, then the vehicle's look), and a
-:class:`~sim.render.Recorder` on it. Each :class:`FrameMessage` says where
+:class:`~sim.camera.Renderer` on it. Each :class:`FrameMessage` says where
 the threats are (the scene's time), where the vehicle is and what the map
-panel shows; :meth:`Replay.frame` poses the bodies, draws the panel with
-:func:`~sim.flight_video.flight_panel` and appends the frame to the MP4:
-the same calls, on the same numbers, as the in-process recorder, so the
-same pixels.
+panel shows; :meth:`Replay.frame` poses the bodies, renders the view, draws
+the panel (:func:`~sim.flight_video.flight_panel`,
+:func:`~sim.panel.render_panel`) and composes the frame: the same calls, on
+the same numbers, as :class:`~sim.render.Recorder` in the flight's
+process, so the same pixels.
 
 .. important::
 
@@ -20,7 +21,7 @@ same pixels.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -29,9 +30,9 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
-from sim.camera import attach_egl
+from sim.camera import Renderer, attach_egl
 from sim.flight_video import flight_panel, world_view
-from sim.render import Recorder
+from sim.panel import compose, render_panel
 from sim.scene import Scene
 from sim.sensor import GridFrame
 from sim.vehicle import Vehicle
@@ -114,7 +115,6 @@ class RawFrameSink:
     """Appends each frame's raw RGB bytes to a file (for tests and debugging).
 
     Read it back with ``np.fromfile(path, np.uint8).reshape(-1, H, W + H, 3)``.
-    Picklable, so a :class:`~sim.video_process.VideoProcess` can take it.
     """
 
     def __init__(self, path: str | Path):
@@ -126,7 +126,7 @@ class RawFrameSink:
 
 
 class Replay:
-    """The flight's world rebuilt in its own client, recording frames from :class:`FrameMessage`.
+    """The flight's world rebuilt in its own client, drawing frames from :class:`FrameMessage`.
 
     Parameters
     ----------
@@ -135,25 +135,22 @@ class Replay:
     frame : GridFrame
         The grid's place in the world (the panel's cells).
     look : VehicleLook
-    path : str or Path
-        The ``.mp4`` written.
-    fps, size, camera, egl, quality, preset
+    size : (W, H)
+        Pixels of the 3-D view; the frame is ``(W + H) x H``.
+    camera : {"chase", "overview"}
+    egl : bool or None
         As for :class:`~sim.render.Recorder`.
-    sink : callable, optional
-        Called with every (H, W + H, 3) uint8 frame before it is encoded.
+    fps : int
+        The frame rate the chase camera smooths for.
 
     Attributes
     ----------
     backend : {"egl", "tiny"}
-    frames : int
-        Frames written.
     """
 
-    def __init__(self, spec: WorldSpec, frame: GridFrame, look: VehicleLook, path: str | Path, fps: int = 24,
-                 size: Sequence[int] = (640, 480), camera: str = "chase", egl: bool | None = None,
-                 quality: float = 7.0, preset: str = "superfast",
-                 sink: Callable[[np.ndarray], None] | None = None):
-        self.spec, self.grid_frame, self.sink = spec, frame, sink
+    def __init__(self, spec: WorldSpec, frame: GridFrame, look: VehicleLook, size: Sequence[int] = (640, 480),
+                 camera: str = "chase", egl: bool | None = None, fps: int = 24):
+        self.spec, self.grid_frame = spec, frame
         self.goal_cell = tuple(int(x) for x in frame.world_to_cell(spec.goal))
         self._view = world_view(frame)
         self.client = BulletClient(connection_mode=pybullet.DIRECT)
@@ -167,23 +164,36 @@ class Replay:
             self.scene = Scene(spec, self.client)
             self.vehicle = Vehicle(self.client, look.position, radius=look.radius, mass=look.mass,
                                    physics_hz=look.physics_hz, control_hz=look.control_hz)
-            self.recorder = Recorder(self.client, path, fps=fps, size=size, camera=camera, egl=has_egl,
-                                     quality=quality, preset=preset)
+            self.renderer = Renderer(self.client, size, camera, egl=has_egl, fps=fps)
         except BaseException:
             self.client.disconnect()
             raise
-        self.backend = self.recorder.backend
+        self.backend = self.renderer.backend
+        h = self.renderer.height
+        self.shape = (h, self.renderer.width + h, 3)
+        self._panel = np.zeros((h, h, 3), np.uint8)
         self._layers: tuple[np.ndarray, np.ndarray | None] | None = None
         self._path: np.ndarray | None = None
         self._flown = np.zeros((0, 3))
         self._n_flown = 0
 
-    @property
-    def frames(self) -> int:
-        return self.recorder.frames
+    def frame(self, msg: FrameMessage, out: np.ndarray | None = None, draw: bool = True) -> np.ndarray | None:
+        """Take in ``msg``; if ``draw``, draw its frame (what a Recorder writes) into ``out``.
 
-    def frame(self, msg: FrameMessage) -> np.ndarray:
-        """Pose the world as ``msg`` says, record the frame; returns it ((H, W + H, 3) uint8, reused)."""
+        Parameters
+        ----------
+        msg : FrameMessage
+        out : (H, W + H, 3) uint8 array, optional
+            Where to draw; a new array by default.
+        draw : bool
+            False: only follow the flight (the map, the path flown, the chase
+            camera's smoothing), for a frame another renderer draws.
+
+        Returns
+        -------
+        (H, W + H, 3) uint8 array or None
+            ``out`` (or the new frame); None when not ``draw``.
+        """
         if msg.layers is not None:
             self._layers = msg.layers
         if self._layers is None:
@@ -191,15 +201,19 @@ class Replay:
         if msg.path_changed:
             self._path = msg.path
         self._add_flown(msg.flown_from, msg.flown)
+        pos, vel = np.asarray(msg.position, dtype=float), np.asarray(msg.velocity, dtype=float)
+        if not draw:
+            self.renderer.advance(pos, vel)
+            return None
+        # The same calls, on the same numbers, as Recorder.frame in the flight's process.
         self.scene.update(msg.scene_time)
         self.client.resetBasePositionAndOrientation(self.vehicle.body, msg.position, msg.orientation)
-        pos = np.asarray(msg.position, dtype=float)
         panel = flight_panel(self.spec, self.grid_frame, self._layers, self._path, self.goal_cell, msg.t, pos,
                              self._flown[: self._n_flown], msg.replans, msg.status)
-        out = self.recorder.frame(pos, np.asarray(msg.velocity, dtype=float), panel, **self._view)
-        if self.sink is not None:
-            self.sink(out)
-        return out
+        view = self.renderer.render(pos, vel, **self._view)
+        render_panel(panel.occupancy, panel.pheromone, panel.path, panel.flown, panel.threats, panel.vehicle,
+                     panel.goal, panel.time, panel.replans, panel.status, size=self.shape[0], out=self._panel)
+        return compose(view, self._panel, out=out)
 
     def _add_flown(self, start: int, rows: np.ndarray) -> None:
         """Append ``rows`` ((k, 3) m) at index ``start`` of the flown subsample (amortised growth)."""
@@ -214,9 +228,9 @@ class Replay:
         self._n_flown = n
 
     def close(self) -> None:
-        """Finish the MP4 and disconnect. Idempotent."""
+        """Let go of the renderer and disconnect. Idempotent."""
         try:
-            self.recorder.close()
+            self.renderer.close()
         finally:
             if self.client.isConnected():
                 self.client.disconnect()

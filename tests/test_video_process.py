@@ -85,7 +85,7 @@ def test_process_frames_equal_in_process_frames(tmp_path, world, seconds, egl):
     for i, (a, b) in enumerate(zip(reference, got)):
         assert np.array_equal(a, b), f"frame {i} differs in {int((a != b).any(axis=2).sum())} pixels"
     assert _read(tmp_path / "v.mp4").shape[0] == int(n)
-    assert not list(tmp_path.glob(".*partial*")), "the partial file was not moved into place"
+    assert not list(tmp_path.glob("*partial*")), "the partial file was not moved into place"
 
 
 def test_mission_records_through_the_process(tmp_path):
@@ -93,7 +93,7 @@ def test_mission_records_through_the_process(tmp_path):
     with Mission(load("static"), seed=3, record=out, size=SIZE) as m:
         assert m.recorder is not None and m.frame_maker is None
         result, _ = m.run(1.0)
-    assert result.frames == m.recorder.frames >= 24
+    assert result.frames == m.recorder.frames == m.recorder.written >= 24
     assert np.isfinite(m.recorder.startup_seconds)
     assert _read(out).shape == (result.frames, SIZE[1], SIZE[0] + SIZE[1], 3)
 
@@ -115,30 +115,45 @@ def test_a_failing_render_process_raises_an_actionable_error(tmp_path):
 
 
 def test_killed_flight_leaves_a_finished_video(tmp_path):
-    """The flight's process dies (os._exit): the render process finishes the MP4 and ends."""
+    """The flight's process dies (os._exit): the render processes end, ffmpeg finishes the partial MP4."""
     out = tmp_path / "killed.mp4"
     code = textwrap.dedent(f"""
-        import os
+        import os, time
         from sim.mission import Mission
         from worlds import load
         m = Mission(load("static"), seed=3, record={str(out)!r}, size={SIZE!r})
-        m.run(0.5)
-        print("SENT", m.recorder.frames, m.recorder._process.pid, flush=True)
+        m.run(1.0)
+        while m.recorder.written < 5:  # some frames encoded, the rest still on their way
+            time.sleep(0.05)
+        print("PIDS", *(p.pid for p in m.recorder._processes), flush=True)
         os._exit(3)
     """)
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120, text=True)
     assert r.returncode == 3, r.stderr[-2000:]
-    sent, pid = (int(v) for v in re.search(r"SENT (\d+) (\d+)", r.stdout).groups())
-    for _ in range(300):  # the render process drains its pipe, finishes the file, exits
-        if out.exists():
+    pids = [int(v) for v in re.search(r"PIDS ([\d ]+)", r.stdout).group(1).split()]
+    partial = tmp_path / "killed.partial.mp4"  # ffmpeg finishes it; only close() moves it onto the path
+    for _ in range(300):  # the render processes read the end of their pipes and exit
+        alive = []
+        for pid in pids:
             try:
                 os.kill(pid, 0)
+                alive.append(pid)
             except ProcessLookupError:
-                break
+                pass
+        if not alive:
+            break
         time.sleep(0.1)
     else:
-        pytest.fail("the render process of a killed flight did not finish the video and end")
-    assert _read(out).shape[0] == sent
+        pytest.fail(f"render processes {alive} of a killed flight did not end")
+    for _ in range(100):  # ffmpeg, in its own process group, may still be writing the index
+        try:
+            frames = _read(partial)
+            break
+        except Exception:  # noqa: BLE001 - any read failure means "not finished yet"
+            time.sleep(0.1)
+    else:
+        pytest.fail("the MP4 of a killed flight never became readable")
+    assert frames.shape[0] > 0 and not out.exists()
 
 
 def test_bad_settings_raise_before_a_process_starts(tmp_path):

@@ -1,27 +1,30 @@
 """The flight's video rendered in render processes beside the flight, frames taken in turn.
 
-:class:`VideoProcess` starts ``workers`` render processes (``spawn``, not
-``fork``: PyBullet's and numba's state stay in the parent), each of which
-rebuilds the world (sim/video_replay.py). The flight sends every process
-one small :class:`~sim.video_replay.FrameMessage` per frame (poses, the
-panel's text, the new rows of the path flown; the map layers and the plan
-only when they changed); process ``k`` of ``n`` draws frames ``k, k + n,
-...`` into slots of a shared-memory ring and follows the others (the map,
-the chase camera's smoothing) without drawing them. A thread of the
-flight's process hands the slots to ffmpeg in order (imageio, as
-:class:`~sim.render.Recorder` does), so encoding overlaps too.
+:class:`VideoProcess` starts (``spawn``, not ``fork``: PyBullet's and
+numba's state stay in the parent) ``workers`` render processes, each of
+which rebuilds the world (sim/video_replay.py), and an encoder process.
+The flight sends every render process one small
+:class:`~sim.video_replay.FrameMessage` per frame (poses, the panel's
+text, the new rows of the path flown; the map layers and the plan only
+when they changed). Render process ``k`` of ``n`` draws frames ``k, k +
+n, ...`` into its slots of a shared-memory ring and follows the others
+(the map, the chase camera's smoothing) without drawing them; the encoder
+hands the slots to ffmpeg in frame order (imageio, with
+:class:`~sim.render.Recorder`'s settings). Nothing big is pickled: a frame
+crosses processes once, through shared memory.
 
 Back-pressure is bounded: at most ``queue_frames`` frames are sent and not
 yet encoded; :meth:`VideoProcess.frame` waits only while that many are.
 
 Failure:
 
-- a render process fails or dies: the next :meth:`VideoProcess.frame` or
-  :meth:`VideoProcess.close` raises :class:`VideoProcessError` with its
-  own error;
+- a render process or the encoder fails or dies: the next
+  :meth:`VideoProcess.frame` or :meth:`VideoProcess.close` raises
+  :class:`VideoProcessError` with its own error; the frames encoded so far
+  are in the file;
 - the flight's process dies: the render processes read the end of their
-  pipe (or see their parent gone) and end; ffmpeg finishes the file of
-  the frames it has;
+  pipes (or see their parent gone), draw what they were sent and end; the
+  encoder writes those frames and finishes the file;
 - the MP4 is written to ``<name>.partial.mp4`` beside ``path`` and moved
   onto ``path`` once ffmpeg has finished it, so ``path`` never holds a
   half-written video.
@@ -38,7 +41,6 @@ import os
 import pickle
 import signal
 import sys
-import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -154,15 +156,16 @@ class VideoProcess:
     queue_frames : int
         Frames the flight may run ahead of the encoder before :meth:`frame` waits.
     sink : callable, optional
-        Called (in this process, in frame order) with every (H, W + H, 3)
-        uint8 frame before it is encoded; the array is reused afterwards.
+        Picklable; called in the encoder process, in frame order, with every
+        (H, W + H, 3) uint8 frame before it is encoded (the array is reused
+        afterwards), e.g. :class:`~sim.video_replay.RawFrameSink`.
 
     Attributes
     ----------
     frames : int
         Frames sent.
     written : int
-        Frames encoded.
+        Frames encoded, as of :meth:`close`.
     backend : {"egl", "tiny", ""}
         The render processes' renderer, once they have started ("" before).
     startup_seconds : float
@@ -186,16 +189,13 @@ class VideoProcess:
         sink: Callable[[np.ndarray], None] | None = None,
     ):
         self.path, self.fps, (w, h) = check_recording(path, fps, size, camera, quality, preset)
-        for name, v, low in (("workers", workers, 1), ("queue_frames", queue_frames, 1)):
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise ValueError(f"{name} must be a whole number >= {low}, got {v!r}")
+        for name, v in (("workers", workers), ("queue_frames", queue_frames)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be a whole number >= 1, got {v!r}")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         self.frames = self.written = 0
         self.backend = ""
         self.startup_seconds = float("nan")
-        self._n = workers
-        self._shape = (h, w + h, 3)
-        self._nbytes = h * (w + h) * 3
-        self._sink = sink
         self._last_occ: np.ndarray | None = None
         self._last_tau: np.ndarray | None = None
         self._last_path: np.ndarray | None = None
@@ -203,42 +203,46 @@ class VideoProcess:
         self._flown_sent = 0
         self._flown_last: np.ndarray | None = None
         self._closed = False
-        self._error: str | None = None
-        self._total: int | None = None  # frames to encode, known at close
-        self._ready = 0
         self._t0 = time.time()  # wall clock: the processes report when they were ready on the same clock
-        self._partial = partial_path(self.path)
         self._processes: list[Any] = []
         self._frames: list[Any] = []
-        self._news: list[Any] = []
-        self._shm = SharedMemory(create=True, size=workers * SLOTS * self._nbytes)
+        shape = (h, w + h, 3)
+        self._shm = SharedMemory(create=True, size=workers * SLOTS * h * (w + h) * 3)
         ctx = mp.get_context("spawn")
-        self._slots = threading.BoundedSemaphore(queue_frames)  # sent and not yet encoded
-        self._free = [ctx.BoundedSemaphore(SLOTS) for _ in range(workers)]  # free ring slots per process
+        self._slots = ctx.BoundedSemaphore(queue_frames)  # frames sent and not yet encoded
+        # Free ring slots per render process; held here until the processes have them (spawn
+        # rebuilds a semaphore by name, which is gone once the last reference to it is).
+        self._free = free = [ctx.BoundedSemaphore(SLOTS) for _ in range(workers)]
+        self._results, results_out = ctx.Pipe(duplex=False)  # the encoder writes, the flight reads
         try:
-            self._writer: VideoWriter | None = VideoWriter(self._partial, self.fps, quality, preset)
             settings = dict(fps=self.fps, size=(w, h), camera=camera, egl=egl)
             spec_bytes = _dump_spec(spec)
+            news = []
             with _main_module_hidden(), _child_environment():
                 for k in range(workers):
                     frames_in, frames_out = ctx.Pipe(duplex=False)  # the flight writes, process k reads
-                    news_in, news_out = ctx.Pipe(duplex=False)  # process k writes, the encoder thread reads
-                    proc = ctx.Process(
-                        target=_serve, name=f"pdaco-video-{k}:{self.path.name}", daemon=True,
-                        args=(k, workers, spec_bytes, frame, look, settings, frames_in, news_out, self._free[k],
-                              self._shm.name, self._shape),
-                    )
-                    proc.start()
+                    news_in, news_out = ctx.Pipe(duplex=False)  # process k writes, the encoder reads
+                    self._start(ctx, _serve, f"pdaco-video-{k}", (k, workers, spec_bytes, frame, look, settings,
+                                                                  frames_in, news_out, free[k], self._shm.name, shape))
                     frames_in.close()  # each end lives in one process only: EOF means the other is gone
                     news_out.close()
-                    self._processes.append(proc)
                     self._frames.append(frames_out)
-                    self._news.append(news_in)
+                    news.append(news_in)
+                self._start(ctx, _encode, "pdaco-video-encoder",
+                            (news, free, self._slots, results_out, self._shm.name, shape, str(self.path),
+                             str(partial_path(self.path)), self.fps, quality, preset, sink, self._t0))
+                for conn in news:
+                    conn.close()
+                results_out.close()
         except BaseException:
-            self._stop()
+            self._terminate()
+            self._release()
             raise
-        self._encoder = threading.Thread(target=self._encode, name="pdaco-video-encoder", daemon=True)
-        self._encoder.start()
+
+    def _start(self, ctx: Any, target: Callable[..., None], name: str, args: tuple) -> None:
+        proc = ctx.Process(target=target, name=f"{name}:{self.path.name}", args=args, daemon=True)
+        proc.start()
+        self._processes.append(proc)
 
     # -- per frame --------------------------------------------------------------
     def frame(
@@ -277,19 +281,19 @@ class VideoProcess:
         Raises
         ------
         VideoProcessError
-            A render process (or the encoder) failed.
+            A render process or the encoder failed.
         RuntimeError
             After :meth:`close`.
         """
         if self._closed:
             raise RuntimeError(f"this VideoProcess is closed ({self.path}); make a new one to record again")
-        self._raise_if_failed()
+        self._check()
         msg = FrameMessage(
             float(t), float(scene_time), _floats(position, 3), _floats(orientation, 4), _floats(velocity, 3),
             int(replans), str(status), *self._flown_delta(flown), self._layers_delta(layers), *self._path_delta(path),
         )
         while not self._slots.acquire(timeout=_POLL):
-            self._raise_if_failed()
+            self._check()
         self._send(pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL))
         self.frames += 1
 
@@ -330,79 +334,44 @@ class VideoProcess:
         for k, conn in enumerate(self._frames):
             try:
                 conn.send_bytes(data)
-            except OSError:  # BrokenPipeError: process k is gone
-                time.sleep(_POLL)  # let the encoder thread read its last words
-                self._raise_if_failed()
+            except OSError:  # BrokenPipeError: render process k is gone
+                self._wait_for_news(_POLL * 4)
                 self._fail(f"render process {k} is gone (exit code {self._processes[k].exitcode})")
 
-    # -- the encoder thread: slots to ffmpeg, in frame order -------------------------
-    def _encode(self) -> None:
-        waiting: list[collections.deque] = [collections.deque() for _ in range(self._n)]
-        listening = list(self._news)  # the pipes of processes that have not said they are done
-        last_news = time.perf_counter()
+    # -- the encoder's news -----------------------------------------------------------
+    def _check(self) -> None:
+        """Read the encoder's news; raise if a process failed or is gone."""
+        while self._results.poll():
+            if self._read_news() in ("closed", "eof"):
+                break
+        for proc in self._processes:
+            if not proc.is_alive():
+                self._wait_for_news(_POLL * 4)  # its last words may be on their way
+                self._fail(f"{proc.name} ended (exit code {proc.exitcode}) before the flight was over")
+
+    def _read_news(self) -> str:
         try:
-            while self._total is None or self.written < self._total:
-                k = self.written % self._n
-                if waiting[k]:
-                    i, slot = waiting[k].popleft()
-                    assert i == self.written, (i, self.written)
-                    offset = (k * SLOTS + slot) * self._nbytes
-                    frame = np.ndarray(self._shape, np.uint8, buffer=self._shm.buf, offset=offset)
-                    if self._sink is not None:
-                        self._sink(frame)
-                    self._writer.append(frame)
-                    del frame  # no view of the shared memory may outlive it
-                    self._free[k].release()
-                    self._slots.release()
-                    self.written += 1
-                    continue
-                ready = connection.wait(listening, timeout=_POLL) if listening else []
-                for conn in ready:
-                    j = self._news.index(conn)
-                    try:
-                        news = conn.recv()
-                    except EOFError:
-                        self._news_gone(j)
-                        return
-                    last_news = time.perf_counter()
-                    if news[0] == "closed":
-                        listening.remove(conn)  # its frames came before this
-                    elif news[0] == "frame":
-                        waiting[j].append(news[1:])
-                    elif news[0] == "ready":
-                        self._ready += 1
-                        self.backend = news[1]
-                        if self._ready == self._n:
-                            self.startup_seconds = news[2] - self._t0
-                    elif news[0] == "error":
-                        self._error = f"render process {j} failed: {news[1]} (its traceback ends: {news[2]})"
-                        return
-                if not listening and not waiting[k]:
-                    self._error = f"render process {k} ended without frame {self.written}"
-                    return
-                if not ready and time.perf_counter() - last_news > STALL_SECONDS:
-                    self._error = f"the render processes sent nothing for {STALL_SECONDS:g} s"
-                    return
-        except BaseException as err:  # noqa: BLE001 - reported to the flight, which raises
-            self._error = f"the encoder failed: {type(err).__name__}: {err}"
-        finally:
-            if self._error is not None:
-                with contextlib.suppress(ValueError):  # every slot already free
-                    self._slots.release()  # wake a waiting frame() so that it sees the error
-                self._terminate()
+            kind, *rest = self._results.recv()
+        except EOFError:
+            return "eof"
+        if kind == "ready":
+            self.backend, self.startup_seconds = rest[0], rest[1] - self._t0
+        elif kind == "error":
+            self._fail(rest[0])
+        elif kind == "closed":
+            self.written = rest[0]
+        return kind
 
-    def _news_gone(self, j: int) -> None:
-        proc = self._processes[j]
-        proc.join(1.0)
-        self._error = f"render process {j} ended (exit code {proc.exitcode}) before the flight was over"
-
-    def _raise_if_failed(self) -> None:
-        if self._error is not None:
-            self._fail(self._error)
+    def _wait_for_news(self, seconds: float) -> str:
+        """The next news within ``seconds`` ("" if none); raises on an error."""
+        if self._results.poll(seconds):
+            return self._read_news()
+        return ""
 
     def _fail(self, why: str) -> None:
         self._closed = True
-        self._stop()
+        self._terminate()
+        self._release()
         raise VideoProcessError(
             f"recording {self.path} failed: {why}. Fly without a video (record=None / --no-video), or with "
             "egl=False if the EGL renderer is the cause; the frames encoded before the failure, if any, are in "
@@ -417,53 +386,46 @@ class VideoProcess:
         """
         if self._closed:
             return
+        self._check()
         self._closed = True
-        self._raise_if_failed()
-        self._total = self.frames
+        self._send(pickle.dumps(None))
+        for conn in self._frames:
+            conn.close()  # the render processes end after the frames they have
+        deadline = time.perf_counter() + STALL_SECONDS
         try:
-            self._send(pickle.dumps(None))
-        except VideoProcessError:
-            raise
-        self._encoder.join(STALL_SECONDS + 10.0)
-        if self._encoder.is_alive():
-            self._error = self._error or "the encoder did not finish"
-        self._raise_if_failed()
-        self._stop()
+            while time.perf_counter() < deadline:
+                news = self._wait_for_news(_POLL)
+                if news == "closed":
+                    return
+                if news == "eof" or (not news and not self._processes[-1].is_alive()):
+                    self._fail(f"the encoder ended (exit code {self._processes[-1].exitcode}) "
+                               "without finishing the file")
+            self._fail(f"the file was not finished within {STALL_SECONDS:g} s")
+        finally:
+            self._terminate()
+            self._release()
 
     def _terminate(self) -> None:
+        """End the processes (after close(), they have ended already)."""
         for conn in self._frames:
             with contextlib.suppress(OSError):
                 conn.close()
         for proc in self._processes:
+            proc.join(0.0 if proc.is_alive() else 1.0)
             if proc.is_alive():
-                proc.terminate()
+                proc.terminate()  # the encoder finishes the file on SIGTERM
         for proc in self._processes:
             proc.join(10.0)
             if proc.is_alive():
                 proc.kill()
                 proc.join()
 
-    def _stop(self) -> None:
-        """End the processes and the encoder, finish the file and move it into place (if it has frames)."""
-        self._terminate()
-        if getattr(self, "_encoder", None) is not None and self._encoder is not threading.current_thread():
-            self._total = self.written  # an encoder still waiting stops now
-            self._encoder.join(STALL_SECONDS)
-        writer, self._writer = getattr(self, "_writer", None), None
-        try:
-            if writer is not None:
-                writer.close()
-                if self.written:
-                    os.replace(self._partial, self.path)
-        finally:
-            with contextlib.suppress(OSError):
-                self._partial.unlink()
-            for conn in self._news:
-                conn.close()
-            self._news = []
-            with contextlib.suppress(Exception):
-                self._shm.close()
-                self._shm.unlink()
+    def _release(self) -> None:
+        with contextlib.suppress(OSError):
+            self._results.close()
+        with contextlib.suppress(Exception):
+            self._shm.close()
+            self._shm.unlink()
 
     def __enter__(self) -> VideoProcess:
         return self
@@ -483,6 +445,89 @@ def _floats(v: Sequence[float], n: int) -> tuple[float, ...]:
     if len(out) != n:
         raise ValueError(f"expected {n} numbers, got {len(out)}: {v!r}")
     return out
+
+
+# -- the encoder process --------------------------------------------------------------
+def _encode(news: list[Any], free: list[Any], slots: Any, results: Any, shm_name: str, shape: tuple[int, int, int],
+            path: str, partial: str, fps: int, quality: float, preset: str,
+            sink: Callable[[np.ndarray], None] | None, t0: float) -> None:
+    """The encoder: hand the render processes' slots to ffmpeg in frame order; move the file into place.
+
+    It ends when every render process has said it is done (after the flight's
+    end, or its death) and their frames are written; a render process's
+    error is passed on to the flight and ends the file where it is.
+    """
+
+    def _stop(signum: int, _frame: object) -> None:
+        raise SystemExit(f"signal {signum}")
+
+    def _tell(*what: object) -> None:
+        with contextlib.suppress(OSError):  # a flight that is gone reads nothing
+            results.send(what)
+
+    signal.signal(signal.SIGTERM, _stop)
+    n = len(news)
+    nbytes = shape[0] * shape[1] * shape[2]
+    waiting: list[collections.deque] = [collections.deque() for _ in range(n)]
+    listening = list(news)  # the pipes of render processes that have not said they are done
+    ready, written = 0, 0
+    writer = shm = None
+    try:
+        shm = SharedMemory(name=shm_name)  # the flight's process owns (and unlinks) it; one resource tracker
+        writer = VideoWriter(Path(partial), fps, quality, preset)
+        last_news = time.perf_counter()
+        while True:
+            k = written % n
+            if waiting[k]:
+                i, slot = waiting[k].popleft()
+                assert i == written, (i, written)
+                frame = np.ndarray(shape, np.uint8, buffer=shm.buf, offset=(k * SLOTS + slot) * nbytes)
+                if sink is not None:
+                    sink(frame)
+                writer.append(frame)
+                del frame  # no view of the shared memory may outlive it
+                free[k].release()
+                slots.release()
+                written += 1
+                continue
+            if not listening:
+                break  # every render process is done and its frames are written
+            for conn in connection.wait(listening, timeout=1.0):
+                j = news.index(conn)
+                try:
+                    what = conn.recv()
+                except EOFError:
+                    raise RuntimeError(f"render process {j} ended without a word (killed?)") from None
+                last_news = time.perf_counter()
+                if what[0] == "closed":
+                    listening.remove(conn)  # its frames came before this
+                elif what[0] == "frame":
+                    waiting[j].append(what[1:])
+                elif what[0] == "ready":
+                    ready += 1
+                    if ready == n:
+                        _tell("ready", what[1], what[2])
+                elif what[0] == "error":
+                    raise RuntimeError(f"render process {j} failed: {what[1]} (its traceback ends: {what[2]})")
+            if time.perf_counter() - last_news > STALL_SECONDS:
+                raise RuntimeError(f"the render processes sent nothing for {STALL_SECONDS:g} s")
+        writer.close()
+        writer = None
+        os.replace(partial, path)
+        _tell("closed", written)
+    except BaseException as err:  # noqa: BLE001 - reported to the flight, which raises
+        _tell("error", f"{type(err).__name__}: {err}" if not isinstance(err, RuntimeError) else str(err))
+    finally:
+        with contextlib.suppress(BaseException):
+            if writer is not None:
+                writer.close()  # what was encoded plays
+                if written:
+                    os.replace(partial, path)
+        with contextlib.suppress(OSError):
+            os.unlink(partial)
+        with contextlib.suppress(BaseException):
+            if shm is not None:
+                shm.close()
 
 
 # -- a render process ----------------------------------------------------------------

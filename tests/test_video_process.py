@@ -115,7 +115,7 @@ def test_a_failing_render_process_raises_an_actionable_error(tmp_path):
 
 
 def test_killed_flight_leaves_a_finished_video(tmp_path):
-    """The flight's process dies (os._exit): the render processes end, ffmpeg finishes the partial MP4."""
+    """The flight's process dies (os._exit): the frames it sent are drawn and encoded, the MP4 finished."""
     out = tmp_path / "killed.mp4"
     code = textwrap.dedent(f"""
         import os, time
@@ -123,16 +123,14 @@ def test_killed_flight_leaves_a_finished_video(tmp_path):
         from worlds import load
         m = Mission(load("static"), seed=3, record={str(out)!r}, size={SIZE!r})
         m.run(1.0)
-        while m.recorder.written < 5:  # some frames encoded, the rest still on their way
-            time.sleep(0.05)
-        print("PIDS", *(p.pid for p in m.recorder._processes), flush=True)
+        print("SENT", m.recorder.frames, "PIDS", *(p.pid for p in m.recorder._processes), flush=True)
         os._exit(3)
     """)
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120, text=True)
     assert r.returncode == 3, r.stderr[-2000:]
-    pids = [int(v) for v in re.search(r"PIDS ([\d ]+)", r.stdout).group(1).split()]
-    partial = tmp_path / "killed.partial.mp4"  # ffmpeg finishes it; only close() moves it onto the path
-    for _ in range(300):  # the render processes read the end of their pipes and exit
+    found = re.search(r"SENT (\d+) PIDS ([\d ]+)", r.stdout)
+    sent, pids = int(found.group(1)), [int(v) for v in found.group(2).split()]
+    for _ in range(300):  # the render processes read the end of their pipes, the encoder finishes
         alive = []
         for pid in pids:
             try:
@@ -144,16 +142,8 @@ def test_killed_flight_leaves_a_finished_video(tmp_path):
             break
         time.sleep(0.1)
     else:
-        pytest.fail(f"render processes {alive} of a killed flight did not end")
-    for _ in range(100):  # ffmpeg, in its own process group, may still be writing the index
-        try:
-            frames = _read(partial)
-            break
-        except Exception:  # noqa: BLE001 - any read failure means "not finished yet"
-            time.sleep(0.1)
-    else:
-        pytest.fail("the MP4 of a killed flight never became readable")
-    assert frames.shape[0] > 0 and not out.exists()
+        pytest.fail(f"video processes {alive} of a killed flight did not end")
+    assert _read(out).shape[0] == sent  # every frame sent was drawn, encoded and moved into place
 
 
 def test_bad_settings_raise_before_a_process_starts(tmp_path):

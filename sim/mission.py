@@ -600,10 +600,12 @@ class Mission:
     def close(self) -> None:
         """Finish the video (the frames sent so far; raises if the video process failed) and disconnect."""
         try:
-            if self.recorder is not None:
-                self.recorder.close()
-            if self.frame_maker is not None:
-                self.frame_maker.close()
+            try:
+                if self.recorder is not None:
+                    self.recorder.close()
+            finally:
+                if self.frame_maker is not None:
+                    self.frame_maker.close()
         finally:
             self.scene.close()
             if self.client.isConnected():

@@ -10,8 +10,8 @@ to :meth:`Flight.step` instead of the follower's.
 
 Per control period: the follower's setpoint (or the given velocity), the
 safety layer's check (it may override the follower with an evasion), the
-PID, the physics (the world's threats moved before every physics step), the
-clearances, the log and a video frame when due; then, unless the flight is
+PID, the world's threats moved once to where they are at the period's end,
+the physics, the clearances, the log and a video frame when due; then, unless the flight is
 over, what the next period starts with: a full scan and replan every
 sensing period, a short look every ``WATCH_PERIOD`` that replans at once
 when the remaining plan is blocked, and scans without planning while the
@@ -91,8 +91,6 @@ class Flight:
     def _begin(self) -> None:
         m = self.mission
         self.dt = m.vehicle.dt
-        self._dt_phys = 1.0 / m.vehicle.physics_hz
-        self._t_step = 0.0
         self.n_steps = int(math.ceil(self.limit / self.dt))
         self.k, self.t, self.done = 0, 0.0, False
         self.arrived, self.outcome, self.reason = False, "", ""
@@ -145,17 +143,17 @@ class Flight:
         t = self.k * self.dt
         sp, u = self._control(t, pos, vel, velocity)
         self.setpoint = sp
-        self._t_step = t
-        m.vehicle.step(u, before_substep=self._move_threats)
+        # The kinematic bodies move once per control period, to where they
+        # are at its end: the clearances after the physics are then exact,
+        # and a body's pose inside the period matters only to a contact,
+        # which ends the flight anyway.
+        m.scene.update(t + self.dt)
+        m.vehicle.step(u)
         pos = self._books(t + self.dt, sp.position)
         self.k += 1
         if not self.done:
             self._schedule(self.k * self.dt, pos)
         return self.done
-
-    def _move_threats(self, s: int) -> None:
-        """Before physics substep ``s`` of this period: the world's threats at the time it ends at."""
-        self.mission.scene.update(self._t_step + (s + 1) * self._dt_phys)
 
     def _schedule(self, t: float, pos: np.ndarray) -> None:
         """What the period starting at ``t`` (s) starts with: scan and replan, scan, or a short look."""

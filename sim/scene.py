@@ -14,6 +14,7 @@ sensor's rays ignore the ground and the vehicle itself.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import pybullet as p
@@ -21,6 +22,7 @@ import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
 from sim import threats
+from sim.path_table import PathTable
 from worlds.spec import WorldSpec
 
 #: Collision group bit of every obstacle body (rays use it as their mask).
@@ -103,6 +105,14 @@ class Scene:
                 self._scheduled.append((i, kind, item))
         self._up = np.zeros(len(self._scheduled), dtype=bool)
         self._scheduled_index = np.array([i for i, _, _ in self._scheduled], dtype=np.int64)
+        # Bodies that follow their spec's path move from one packed table
+        # (sim/path_table.py); any other moving kind is asked for its pose.
+        on_path = [(i, kind, item) for i, kind, item in self._moving if isinstance(kind.pose, threats.OnPath)]
+        self._on_path = [(self.obstacles[i].body_id, kind, item) for i, kind, item in on_path]
+        self._table = PathTable([item.path for _, _, item in on_path], [kind.pose.z(item, spec) for _, kind, item in on_path])
+        self._other_moving = [(i, kind, item) for i, kind, item in self._moving if not isinstance(kind.pose, threats.OnPath)]
+        # PyBullet calls bound once: BulletClient builds a partial at every attribute access.
+        self._reset_pose = partial(p.resetBasePositionAndOrientation, physicsClientId=c._client)
         self.names = tuple(o.name for o in self.obstacles)
         self._ids = np.array([o.body_id for o in self.obstacles], dtype=np.int64)
         self.time = 0.0
@@ -133,21 +143,26 @@ class Scene:
     # -- time -------------------------------------------------------------
     def update(self, t: float) -> None:
         """Move every moving body to time ``t`` (s) and raise or park the scheduled ones."""
-        c = self.client
+        reset = self._reset_pose
         q = (0.0, 0.0, 0.0, 1.0)
         up = np.array([kind.active(item, t) for _, kind, item in self._scheduled], dtype=bool)
         changed = up != self._up
-        for i, kind, item in self._moving:
+        if self._table.n:
+            for (body, kind, item), pos in zip(self._on_path, self._table.positions(t).tolist()):
+                if kind.active is not None and not kind.active(item, t):
+                    pos = self._parked(kind, item)
+                reset(body, pos, q)
+        for i, kind, item in self._other_moving:
             if kind.active is None or kind.active(item, t):
                 pos = kind.pose(item, self.spec, t).tolist()
             else:
                 pos = self._parked(kind, item)
-            c.resetBasePositionAndOrientation(self.obstacles[i].body_id, pos, q)
+            reset(self.obstacles[i].body_id, pos, q)
         for j in np.flatnonzero(changed):
             i, kind, item = self._scheduled[j]
             if not kind.moves:
                 pos = kind.pose(item, self.spec, t).tolist() if up[j] else self._parked(kind, item)
-                c.resetBasePositionAndOrientation(self.obstacles[i].body_id, pos, q)
+                reset(self.obstacles[i].body_id, pos, q)
         if changed.any():
             self.switches += 1
         self._up = up

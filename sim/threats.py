@@ -59,7 +59,8 @@ class ThreatKind:
         The spec dataclass (its TOML table is the field's, worlds/schema.py).
     shape : callable (spec, world) -> Shape
     pose : callable (spec, world, t) -> ndarray (3,)
-        Centre of the body at time ``t`` (s), metres.
+        Centre of the body at time ``t`` (s), metres. An :class:`OnPath`
+        (the body follows its spec's ``path``) is evaluated in bulk.
     active : callable (spec, t) -> bool, or None
         Whether the body exists at ``t``; None: always. A body that is not
         active is parked far below the ground (rays and distances miss it).
@@ -140,14 +141,19 @@ def path_position(path: PathSpec, t: float | np.ndarray) -> np.ndarray:
     return path.position(t)
 
 
-def _on_path(z: Callable[[Any, WorldSpec], float]) -> Callable[[Any, WorldSpec, float], np.ndarray]:
-    """A pose that follows the spec's ``path`` at the height ``z(spec, world)``."""
+@dataclass(frozen=True)
+class OnPath:
+    """A pose that follows the spec's ``path`` at the height ``z(spec, world)`` (m).
 
-    def pose(item: Any, world: WorldSpec, t: float) -> np.ndarray:
+    The scene evaluates every ``OnPath`` body at once from a packed table
+    (sim/path_table.py) instead of calling this per body.
+    """
+
+    z: Callable[[Any, WorldSpec], float]
+
+    def __call__(self, item: Any, world: WorldSpec, t: float) -> np.ndarray:
         x, y = item.path.position(t)
-        return np.array([x, y, z(item, world)])
-
-    return pose
+        return np.array([x, y, self.z(item, world)])
 
 
 def _scheduled(item: Any, t: float) -> bool:
@@ -164,14 +170,14 @@ register(ThreatKind(
 register(ThreatKind(
     name="mover", field="movers", spec=MoverSpec,
     shape=lambda m, w: Shape("box", (m.size[0] / 2, m.size[1] / 2, m.height / 2)),
-    pose=_on_path(lambda m, w: m.height / 2.0),
+    pose=OnPath(lambda m, w: m.height / 2.0),
     active=None, moves=True, solid=True, sensed_as_box=True, colour=(0.35, 0.45, 0.8, 1.0),
     panel_radius=lambda m: float(np.hypot(*m.size) / 2),
 ))
 register(ThreatKind(
     name="missile", field="missiles", spec=MissileSpec,
     shape=lambda m, w: Shape("sphere", (m.radius,)),
-    pose=_on_path(lambda m, w: m.altitude),
+    pose=OnPath(lambda m, w: m.altitude),
     active=None, moves=True, solid=False, sensed_as_box=False, colour=(0.9, 0.15, 0.1, 1.0),
     panel_radius=lambda m: m.radius,
 ))
@@ -186,7 +192,7 @@ register(ThreatKind(
 register(ThreatKind(
     name="nofly", field="nofly", spec=NoFlySpec,
     shape=lambda z, w: Shape("cylinder", (z.radius, w.radar_height)),
-    pose=_on_path(lambda z, w: w.radar_height / 2.0),
+    pose=OnPath(lambda z, w: w.radar_height / 2.0),
     active=None, moves=True, solid=False, sensed_as_box=False, colour=(0.6, 0.2, 0.8, 0.4),
     panel_radius=lambda z: z.radius,
 ))

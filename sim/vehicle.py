@@ -17,6 +17,7 @@ keeps contacts from spinning it up.
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import Callable, Sequence
 
 import numpy as np
@@ -132,6 +133,15 @@ class Vehicle:
             activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
             localInertiaDiagonal=[1e3, 1e3, 1e3],
         )
+        # PyBullet calls bound once (BulletClient builds a partial at every
+        # attribute access, 40 times per control step here).
+        cid = client._client
+        self._get_pose = partial(p.getBasePositionAndOrientation, self.body, physicsClientId=cid)
+        self._get_velocity = partial(p.getBaseVelocity, self.body, physicsClientId=cid)
+        self._apply_force = partial(p.applyExternalForce, self.body, -1, physicsClientId=cid)
+        self._reset_pose = partial(p.resetBasePositionAndOrientation, self.body, physicsClientId=cid)
+        self._reset_velocity = partial(p.resetBaseVelocity, self.body, physicsClientId=cid)
+        self._step_simulation = partial(p.stepSimulation, physicsClientId=cid)
 
     # -- state ------------------------------------------------------------
     @property
@@ -153,8 +163,8 @@ class Vehicle:
             Buffers owned by the vehicle, overwritten by the next call (no
             allocation per control step); copy them to keep them.
         """
-        self._pos[:] = self.client.getBasePositionAndOrientation(self.body)[0]
-        self._vel[:] = self.client.getBaseVelocity(self.body)[0]
+        self._pos[:] = self._get_pose()[0]
+        self._vel[:] = self._get_velocity()[0]
         self._fresh = True
         return self._pos, self._vel
 
@@ -215,15 +225,12 @@ class Vehicle:
         Call once before every ``stepSimulation`` (PyBullet clears external
         forces after each step).
         """
-        c = self.client
-        v = c.getBaseVelocity(self.body)[0]
+        v = self._get_velocity()[0]
         b = self.drag
         t = self.thrust
         # Applied at the last known position: any lever arm only spins the
         # sphere, whose orientation is reset each control step anyway.
-        c.applyExternalForce(
-            self.body,
-            -1,
+        self._apply_force(
             (t[0] - b * v[0], t[1] - b * v[1], t[2] - b * v[2]),
             (self._pos[0], self._pos[1], self._pos[2]),
             p.WORLD_FRAME,
@@ -242,9 +249,8 @@ class Vehicle:
         vx, vy = self._vel[0], self._vel[1]
         if vx * vx + vy * vy > self.yaw_min_speed * self.yaw_min_speed:
             self.yaw = math.atan2(vy, vx)
-        c = self.client
-        c.resetBasePositionAndOrientation(self.body, (self._pos[0], self._pos[1], self._pos[2]), _quat_yaw(self.yaw))
-        c.resetBaseVelocity(self.body, (self._vel[0], self._vel[1], self._vel[2]), (0.0, 0.0, 0.0))
+        self._reset_pose((self._pos[0], self._pos[1], self._pos[2]), _quat_yaw(self.yaw))
+        self._reset_velocity((self._vel[0], self._vel[1], self._vel[2]), (0.0, 0.0, 0.0))
 
     def step(self, accel: np.ndarray | None = None, before_substep: Callable[[int], None] | None = None) -> None:
         """One control period: command ``accel`` (if given) and run the physics.
@@ -264,12 +270,11 @@ class Vehicle:
         if accel is not None:
             self.command(accel)
         self.update_attitude()
-        c = self.client
         for s in range(self.substeps):
             if before_substep is not None:
                 before_substep(s)
             self.apply_forces()
-            c.stepSimulation()
+            self._step_simulation()
         self._fresh = False
 
 

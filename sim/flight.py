@@ -109,7 +109,7 @@ class Flight:
         pos, vel = m.vehicle.read_state()
         m.autopilot.hold(pos)
         reach = m.spec.vehicle.cruise_speed * AMBUSH_REACTION
-        self.monitor = FlightMonitor(m.scene.names, m.scene.active, pos, reach)
+        self.monitor = FlightMonitor(m.scene.names, m.scene.active, pos, reach, floor=m.vehicle.radius)
         self.writer = LogWriter(m.scene.names, self.n_steps, LOG_CHUNK_SECONDS * m.vehicle.control_hz)
         self.writer.log.ambushes = self.monitor.ambushes  # one list, kept by the monitor
         self._schedule(0.0, pos)

@@ -32,6 +32,10 @@ class FlightMonitor:
         The vehicle's start, metres.
     reach : float
         Metres: a radar switching on closer than this is an ambush.
+    floor : float, optional
+        Metres: the vehicle's centre at or below this height touches the
+        ground (a collision with "ground"; the scene's ground is visual
+        only). None: no ground.
 
     Attributes
     ----------
@@ -44,9 +48,13 @@ class FlightMonitor:
     ambushes : list of (t s, name, clearance m)
     """
 
-    def __init__(self, names: Sequence[str], active: np.ndarray, position: np.ndarray, reach: float):
+    def __init__(self, names: Sequence[str], active: np.ndarray, position: np.ndarray, reach: float,
+                 floor: float | None = None):
         if not (isinstance(reach, (int, float)) and math.isfinite(reach) and reach >= 0):
             raise ValueError(f"reach must be a non-negative number of metres, got {reach!r}")
+        if floor is not None and not (isinstance(floor, (int, float)) and math.isfinite(floor) and floor >= 0):
+            raise ValueError(f"floor must be a non-negative number of metres or None, got {floor!r}")
+        self.floor = -math.inf if floor is None else float(floor)
         self.names = tuple(names)
         active = np.asarray(active, dtype=bool)
         if active.shape != (len(self.names),):
@@ -84,3 +92,5 @@ class FlightMonitor:
             i = int(np.argmin(counted))
             if counted[i] < self.min_clearance:
                 self.min_clearance, self.min_clearance_to = float(counted[i]), self.names[i]
+        if position[2] <= self.floor and position[2] - self.floor < self.min_clearance:
+            self.min_clearance, self.min_clearance_to = float(position[2] - self.floor), "ground"

@@ -27,7 +27,7 @@ from worlds.spec import WorldSpec
 
 #: Collision group bit of every obstacle body (rays use it as their mask).
 OBSTACLE_GROUP = 4
-#: Static bodies keep Bullet's StaticFilter bit (2) so they do not collide with each other.
+#: Static bodies keep Bullet's StaticFilter bit (2).
 _STATIC_FILTER = 2
 _ALL = -1
 #: z of the centre of a parked (inactive) radar, metres.
@@ -66,7 +66,11 @@ class Scene:
         A client to build into; by default a new DIRECT one (closed by
         :meth:`close`).
     ground : bool, default True
-        Load ``plane.urdf`` as the ground (z = 0).
+        Show ``plane.urdf`` as the ground (z = 0). It is visual only: its
+        collision box (200 m wide, overlapping every body's bounding box)
+        tripled the cost of a physics step, and nothing flies into it: the
+        flight counts the vehicle reaching the ground as a collision
+        (sim/monitor.py).
 
     Attributes
     ----------
@@ -89,7 +93,7 @@ class Scene:
         self.ground_id = -1
         if ground:
             c.setAdditionalSearchPath(pybullet_data.getDataPath())
-            self.ground_id = c.loadURDF("plane.urdf")
+            self.ground_id = c.loadURDF("plane.urdf", flags=p.URDF_IGNORE_COLLISION_SHAPES)
         self.obstacles: list[Obstacle] = []
         self._by_id: dict[int, int] = {}
         self._moving: list[tuple[int, threats.ThreatKind, object]] = []  # (obstacle index, kind, spec)
@@ -135,7 +139,11 @@ class Scene:
         vis = c.createVisualShape(geom, rgbaColor=kind.colour, **vshape)
         body = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
                                  basePosition=list(map(float, pos)))
-        c.setCollisionFilterGroupMask(body, -1, _STATIC_FILTER | OBSTACLE_GROUP, _ALL ^ _STATIC_FILTER)
+        # Obstacles never collide with each other: a moved kinematic body wakes
+        # up, and its pairs with every building it passed stayed in Bullet's
+        # pair cache, quintupling the physics step over a flight.
+        c.setCollisionFilterGroupMask(body, -1, _STATIC_FILTER | OBSTACLE_GROUP,
+                                      _ALL ^ (_STATIC_FILTER | OBSTACLE_GROUP))
         self._by_id[body] = len(self.obstacles)
         self.obstacles.append(Obstacle(name, kind.name, body, len(self.obstacles)))
         return body

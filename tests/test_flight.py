@@ -117,7 +117,16 @@ def test_monitor_radar_switching_on_beyond_reach_is_no_ambush_and_counts_at_once
     assert mon.ambushes == [] and mon.contact
 
 
-@pytest.mark.parametrize("kw, what", [({"reach": -1.0}, "reach"), ({"active": np.ones(3, bool)}, "active")])
+def test_monitor_counts_reaching_the_floor_as_a_collision_with_the_ground():
+    mon = FlightMonitor(("box",), np.array([True]), np.array([0.0, 0.0, 2.0]), reach=1.0, floor=0.25)
+    mon.observe(np.array([0.0, 0.0, 0.3]), np.array([5.0]))
+    assert not mon.contact and mon.min_clearance == 5.0  # near the ground is no clearance to it
+    mon.observe(np.array([0.0, 0.0, 0.2]), np.array([5.0]))
+    assert mon.contact and mon.min_clearance_to == "ground" and mon.min_clearance == pytest.approx(-0.05)
+
+
+@pytest.mark.parametrize("kw, what", [({"reach": -1.0}, "reach"), ({"active": np.ones(3, bool)}, "active"),
+                                      ({"floor": float("nan")}, "floor"), ({"floor": -1.0}, "floor")])
 def test_monitor_refuses_bad_arguments(kw, what):
     args = {"names": ("a", "b"), "active": np.ones(2, bool), "position": np.zeros(3), "reach": 1.0} | kw
     with pytest.raises(ValueError, match=what):

@@ -42,6 +42,8 @@ from collections import deque
 import numpy as np
 from scipy import ndimage
 
+from sim import _safety_kernels as K
+
 _EIGHT = np.ones((3, 3), dtype=bool)
 #: m/s: a group that grew no faster than this counts as moving even when it
 #: vacated nothing nearby (its back may be hidden in another volume).
@@ -269,6 +271,14 @@ class SafetyMonitor:
         self.reach = speed * horizon + 2.0 * clearance
         #: metres an evasive move keeps beyond ``clearance`` when it can
         self.buffer = 0.5
+        # The candidate moves (row 0: the command, set per check) and the
+        # check's buffers: it runs every control step.
+        self._targets = np.vstack([np.zeros((2, 2)), self.speed * self._dirs, 0.5 * self.speed * self._dirs])
+        self._traj = np.empty((len(self._targets), samples, 2))
+        self._clear = np.empty((len(self._targets), samples))
+        self._near = np.zeros(0, dtype=bool)
+        self._p = np.zeros(2)
+        self._v = np.zeros(2)
 
     def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float) -> None:
         """Take the sensed occupancy (rows, cols) bool: a distance map (m) to it, once per scan."""
@@ -280,27 +290,23 @@ class SafetyMonitor:
         self._frame = (float(origin[0]), float(origin[1]), float(cell))
 
     def _trajectories(self, p: np.ndarray, v: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        """(k, n, 2) positions over ``taus`` when velocity ``v`` is driven to each of ``targets`` (k, 2)."""
-        dv = targets - v  # (k, 2)
-        mag = np.hypot(dv[:, 0], dv[:, 1])
-        t_acc = mag / self.accel  # time to reach the target velocity
-        u = dv / np.where(mag > 0, mag, 1.0)[:, None]
-        tau = self.taus[None, :]
-        ta = np.minimum(tau, t_acc[:, None])  # (k, n)
-        # Accelerate at the limit until the target velocity (reached at t_acc), then hold it.
-        coast = np.maximum(tau - t_acc[:, None], 0.0)
-        disp = (v[None, None, :] * tau[..., None] + 0.5 * self.accel * u[:, None, :] * ta[..., None] ** 2
-                + dv[:, None, :] * coast[..., None])
-        return p[None, None, :] + disp
+        """(k, n, 2) positions over ``taus`` when velocity ``v`` is driven to each of ``targets`` (k, 2):
+        accelerate at the limit until the target velocity (reached at ``|dv| / accel``), then hold it."""
+        targets = np.ascontiguousarray(targets, dtype=float)
+        out = np.empty((len(targets), len(self.taus), 2))
+        return K.trajectories(np.asarray(p, dtype=float), np.asarray(v, dtype=float), targets, self.taus, self.accel, out)
 
-    def _threat_clearances(self, traj: np.ndarray, tracker: ThreatTracker, t: float) -> np.ndarray:
-        """(k, n) least distance (m) minus ``clearance`` from each trajectory's samples to the predicted fronts."""
-        ahead = (t - tracker.times)[None, :] + self.taus[:, None]  # (n, m)
-        pred = tracker.points[None, :, :] + tracker.velocities[None, :, :] * ahead[..., None]  # (n, m, 2)
-        d = np.hypot(traj[:, :, None, 0] - pred[None, :, :, 0], traj[:, :, None, 1] - pred[None, :, :, 1])
+    def _threat_clearances(self, traj: np.ndarray, tracker: ThreatTracker, t: float,
+                           near: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
+        """(k, n) least distance (m) minus ``clearance`` from each trajectory's samples to the predicted
+        fronts (those with ``near`` (m,) set; default all), widened by ``spread`` for the time ahead."""
+        if near is None:
+            near = np.ones(len(tracker.times), dtype=bool)
+        if out is None:
+            out = np.empty(traj.shape[:2])
         # A moving front may turn: the farther ahead, the wider it may be.
-        d -= self.spread * ahead[None, :, :]
-        return d.min(axis=2) - self.clearance
+        return K.front_clearances(traj, tracker.points, tracker.velocities, tracker.times, near, float(t),
+                                  self.taus, self.spread, self.clearance, out)
 
     def _threat_clear(self, traj: np.ndarray, tracker: ThreatTracker, t: float) -> np.ndarray:
         """(k,) least distance (m) minus ``clearance`` from each trajectory to the predicted fronts."""
@@ -343,41 +349,36 @@ class SafetyMonitor:
         ndarray, shape (2,), or None
             The horizontal velocity (m/s) to fly instead.
         """
-        if len(tracker.points) == 0:
+        m = len(tracker.times)
+        if m == 0:
             return None
-        p = np.asarray(position[:2], dtype=float)
-        now = tracker.predicted(t)
-        near = np.hypot(now[:, 0] - p[0], now[:, 1] - p[1]) < self.reach + np.hypot(*tracker.velocities.T) * self.horizon
-        if not near.any():
+        if len(self._near) < m:
+            self._near = np.zeros(2 * m, dtype=bool)
+        near = self._near[:m]
+        p, v = self._p, self._v
+        p[0], p[1] = position[0], position[1]
+        if not K.near_fronts(tracker.points, tracker.velocities, tracker.times, float(t), p, self.reach,
+                             self.horizon, near):
             return None
-        sub = _Subset(tracker, near)
-        v = np.asarray(velocity[:2], dtype=float)
-        cmd = np.asarray(command[:2], dtype=float).reshape(1, 2)
-        if self._threat_clear(self._trajectories(p, v, cmd), sub, t)[0] >= (0.5 * self.buffer if evading else 0.0):
+        targets = self._targets
+        targets[0, 0], targets[0, 1] = command[0], command[1]
+        v[0], v[1] = velocity[0], velocity[1]
+        cmd_traj = K.trajectories(p, v, targets[:1], self.taus, self.accel, self._traj[:1])
+        cmd_clear = self._threat_clearances(cmd_traj, tracker, t, near, self._clear[:1])
+        if cmd_clear.min() >= (0.5 * self.buffer if evading else 0.0):
             return None
-        targets = np.vstack([cmd, np.zeros((1, 2)), self.speed * self._dirs, 0.5 * self.speed * self._dirs])
-        traj = self._trajectories(p, v, targets)
-        clear = np.minimum(self._threat_clearances(traj, sub, t), self._static_clearances(traj))  # (k, n)
+        traj = K.trajectories(p, v, targets, self.taus, self.accel, self._traj)
+        clear = np.minimum(self._threat_clearances(traj, tracker, t, near, self._clear), self._static_clearances(traj))  # (k, n)
         score = clear.min(axis=1)
         # Of the moves that keep a buffer, the one nearest the commanded
         # velocity. With none, the one whose first predicted contact (with a
         # threat or a sensed obstacle) comes latest, then the one that keeps
         # the most: every step chooses again, so time bought is a later choice.
         good = np.flatnonzero(score >= self.buffer)
+        cmd = targets[:1]
         if len(good) == 0:
             hit = clear < 0.0
             first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
             pool = np.flatnonzero(first == first.max())
             return targets[pool[int(np.argmax(score[pool]))]].copy()
         return targets[good[int(np.argmin(np.hypot(*(targets[good] - cmd).T)))]].copy()
-
-
-class _Subset:
-    """The fronts of a tracker restricted to a mask (same attribute names)."""
-
-    __slots__ = ("points", "velocities", "times")
-
-    def __init__(self, tracker: ThreatTracker, mask: np.ndarray):
-        self.points = tracker.points[mask]
-        self.velocities = tracker.velocities[mask]
-        self.times = tracker.times[mask]

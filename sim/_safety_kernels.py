@@ -1,0 +1,81 @@
+"""Numba kernels of the safety layer's per-step check (sim/safety.py).
+
+They repeat the numpy expressions of :class:`sim.safety.SafetyMonitor`
+operation for operation (so the chosen moves are the same), without the
+(k, n, m) temporaries numpy needed: the check runs every control step, and
+with a truck's body tracked as a few hundred front cells those temporaries
+were most of a convoy flight's time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def trajectories(p, v, targets, taus, accel, out):
+    """Fill ``out`` (k, n, 2) with the positions (m) over ``taus`` (n,) s when velocity ``v`` (2,) m/s
+    is driven to each of ``targets`` (k, 2) m/s at ``accel`` m/s^2 from ``p`` (2,) m; returns ``out``."""
+    half_a = 0.5 * accel
+    for i in range(targets.shape[0]):
+        dv0 = targets[i, 0] - v[0]
+        dv1 = targets[i, 1] - v[1]
+        mag = math.hypot(dv0, dv1)
+        t_acc = mag / accel
+        div = mag if mag > 0 else 1.0
+        u0 = dv0 / div
+        u1 = dv1 / div
+        for j in range(taus.shape[0]):
+            tau = taus[j]
+            ta = min(tau, t_acc)
+            coast = max(tau - t_acc, 0.0)
+            ta2 = ta * ta
+            out[i, j, 0] = p[0] + (v[0] * tau + half_a * u0 * ta2 + dv0 * coast)
+            out[i, j, 1] = p[1] + (v[1] * tau + half_a * u1 * ta2 + dv1 * coast)
+    return out
+
+
+@njit(cache=True)
+def front_clearances(traj, points, velocities, times, near, t, taus, spread, clearance, out):
+    """Fill ``out`` (k, n) with the least distance (m) minus ``clearance`` from each sample of ``traj``
+    (k, n, 2) m to the fronts with ``near`` (m,) set, each extrapolated from ``points`` (m, 2) m at
+    ``velocities`` (m, 2) m/s since ``times`` (m,) s and widened by ``spread`` m/s; returns ``out``."""
+    k, n = traj.shape[0], traj.shape[1]
+    for i in range(k):
+        for j in range(n):
+            out[i, j] = np.inf
+    for f in range(points.shape[0]):
+        if not near[f]:
+            continue
+        base = t - times[f]
+        for j in range(n):
+            ahead = base + taus[j]
+            px = points[f, 0] + velocities[f, 0] * ahead
+            py = points[f, 1] + velocities[f, 1] * ahead
+            widen = spread * ahead
+            for i in range(k):
+                d = math.hypot(traj[i, j, 0] - px, traj[i, j, 1] - py) - widen
+                if d < out[i, j]:
+                    out[i, j] = d
+    for i in range(k):
+        for j in range(n):
+            out[i, j] -= clearance
+    return out
+
+
+@njit(cache=True)
+def near_fronts(points, velocities, times, t, p, reach, horizon, out):
+    """Set ``out`` (m,) bool where a front extrapolated to ``t`` s lies within ``reach`` m plus its
+    own travel over ``horizon`` s of ``p`` (2,) m; returns whether any does."""
+    found = False
+    for f in range(points.shape[0]):
+        dt = max(0.0, t - times[f])
+        x = points[f, 0] + velocities[f, 0] * dt
+        y = points[f, 1] + velocities[f, 1] * dt
+        near = math.hypot(x - p[0], y - p[1]) < reach + math.hypot(velocities[f, 0], velocities[f, 1]) * horizon
+        out[f] = near
+        found |= near
+    return found

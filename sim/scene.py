@@ -8,7 +8,8 @@ whose kind is not ``active`` at ``t`` (a radar that is down) is parked 1000 m
 below the ground so that rays and distance queries never see it.
 
 Obstacle bodies carry the collision group bit :data:`OBSTACLE_GROUP`, so the
-sensor's rays ignore the ground and the vehicle itself.
+sensor's rays ignore the ground and the vehicle itself, and one of
+:data:`MOVING_GROUP` and :data:`STILL_GROUP`, so it can cast at either alone.
 """
 
 from __future__ import annotations
@@ -27,6 +28,10 @@ from worlds.spec import WorldSpec
 
 #: Collision group bit of every obstacle body (rays use it as their mask).
 OBSTACLE_GROUP = 4
+#: Also on the obstacles whose kind moves, and on those that never move
+#: (buildings; radars, raised or parked only when they switch).
+MOVING_GROUP = 8
+STILL_GROUP = 16
 #: Static bodies keep Bullet's StaticFilter bit (2).
 _STATIC_FILTER = 2
 _ALL = -1
@@ -49,6 +54,11 @@ class Obstacle:
     def solid(self) -> bool:
         """Whether the vehicle collides with it physically (else a kill or detection volume)."""
         return threats.KINDS[self.kind].solid
+
+    @property
+    def moves(self) -> bool:
+        """Whether its kind moves it with time (else it stays put, raised or parked)."""
+        return threats.KINDS[self.kind].moves
 
     @property
     def sensed_as_box(self) -> bool:
@@ -142,8 +152,8 @@ class Scene:
         # Obstacles never collide with each other: a moved kinematic body wakes
         # up, and its pairs with every building it passed stayed in Bullet's
         # pair cache, quintupling the physics step over a flight.
-        c.setCollisionFilterGroupMask(body, -1, _STATIC_FILTER | OBSTACLE_GROUP,
-                                      _ALL ^ (_STATIC_FILTER | OBSTACLE_GROUP))
+        group = _STATIC_FILTER | OBSTACLE_GROUP | (MOVING_GROUP if kind.moves else STILL_GROUP)
+        c.setCollisionFilterGroupMask(body, -1, group, _ALL ^ (_STATIC_FILTER | OBSTACLE_GROUP | MOVING_GROUP | STILL_GROUP))
         self._by_id[body] = len(self.obstacles)
         self.obstacles.append(Obstacle(name, kind.name, body, len(self.obstacles)))
         return body

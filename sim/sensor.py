@@ -49,7 +49,7 @@ import numpy as np
 from pybullet_utils.bullet_client import BulletClient
 
 from planning.grid import Grid
-from sim.scene import OBSTACLE_GROUP, Scene
+from sim.scene import MOVING_GROUP, STILL_GROUP, Scene
 from worlds.spec import SensorSpec, WorldSpec
 
 #: pybullet refuses batches larger than this many rays.
@@ -248,13 +248,13 @@ class Sensor:
             self.scene: Scene | None = scene
             self.client = scene.client
             spec = spec if spec is not None else scene.spec
-            self._mask = OBSTACLE_GROUP
+            self._moving_mask = MOVING_GROUP
         else:
             if spec is None:
                 raise ValueError("a Sensor on a bare BulletClient needs the WorldSpec: Sensor(client, spec)")
             self.scene = None
             self.client = scene
-            self._mask = -1
+            self._moving_mask = -1
         self.spec = spec
         self.settings = sensor if sensor is not None else spec.sensor
         self.frame = GridFrame.from_spec(spec)
@@ -300,6 +300,12 @@ class Sensor:
         self.observed = np.zeros((rows, cols), dtype=bool)
         self.last_observed = np.zeros((rows, cols), dtype=bool)
         self.rays_cast = 0
+        # What a ray at each sample meets of the bodies that never move: it
+        # changes only when a scheduled body switches (Scene.switches), so
+        # those rays are cast once per switch, not once per scan.
+        self._still_known = np.zeros_like(self.fine)
+        self._still_hit = np.zeros_like(self.fine)
+        self._still_switches = -1
 
     @property
     def grid(self) -> Grid:
@@ -367,28 +373,35 @@ class Sensor:
             seen = np.repeat(np.repeat(win, k, axis=0), k, axis=1)
             if self.dropout > 0:
                 seen &= self.rng.random(seen.shape) >= self.dropout
-            near, inside = self._culled((r0 * k, r1 * k, c0 * k, c1 * k))
+            fwin = (r0 * k, r1 * k, c0 * k, c1 * k)
+            near_moving, near_still, inside = self._culled(fwin)
             hits = seen & inside
-            ii, jj = np.nonzero(seen & near & ~inside)
+            want = seen & ~inside
+            ii, jj = np.nonzero(want & near_moving)
             if len(ii):
-                hits[ii, jj] = self._cast(self._xs[c0 * k + jj], self._ys[r0 * k + ii])
+                hits[ii, jj] = self._cast(self._xs[c0 * k + jj], self._ys[r0 * k + ii], self._moving_mask)
+            ii, jj = np.nonzero(want & near_still)
+            if len(ii):
+                hits[ii, jj] |= self._still_hits(fwin, ii, jj)
             fine = self.fine[r0 * k:r1 * k, c0 * k:c1 * k]
             fine[seen] = hits[seen]
             self.observed |= mask
             self._rasterize(window)
         return Grid(self.occupied, corner_cutting=self.corner_cutting)
 
-    def _culled(self, fwin: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    def _culled(self, fwin: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Bullet's broadphase answer for the samples of a fine window.
 
-        Returns ``(near, inside)``: samples inside some obstacle's bounding
-        box (they need a ray), and samples deeper than :data:`EDGE` inside
-        the bounding box of an axis-aligned box body, which equals the box,
-        so the ray's answer is known to be a hit (with ``exact_boxes``).
+        Returns ``(near_moving, near_still, inside)``: samples inside the
+        bounding box of some moving body and of some still one (they need a
+        ray), and samples deeper than :data:`EDGE` inside the bounding box
+        of an axis-aligned box body, which equals the box, so the ray's
+        answer is known to be a hit (with ``exact_boxes``). On a bare
+        client every body counts as moving.
         """
         i0, i1, j0, j1 = fwin
-        near = np.zeros((i1 - i0, j1 - j0), dtype=bool)
-        inside = np.zeros_like(near)
+        near = {True: np.zeros((i1 - i0, j1 - j0), dtype=bool), False: np.zeros((i1 - i0, j1 - j0), dtype=bool)}
+        inside = np.zeros((i1 - i0, j1 - j0), dtype=bool)
         c = self.client
         x0, y0 = self.frame.origin
         h = self.h
@@ -397,32 +410,46 @@ class Sensor:
             # Sample j sits at origin + (j + 0.5) h: the indices inside [lo, hi].
             return (max(a, math.ceil((lo - origin) / h - 0.5)), min(b, math.floor((hi - origin) / h - 0.5) + 1))
 
-        for body, is_box in self._bodies():
+        for body, is_box, moves in self._bodies():
             lo, hi = c.getAABB(body)
             if hi[2] <= self._z_bottom or lo[2] >= self._z_top:
                 continue
             ja, jb = span(lo[0], hi[0], x0, j0, j1)
             ia, ib = span(lo[1], hi[1], y0, i0, i1)
             if ja < jb and ia < ib:
-                near[ia - i0:ib - i0, ja - j0:jb - j0] = True
+                near[moves][ia - i0:ib - i0, ja - j0:jb - j0] = True
                 if is_box and self.exact_boxes:
                     ja, jb = span(lo[0] + EDGE, hi[0] - EDGE, x0, j0, j1)
                     ia, ib = span(lo[1] + EDGE, hi[1] - EDGE, y0, i0, i1)
                     if ja < jb and ia < ib:
                         inside[ia - i0:ib - i0, ja - j0:jb - j0] = True
-        return near, inside
+        return near[True], near[False], inside
 
-    def _bodies(self) -> list[tuple[int, bool]]:
-        """(body id, is an axis-aligned box) of every obstacle that exists now."""
+    def _bodies(self) -> list[tuple[int, bool, bool]]:
+        """(body id, is an axis-aligned box, moves) of every obstacle that exists now."""
         if self.scene is not None:
-            return [(o.body_id, o.sensed_as_box)
+            return [(o.body_id, o.sensed_as_box, o.moves)
                     for o, up in zip(self.scene.obstacles, self.scene.active) if up]
         c = self.client
-        return [(c.getBodyUniqueId(i), False) for i in range(c.getNumBodies())
+        return [(c.getBodyUniqueId(i), False, True) for i in range(c.getNumBodies())
                 if c.getBodyUniqueId(i) not in self._exclude]
 
-    def _cast(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """(n,) bool: whether the vertical ray at each (x, y) meets a body above z_min."""
+    def _still_hits(self, fwin: tuple[int, int, int, int], ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+        """(n,) bool: whether the ray at samples (ii, jj) of the fine window meets a still body,
+        from the cache, casting the rays it does not hold yet."""
+        if self.scene.switches != self._still_switches:
+            self._still_known.fill(False)
+            self._still_switches = self.scene.switches
+        gi, gj = fwin[0] + ii, fwin[2] + jj
+        known = self._still_known[gi, gj]
+        if not known.all():
+            ui, uj = gi[~known], gj[~known]
+            self._still_hit[ui, uj] = self._cast(self._xs[uj], self._ys[ui], STILL_GROUP)
+            self._still_known[ui, uj] = True
+        return self._still_hit[gi, gj]
+
+    def _cast(self, x: np.ndarray, y: np.ndarray, mask: int) -> np.ndarray:
+        """(n,) bool: whether the vertical ray at each (x, y) meets a body of collision group ``mask`` above z_min."""
         n = len(x)
         self.rays_cast += n
         frm = np.empty((n, 3))
@@ -433,8 +460,8 @@ class Sensor:
         frm_l, to_l = frm.tolist(), to.tolist()
         out = np.empty(n, dtype=bool)
         for a in range(0, n, MAX_BATCH):
-            res = self.client.rayTestBatch(frm_l[a:a + MAX_BATCH], to_l[a:a + MAX_BATCH], numThreads=0,
-                                           collisionFilterMask=self._mask)
+            res = self.client.rayTestBatch(frm_l[a:a + MAX_BATCH], to_l[a:a + MAX_BATCH], numThreads=1,
+                                           collisionFilterMask=mask)
             out[a:a + len(res)] = np.fromiter((r[0] >= 0 for r in res), dtype=bool, count=len(res))
         return out
 

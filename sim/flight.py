@@ -248,6 +248,6 @@ class Flight:
             max_period_planning=max((r.seconds for r in log.replans), default=0.0), frames=self.frames,
             ambushes=len(log.ambushes), outcome=self.outcome, reversals=route_reversals(log.position, self.dt),
             evades=len(log.evades), kept=decisions.count("kept"), switched=decisions.count("switched"),
-            blocked=decisions.count("blocked"), nominal=m.nominal,
+            blocked=decisions.count("blocked"), nominal=m.nominal, cut=sum(r.cut for r in log.replans),
         )
         return result, log

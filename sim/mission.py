@@ -112,6 +112,8 @@ class Replan:
     #: "kept" (the current plan stays), "switched" (a shorter one replaced it),
     #: "blocked" (the current plan was blocked), "new" (no plan before), "none"
     decision: str = "new"
+    #: Whether the replan budget stopped the period's iterations early.
+    cut: bool = False
 
 
 @dataclass
@@ -149,6 +151,8 @@ class MissionResult:
         Times the safety layer overrode the follower.
     kept, switched, blocked : int
         Replan decisions (see :class:`Replan`).
+    cut : int
+        Replans whose iterations the replan budget stopped early.
     nominal : bool
         True when the world's nominal values were flown (no scenario draw).
     """
@@ -175,6 +179,7 @@ class MissionResult:
     switched: int = 0
     blocked: int = 0
     nominal: bool = False
+    cut: int = 0
 
     @property
     def planning_share(self) -> float:
@@ -193,7 +198,8 @@ class MissionResult:
                 f"  least clearance {self.min_clearance:.2f} m (to {self.min_clearance_to or '-'})"
                 + (f"; ambushed by {self.ambushes} radar(s) switching on around it" if self.ambushes else ""),
                 f"  wall {self.wall_seconds:.1f} s ({self.flight_time / max(self.wall_seconds, 1e-9):.1f}x real time), "
-                f"planning {100 * self.planning_share:.0f} % of it, longest replan {1e3 * self.max_period_planning:.0f} ms",
+                f"planning {100 * self.planning_share:.0f} % of it, longest replan {1e3 * self.max_period_planning:.0f} ms"
+                + (f"; {self.cut} replan(s) cut short by the budget" if self.cut else ""),
             ]
         )
 
@@ -218,6 +224,12 @@ class Mission:
     iterations : int, optional
         Planner iterations per sensing period; default the world's (1 for
         a one-shot planner, see ``Planner.one_shot``).
+    replan_budget : float, optional
+        Wall seconds one replan may spend iterating: the iterations of a
+        period stop early once it is spent (at least one always runs), and
+        the replan is logged ``cut``. None (default): every iteration runs,
+        so a seed gives the same flight on any machine; a budget trades
+        that for a bounded replan on a slow or busy one.
     nominal : bool
         Fly the world file's values (no scenario draw); the planner and the
         sensor are still seeded by ``seed``.
@@ -249,6 +261,7 @@ class Mission:
         seed: int | None = None,
         dropout: float | None = None,
         iterations: int | None = None,
+        replan_budget: float | None = None,
         nominal: bool = False,
         route: Any = None,
         safety: bool = True,
@@ -263,7 +276,9 @@ class Mission:
         if not isinstance(frames, bool):
             raise ValueError(f"frames must be True or False, got {frames!r}")
         self._source = spec
-        self._options = dict(planner=planner, dropout=dropout, iterations=iterations, nominal=nominal, route=route,
+        self.replan_budget = _check_budget(replan_budget)
+        self._options = dict(planner=planner, dropout=dropout, iterations=iterations, replan_budget=replan_budget,
+                             nominal=nominal, route=route,
                              safety=safety, record=record, fps=fps, size=size, camera=camera, egl=egl, frames=frames)
         self.seed = seed
         self.nominal = bool(nominal) and spec.drawn_seed is None
@@ -384,6 +399,7 @@ class Mission:
             "inputs": {
                 "seed": self.seed, "nominal": self.nominal, "planner": self.planner_name,
                 "params": dict(self.planner_params), "dropout": self.dropout, "iterations": self.iterations,
+                "replan_budget": self.replan_budget,
             },
         }
 
@@ -511,7 +527,7 @@ class Mission:
         incumbent = self._incumbent(occ, start, position)
         had_plan = self._path_to_goal
         t0 = time.perf_counter()
-        length, n = float("inf"), 0
+        length, n, cut = float("inf"), 0, False
         if not occ[self.goal_cell]:
             if not self._planned:
                 self.planner.reset(self.grid, start, self.goal_cell)
@@ -519,9 +535,13 @@ class Mission:
                 self.planner.iterate()
             else:
                 self.planner.iterate(self.grid, start)
-            for _ in range(self.iterations - 1):
+            n, budget = 1, self.replan_budget
+            while n < self.iterations:
+                if budget is not None and time.perf_counter() - t0 >= budget:
+                    cut = True
+                    break
                 self.planner.iterate()
-            n = self.iterations
+                n += 1
             length = self.planner.best_length
         seconds = time.perf_counter() - t0
         reason = trigger or ("blocked" if blocked else "period")
@@ -544,7 +564,7 @@ class Mission:
             else:
                 self._fly(cells, position, to_goal=False)
         wp_n = 0 if self.waypoints is None else len(self.waypoints)
-        return Replan(round(t, 4), reason, n, seconds, length, wp_n, decision)
+        return Replan(round(t, 4), reason, n, seconds, length, wp_n, decision, cut)
 
     # -- the loop -----------------------------------------------------------
     def run(self, max_time: float | None = None, progress: Callable[[float, float], None] | None = None) -> tuple[MissionResult, MissionLog]:
@@ -605,6 +625,16 @@ class Mission:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _check_budget(budget: Any) -> float | None:
+    """``budget`` as positive finite seconds, or None; ValueError otherwise."""
+    if budget is None:
+        return None
+    if isinstance(budget, bool) or not isinstance(budget, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(budget) and budget > 0):
+        raise ValueError(f"replan_budget must be a positive number of seconds or None, got {budget!r}")
+    return float(budget)
 
 
 def _check_seed(seed: Any) -> int:

@@ -90,6 +90,9 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--max-time", default=None, help=f"time limit, simulated seconds in (0, {MAX_TIME:g}] "
                                                      "(default: the world's)")
     ap.add_argument("--dropout", default=None, help="fraction of sensor rays lost per scan, in [0, 1)")
+    ap.add_argument("--replan-budget", default=None,
+                    help="wall seconds a replan may iterate, in (0, 60]; the rest of its iterations are skipped "
+                         "and the replan is logged cut (default: none, every iteration runs)")
     ap.add_argument("--camera", default="chase", choices=("chase", "overview"), help="3-D view of the video")
     ap.add_argument("--fps", default="24", help=f"video frames per simulated second (1-{CONTROL_HZ})")
     ap.add_argument("--size", default="640x480", help="3-D view size WxH in pixels (the map panel is HxH beside it)")
@@ -139,7 +142,8 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
     """(spec, Mission keyword arguments, max_time, world text, replayed log) from the flags."""
     if a.replay is not None:
         given = [f for f, v in (("--world", a.world), ("--planner", a.planner), ("--seed", a.seed),
-                                ("--dropout", a.dropout), ("--max-time", a.max_time)) if v is not None]
+                                ("--dropout", a.dropout), ("--max-time", a.max_time),
+                                ("--replan-budget", a.replan_budget)) if v is not None]
         if a.nominal:
             given.append("--nominal")
         if given:
@@ -148,14 +152,15 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
         spec = loads(old["world_text"], source=old["world_source"])
         inp = old["inputs"]
         kw = dict(planner=inp["planner"], seed=inp["seed"], dropout=inp["dropout"],
-                  iterations=inp["iterations"], nominal=inp["nominal"])
+                  iterations=inp["iterations"], nominal=inp["nominal"], replan_budget=inp.get("replan_budget"))
         return spec, kw, old["max_time"], old["world_text"], old
     spec = load(a.world or "battlefield")
     text = Path(spec.source).read_text(encoding="utf-8")
     if a.planner is not None:
         planner_class(a.planner)  # an unknown name or a reference that does not import: one line, exit 2
     kw = dict(planner=a.planner, seed=_integer("--seed", a.seed, 0, 2**63 - 1),
-              dropout=_real("--dropout", a.dropout, 0.0, 1.0, hi_open=True), nominal=a.nominal)
+              dropout=_real("--dropout", a.dropout, 0.0, 1.0, hi_open=True), nominal=a.nominal,
+              replan_budget=_real("--replan-budget", a.replan_budget, 0.0, 60.0, lo_open=True))
     return spec, kw, _real("--max-time", a.max_time, 0.0, MAX_TIME, lo_open=True), text, None
 
 

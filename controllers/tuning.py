@@ -1,32 +1,24 @@
-"""Gain design and loop analysis with python-control.
+"""Loop analysis with python-control, and the gain design cross-checked with it.
 
-The vehicle (sim/vehicle.py) is a point mass with linear drag; per axis::
+The gains themselves are designed in closed form by
+:func:`controllers.gains.design_gains` (re-exported here), which the flight
+uses without importing python-control; see :mod:`controllers.gains` for the
+plant and the pole-placement formulas. This module is for designing and
+analysing gains: :func:`place_gains` computes the same gains with
+python-control's Ackermann formula, and :func:`analyse` predicts margins and
+the step response of the designed loop.
 
-    m x'' = u - b x',        u = m a   (a: the commanded acceleration)
-
-so from commanded acceleration to position the plant is
+The vehicle (sim/vehicle.py) is a point mass with linear drag; per axis
+the plant from commanded acceleration to position is
 ``P(s) = 1 / (s (s + c))`` with ``c = b / m`` [1/s]. The controller holds
 its output for one control period, so the discrete plant is the zero-order
 hold of ``P`` at the control rate.
 
-Gains come from pole placement. With derivative on the measurement the
-continuous characteristic polynomial of PID + plant is
-``s^3 + (c + kd) s^2 + kp s + ki``; we ask for
-``(s^2 + 2 zeta w s + w^2)(s + alpha w)``, i.e.::
-
-    kd = (2 zeta + alpha) w - c,   kp = (1 + 2 zeta alpha) w^2,   ki = alpha w^3
-
-``alpha`` (``integral_ratio``) defaults to 0, a PD loop: the plant already
-integrates, so any integral action makes the step error integrate to zero,
-which forces an overshoot and a slow tail (alpha = 0.05 at w = 2 rad/s gives
-about 7 % overshoot and 17 s to settle within 2 %). Gravity and drag are fed
-forward by the vehicle and the follower, so the nominal loop has no steady
-error without it; raise ``integral_ratio`` for robustness to model error.
-
 The analysis closes the loop with the discrete PID exactly as
 :class:`controllers.pid.PID` implements it (backward-Euler integral and
 filtered derivative of the measurement), so the step figures predict what
-the simulation does.
+the simulation does. Importing this module costs about a second (python-control
+loads scipy.signal and matplotlib); nothing on the flight's path imports it.
 """
 
 from __future__ import annotations
@@ -38,39 +30,12 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
-from controllers.pid import PID
+from controllers.gains import Gains, check_design, check_dt, check_plant, design_gains
 
-
-@dataclass(frozen=True)
-class Gains:
-    """PID gains of one axis (position in metres -> acceleration in m/s^2).
-
-    Attributes
-    ----------
-    kp : float
-        Proportional gain [1/s^2].
-    ki : float
-        Integral gain [1/s^3].
-    kd : float
-        Derivative gain [1/s].
-    tf : float
-        Derivative filter time constant [s].
-    dt : float
-        Control period [s].
-    """
-
-    kp: float
-    ki: float
-    kd: float
-    tf: float
-    dt: float
-
-    def make_pid(self, accel_limit: float | np.ndarray = math.inf, n_axes: int = 3) -> PID:
-        """A :class:`PID` with these gains and symmetric output limits ``+-accel_limit`` [m/s^2]."""
-        lim = np.asarray(accel_limit, dtype=float)
-        if np.any(lim <= 0):
-            raise ValueError(f"accel_limit must be > 0 m/s^2 on every axis, got {accel_limit!r}")
-        return PID(self.kp, self.ki, self.kd, self.dt, tf=self.tf, out_min=-lim, out_max=lim, n_axes=n_axes)
+__all__ = [
+    "Gains", "LoopReport", "analyse", "close_loop", "controller_ss", "design_gains", "discrete_plant",
+    "place_gains", "plant_tf", "step_figures",
+]
 
 
 @dataclass(frozen=True)
@@ -117,18 +82,6 @@ class LoopReport:
     closed: ct.StateSpace = field(repr=False)
 
 
-def _check_plant(mass: float, drag: float) -> None:
-    if not (math.isfinite(mass) and mass > 0):
-        raise ValueError(f"mass must be a positive number of kilograms, got {mass!r}")
-    if not (math.isfinite(drag) and drag >= 0):
-        raise ValueError(f"drag must be >= 0 N s/m, got {drag!r}")
-
-
-def _check_dt(dt: float) -> None:
-    if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"control period must be a positive number of seconds, got {dt!r}")
-
-
 def plant_tf(mass: float, drag: float) -> ct.TransferFunction:
     """Continuous plant of one axis, commanded acceleration [m/s^2] -> position [m].
 
@@ -140,20 +93,20 @@ def plant_tf(mass: float, drag: float) -> ct.TransferFunction:
     ValueError
         If ``mass <= 0`` or ``drag < 0``.
     """
-    _check_plant(mass, drag)
+    check_plant(mass, drag)
     return ct.tf([mass], [mass, drag, 0.0])
 
 
 def discrete_plant(mass: float, drag: float, dt: float) -> ct.StateSpace:
     """The plant held by a zero-order hold at period ``dt`` [s] (state: position, velocity)."""
-    _check_plant(mass, drag)
-    _check_dt(dt)
+    check_plant(mass, drag)
+    check_dt(dt)
     c = drag / mass
     sys = ct.ss([[0.0, 1.0], [0.0, -c]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
     return ct.sample_system(sys, dt, method="zoh")
 
 
-def design_gains(
+def place_gains(
     bandwidth: float = 2.0,
     damping: float = 1.0,
     mass: float = 1.0,
@@ -162,60 +115,31 @@ def design_gains(
     integral_ratio: float = 0.0,
     filter_ratio: float = 10.0,
 ) -> Gains:
-    """Gains by pole placement (see the module docstring).
+    """The gains of :func:`design_gains`, computed numerically with python-control.
 
-    Parameters
-    ----------
-    bandwidth : float
-        Natural frequency ``w`` of the dominant pole pair [rad/s].
-    damping : float
-        Damping ratio ``zeta`` of that pair (> 0).
-    mass : float
-        Vehicle mass [kg].
-    drag : float
-        Linear drag coefficient ``b`` [N s/m].
-    control_hz : float
-        Control rate [Hz]; the design must stay well below its Nyquist rate.
-    integral_ratio : float
-        ``alpha``: the integral pole sits at ``-alpha w`` (0: no integral).
-    filter_ratio : float
-        The derivative filter's corner is ``filter_ratio * w``
-        (``tf = 1 / (filter_ratio w)``).
-
-    Raises
-    ------
-    ValueError
-        For non-positive bandwidth, damping, mass, rate or filter ratio,
-        negative ``integral_ratio``, a bandwidth above a tenth of the control
-        rate in rad/s, or drag so large that ``kd`` would be negative.
+    The plant of one axis augmented with the integral of the position
+    (state ``[int x, x, x']``; without it when ``integral_ratio == 0``) under
+    the state feedback ``a = -[ki, kp, kd] [int x, x, x']`` has the closed-loop
+    polynomial ``s^3 + (c + kd) s^2 + kp s + ki``; ``control.acker`` places
+    its roots at ``w (-zeta +- sqrt(zeta^2 - 1))`` and ``-alpha w``. This is the
+    reference the closed-form design is tested against; parameters, units and
+    errors are those of :func:`design_gains`.
     """
-    _check_plant(mass, drag)
-    for name, v in (("bandwidth", bandwidth), ("damping", damping), ("control_hz", control_hz), ("filter_ratio", filter_ratio)):
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a positive number, got {v!r}")
-    if not (math.isfinite(integral_ratio) and integral_ratio >= 0):
-        raise ValueError(f"integral_ratio must be >= 0, got {integral_ratio!r}")
-    w_nyq = math.pi * control_hz
-    if bandwidth > 0.2 * w_nyq:
-        raise ValueError(
-            f"bandwidth {bandwidth} rad/s is too close to the Nyquist rate {w_nyq:.1f} rad/s of a "
-            f"{control_hz} Hz loop; keep it below {0.2 * w_nyq:.1f} rad/s or raise control_hz"
-        )
+    check_design(bandwidth, damping, mass, drag, control_hz, integral_ratio, filter_ratio)
     c = drag / mass
     w, z, a = float(bandwidth), float(damping), float(integral_ratio)
-    kd = (2.0 * z + a) * w - c
-    if kd < 0:
-        raise ValueError(
-            f"drag per mass {c:.3g} 1/s already exceeds the requested damping (2 zeta + alpha) w = "
-            f"{(2 * z + a) * w:.3g} 1/s; ask for more bandwidth or damping"
-        )
-    return Gains(
-        kp=(1.0 + 2.0 * z * a) * w * w,
-        ki=a * w**3,
-        kd=kd,
-        tf=1.0 / (filter_ratio * w),
-        dt=1.0 / control_hz,
-    )
+    root = np.sqrt(complex(z * z - 1.0))
+    pair = np.array([w * (-z + root), w * (-z - root)])
+    if a == 0.0:
+        A = np.array([[0.0, 1.0], [0.0, -c]])
+        B = np.array([[0.0], [1.0]])
+        kp, kd = np.asarray(ct.acker(A, B, pair)).reshape(-1)
+        ki = 0.0
+    else:
+        A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -c]])
+        B = np.array([[0.0], [0.0], [1.0]])
+        ki, kp, kd = np.asarray(ct.acker(A, B, np.append(pair, -a * w))).reshape(-1)
+    return Gains(kp=float(kp), ki=float(ki), kd=float(kd), tf=1.0 / (filter_ratio * w), dt=1.0 / control_hz)
 
 
 def controller_ss(gains: Gains) -> ct.StateSpace:
@@ -226,7 +150,7 @@ def controller_ss(gains: Gains) -> ct.StateSpace:
     previous measurement. The setpoint rate is zero (a step).
     """
     dt, kp, ki, kd = gains.dt, gains.kp, gains.ki, gains.kd
-    _check_dt(dt)
+    check_dt(dt)
     a = gains.tf / (gains.tf + dt)
     g = (1.0 - a) / dt
     # States x = [I_prev, yd_prev, y_prev]; inputs [e, y].

@@ -59,7 +59,7 @@ from pybullet_utils.bullet_client import BulletClient
 from scipy import ndimage
 
 from controllers.follower import WaypointFollower
-from controllers.tuning import design_gains
+from controllers.gains import design_gains
 from planning.api import Planner, canonical_name, make_planner
 from planning import _smoothing_kernels as LOS
 from planning.grid import Grid

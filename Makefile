@@ -8,17 +8,35 @@ PYTHON := $(firstword $(foreach p,$(PYTHON_CANDIDATES),$(shell command -v $(p) 2
 endif
 VENV := .venv
 PY := $(VENV)/bin/python
+# What `make run` (and demo, bench, sweep) needs: the project and its
+# dependencies. `make test` adds the test and dask extras.
 STAMP := $(VENV)/.installed
+TEST_STAMP := $(VENV)/.installed-test
+# Modules a flight imports (sim.render loads imageio when it writes the MP4).
+FLIGHT_IMPORTS := import sim.run, imageio.v2, imageio_ffmpeg
 
 .PHONY: run test test-slow test-all bench sweep demo clean
 
-$(STAMP): pyproject.toml
-	@test -x $(PY) || $(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null || \
+$(PY):
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null || \
 		{ echo "error: need Python 3.11 or later, found '$(PYTHON)'; run make PYTHON=/path/to/python3.11" >&2; exit 2; }
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,dask]'
+	$(PYTHON) -m venv $(VENV)
+
+# pip byte-compiles every installed module (about 10 s, scipy's and
+# matplotlib's thousands); --no-compile and then compiling what a flight
+# imports costs about 1 s. The bundled pip of Python 3.11 (22.3 or later)
+# installs editable pyproject projects, so it is upgraded only when older.
+$(STAMP): pyproject.toml | $(PY)
+	$(PY) -c 'import pip, sys; sys.exit(int(pip.__version__.split(".")[0]) < 22)' || $(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet --no-compile -e .
+	PYTHONDONTWRITEBYTECODE= $(PY) -c '$(FLIGHT_IMPORTS)'
 	touch $(STAMP)
+
+# The extras, then the byte code of everything (the tests import most of it).
+$(TEST_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,dask]'
+	$(PY) -m compileall -q -j 0 $$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])') >/dev/null
+	touch $(TEST_STAMP)
 
 run: $(STAMP)
 	$(PY) -m sim.run --world battlefield
@@ -26,13 +44,13 @@ run: $(STAMP)
 demo: $(STAMP)
 	$(PY) -m benchmarks.demo
 
-test: $(STAMP)
+test: $(TEST_STAMP)
 	$(PY) -m pytest -q -m "not slow"
 
-test-slow: $(STAMP)
+test-slow: $(TEST_STAMP)
 	$(PY) -m pytest -q -m slow
 
-test-all: $(STAMP)
+test-all: $(TEST_STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)

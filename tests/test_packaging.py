@@ -46,3 +46,31 @@ def test_every_third_party_import_is_declared():
                     if DISTRIBUTION.get(top, top).lower() not in declared:
                         missing.setdefault(top, str(path.relative_to(ROOT)))
     assert not missing, f"imported but not declared in pyproject.toml: {missing}"
+
+
+def _dry_run(tmp_path, target):
+    """What ``make TARGET`` would run in a clone with no .venv yet (``make -n``)."""
+    import shutil
+    import subprocess
+
+    if shutil.which("make") is None:
+        import pytest
+
+        pytest.skip("no make on PATH")
+    for name in ("Makefile", "pyproject.toml"):
+        shutil.copy(ROOT / name, tmp_path / name)
+    out = subprocess.run(["make", "-n", target, "PYTHON=" + sys.executable], cwd=tmp_path,
+                         capture_output=True, text=True, check=True)
+    return out.stdout
+
+
+def test_make_run_installs_only_what_a_flight_needs(tmp_path):
+    run = _dry_run(tmp_path, "run")
+    assert "pip install --quiet --no-compile -e ." in run
+    assert "[test" not in run and "dask" not in run
+    assert run.rstrip().endswith(".venv/bin/python -m sim.run --world battlefield")
+
+
+def test_make_test_installs_the_extras_first(tmp_path):
+    test = _dry_run(tmp_path, "test")
+    assert test.index("-e .") < test.index("-e '.[test,dask]'") < test.index("-m pytest")

@@ -12,8 +12,9 @@ PY := $(VENV)/bin/python
 # dependencies. `make test` adds the test and dask extras.
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
-# Modules a flight imports (sim.render loads imageio when it writes the MP4).
-FLIGHT_IMPORTS := import sim.run, imageio.v2, imageio_ffmpeg
+# Modules a flight imports: sim.render loads imageio when it writes the MP4,
+# and numba loads about 200 more of its own when the first kernel runs.
+FLIGHT_IMPORTS := import sim.run, imageio.v2, imageio_ffmpeg, numba; numba.njit(lambda: 0)()
 
 .PHONY: run test test-slow test-all bench sweep demo clean
 

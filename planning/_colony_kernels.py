@@ -375,3 +375,76 @@ def raise_path(tau, path, count, value, cols):
         k = direction(b // cols - r, b % cols - c)
         if tau[r, c, k] < value:
             tau[r, c, k] = value
+
+
+@njit(cache=True, inline="always")
+def _choice_at(tau, eta_b, alpha, choice, r, c, k):
+    """:func:`choice_weights` on one edge (the same arithmetic)."""
+    if alpha == 1.0:
+        choice[r, c, k] = tau[r, c, k] * eta_b[r, c, k]
+    else:
+        choice[r, c, k] = tau[r, c, k] ** alpha * eta_b[r, c, k]
+
+
+@njit(cache=True)
+def paper_iteration(choice, fresh, tau, eta_b, alpha, allowed, start, goal, max_steps, discard, base_seed, stamp,
+                    visit, paths, counts, lengths, rho, q, tau_min, sigma, cols):
+    """One iteration of the paper's colony in one call: the walks (:func:`colony_pass`), the global
+    update (:func:`global_update`), eq. 4's diffusion on the best path (:func:`diffuse`, when an ant
+    arrived and ``sigma`` > 0), and the next iteration's choice weights.
+
+    ``choice`` is recomputed first unless ``fresh`` (it holds the weights of
+    the current ``tau`` and ``eta_b``); on return it holds those of the
+    updated ``tau``: the evaporation pass writes them, and the edges a
+    deposit or the diffusion raised afterwards are recomputed. Returns the
+    best ant (the first of least length) and whether it arrived.
+    """
+    if not fresh:
+        choice_weights(tau, eta_b, alpha, choice)
+    colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths)
+    best = np.argmin(lengths)
+    found = np.isfinite(lengths[best])
+    # Eqs. 2-3 as global_update, with the choice weights of the evaporated field.
+    flat = tau.reshape(-1)
+    e = eta_b.reshape(-1)
+    o = choice.reshape(-1)
+    keep = 1.0 - rho
+    if alpha == 1.0:
+        for i in range(flat.shape[0]):
+            v = flat[i] * keep
+            v = v if v > tau_min else tau_min
+            flat[i] = v
+            o[i] = v * e[i]
+    else:
+        for i in range(flat.shape[0]):
+            v = flat[i] * keep
+            v = v if v > tau_min else tau_min
+            flat[i] = v
+            o[i] = v ** alpha * e[i]
+    for m in range(counts.shape[0]):
+        if not np.isfinite(lengths[m]) or lengths[m] <= 0.0:
+            continue
+        dep = q / lengths[m]
+        for i in range(counts[m] - 1):
+            a, b = paths[m, i], paths[m, i + 1]
+            r, c = a // cols, a % cols
+            k = direction(b // cols - r, b % cols - c)
+            tau[r, c, k] += dep
+    for m in range(counts.shape[0]):
+        if not np.isfinite(lengths[m]) or lengths[m] <= 0.0:
+            continue
+        for i in range(counts[m] - 1):
+            a, b = paths[m, i], paths[m, i + 1]
+            r, c = a // cols, a % cols
+            _choice_at(tau, eta_b, alpha, choice, r, c, direction(b // cols - r, b % cols - c))
+    if found and sigma > 0.0:
+        path = paths[best]
+        diffuse(tau, allowed, path, counts[best], sigma, cols)
+        for i in range(counts[best] - 1):
+            a, b = path[i], path[i + 1]
+            r, c = a // cols, a % cols
+            k = direction(b // cols - r, b % cols - c)
+            for kk in ((k + 7) % 8, (k + 1) % 8):
+                if allowed[r, c, kk]:
+                    _choice_at(tau, eta_b, alpha, choice, r, c, kk)
+    return best, found

@@ -251,6 +251,10 @@ PLUS_DEFAULTS = {
 _SIGMA_MAX = float(np.nextafter(1.0, 0.0))
 
 
+#: Visit stamps restart from 0 before they would pass int32's largest value.
+_STAMP_LIMIT = int(np.iinfo(np.int32).max)
+
+
 def diffusion_factor(c: float, period: int, t: int) -> float:
     """Eq. 5: ``sigma = C / (T - t + 1)**2`` with t in 1..T (held at T after), clipped to (0, 1)."""
     t = min(max(int(t), 1), int(period))
@@ -314,6 +318,13 @@ class Colony:
         self._inc_count = 0
         self.incumbent_length = float("inf")
         self.bounds = (0.0, float("inf"))
+        self._alpha = float(config.alpha)
+        self._discard = config.dead_end == "discard"
+        # The paper's colony runs as one kernel per iteration (K.paper_iteration),
+        # which leaves the next iteration's choice weights computed ("fresh");
+        # whatever else changes tau or eta_b makes them stale.
+        self._fused = config.paper_update and not config.parallel and config.bounds != "mmas"
+        self._fresh = False
         self._build_heuristic()
         self.tau = np.full((rows, cols, 8), float(config.tau0))
         if config.bounds == "mmas" and self.h is not None and np.isfinite(self.h[start]):
@@ -325,6 +336,7 @@ class Colony:
     def _build_heuristic(self) -> None:
         """eta**beta per edge for the current grid and goal (and h for the cost-to-go)."""
         cfg, g = self.config, self.grid
+        self._fresh = False
         if cfg.heuristic == "euclid":
             K.cell_eta_to_edges(heuristic(g.shape, self.goal) ** cfg.beta, g.allowed, self.eta_b)
             return
@@ -370,6 +382,7 @@ class Colony:
             path = np.empty(0, np.int64) if cells is None else cells[:, 0] * cols + cells[:, 1]
         if len(path) > 1:
             K.raise_path(self.tau, path.astype(np.int64), len(path), self._high_value(), cols)
+            self._fresh = False
 
     def update(self, grid: Grid, start: tuple[int, int]) -> None:
         """A new change period: the grid and/or the start moved on; pheromone is kept.
@@ -388,6 +401,7 @@ class Colony:
             changed = np.ascontiguousarray(grid.occupied != old.occupied)
             value = self._high_value() if cfg.bounds == "mmas" else -1.0
             K.local_reset(self.tau, changed, cfg.local_reset, value)
+            self._fresh = False
         if cfg.seed_path and grid_changed:
             self._seed_path()
 
@@ -408,23 +422,52 @@ class Colony:
             This iteration's best path, or None if no ant arrived.
         """
         cfg, cols = self.config, self.grid.cols
-        if self._stamp + 2 * cfg.n_ants >= np.iinfo(np.int32).max:  # stamps would wrap: start afresh
+        if self._stamp + 2 * cfg.n_ants >= _STAMP_LIMIT:  # stamps would wrap: start afresh
             self._visit.fill(0)
             self._stamp = 0
         self._stamp += cfg.n_ants  # ant m of this pass stamps with self._stamp + m
-        K.choice_weights(self.tau, self.eta_b, float(cfg.alpha), self._choice)
-        walk = K.colony_pass_parallel if cfg.parallel else K.colony_pass
-        walk(
-            self._choice, self.start[0] * cols + self.start[1], self.goal[0] * cols + self.goal[1],
-            self._max_steps, cfg.dead_end == "discard", np.uint64(base_seed), self._stamp,
-            self._visit, self._paths, self.counts, self.lengths,
-        )
-        best = int(np.argmin(self.lengths))
-        found = bool(np.isfinite(self.lengths[best]))
+        start, goal = self.start[0] * cols + self.start[1], self.goal[0] * cols + self.goal[1]
+        if self._fused:
+            # The paper's colony, serial: one kernel call per iteration.
+            sigma = 0.0
+            if cfg.diffusion:
+                sigma = cfg.sigma if cfg.sigma is not None else diffusion_factor(cfg.c, cfg.period, period_iteration)
+            best, found = K.paper_iteration(
+                self._choice, self._fresh, self.tau, self.eta_b, self._alpha, self.grid.allowed, start, goal,
+                self._max_steps, self._discard, np.uint64(base_seed), self._stamp, self._visit, self._paths,
+                self.counts, self.lengths, cfg.rho, cfg.q, cfg.tau_min, sigma, cols,
+            )
+            self._fresh = True
+            self.sigma = sigma if found else 0.0
+            self._keep_incumbent(best, found)
+        else:
+            best, found = self._iterate_options(period_iteration, base_seed, start, goal)
+        if not found:
+            return None
+        flat = self._paths[best, : self.counts[best]]
+        return np.stack((flat // cols, flat % cols), axis=1)
+
+    def _keep_incumbent(self, best: int, found: bool) -> None:
+        """Keep ant ``best``'s path as the incumbent if it arrived shorter than the incumbent."""
         if found and self.lengths[best] < self.incumbent_length:
             self.incumbent_length = float(self.lengths[best])
             self._inc_count = int(self.counts[best])
             self._inc[: self._inc_count] = self._paths[best, : self._inc_count]
+
+    def _iterate_options(self, period_iteration: int, base_seed: int, start: int, goal: int) -> tuple[int, bool]:
+        """One iteration with the options (threaded walks, pdaco-plus's updates, MAX-MIN bounds),
+        kernel by kernel; returns the best ant and whether it arrived."""
+        cfg, cols = self.config, self.grid.cols
+        K.choice_weights(self.tau, self.eta_b, self._alpha, self._choice)
+        walk = K.colony_pass_parallel if cfg.parallel else K.colony_pass
+        walk(
+            self._choice, start, goal, self._max_steps, self._discard, np.uint64(base_seed), self._stamp,
+            self._visit, self._paths, self.counts, self.lengths,
+        )
+        self._fresh = False  # tau changes below; the choice weights are recomputed next time
+        best = int(np.argmin(self.lengths))
+        found = bool(np.isfinite(self.lengths[best]))
+        self._keep_incumbent(best, found)
         if cfg.paper_update:
             K.global_update(self.tau, cfg.rho, cfg.q, cfg.tau_min, self._paths, self.counts, self.lengths, cols)
         else:
@@ -441,10 +484,7 @@ class Colony:
             if ref is not None:
                 self.bounds = self._mmas_bounds(*ref)
                 K.clamp(self.tau, *self.bounds)
-        if not found:
-            return None
-        flat = self._paths[best, : self.counts[best]]
-        return np.stack((flat // cols, flat % cols), axis=1)
+        return best, found
 
 
 class ACOPlanner(Planner):

@@ -18,6 +18,8 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from planning._length_kernels import cells_length
+
 SQRT2 = math.sqrt(2.0)
 
 #: (8, 2) int array of (d_row, d_col): N, NE, E, SE, S, SW, W, NW (clockwise).
@@ -217,11 +219,10 @@ def octile(a: Iterable[int], b: Iterable[int]) -> float:
 
 def path_length(path: np.ndarray | Sequence[Sequence[int]]) -> float:
     """Length in cells of a path of cells, shape (k, 2): sum of step lengths."""
-    p = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    p = np.ascontiguousarray(np.asarray(path, dtype=np.int64).reshape(-1, 2))
     if len(p) < 2:
         return 0.0
-    d = np.abs(np.diff(p, axis=0))
-    return float(np.sum(np.where((d[:, 0] > 0) & (d[:, 1] > 0), SQRT2, d.max(axis=1).astype(float))))
+    return float(cells_length(p, np.empty(len(p) - 1)))
 
 
 def is_valid_path(grid: Grid, path: np.ndarray | Sequence[Sequence[int]], start: Iterable[int], goal: Iterable[int]) -> bool:

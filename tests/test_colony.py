@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -180,3 +182,30 @@ def test_unknown_planner_lists_known_ones():
 def test_config_defaults_are_the_papers_lineage():
     c = ColonyConfig()
     assert (c.n_ants, c.alpha, c.beta, c.rho, c.q, c.tau0, c.period) == (50, 1.0, 7.0, 0.3, 1.0, 1.0, 30)
+
+
+@pytest.mark.parametrize("name", ["aco", "pdaco"])
+@pytest.mark.parametrize("seed", [19, 50_021, 9_000_017])
+def test_one_kernel_iteration_equals_the_kernel_by_kernel_one(name, seed):
+    """The paper's colony runs as one kernel per iteration (K.paper_iteration); the kernel-by-kernel
+    sequence (what the options use) must give the same pheromone and paths, through grid changes."""
+    rng = np.random.default_rng(seed)
+    rows, cols = int(rng.integers(20, 60)), int(rng.integers(20, 60))
+    occ = rng.random((rows, cols)) < rng.uniform(0.05, 0.3)
+    occ[0, 0] = occ[-1, -1] = False
+    fused, steps = make_planner(name, seed=seed), make_planner(name, seed=seed)
+    for p in (fused, steps):
+        p.reset(Grid(occ), (0, 0), (rows - 1, cols - 1))
+    steps.colony._fused = False
+    assert fused.colony._fused
+    for it in range(90):
+        if it % 30 == 29:  # a change of grid: the heuristic is rebuilt, the choice weights go stale
+            occ = occ | (rng.random(occ.shape) < 0.02)
+            occ[0, 0] = occ[-1, -1] = False
+            a, b = fused.iterate(Grid(occ), (0, 0)), steps.iterate(Grid(occ), (0, 0))
+        else:
+            a, b = fused.iterate(), steps.iterate()
+        assert a == b or (math.isinf(a) and math.isinf(b))
+        np.testing.assert_array_equal(fused.colony.tau, steps.colony.tau)
+        assert fused.colony.sigma == steps.colony.sigma
+    assert fused.best_length == steps.best_length

@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -82,3 +84,20 @@ def test_grid_is_immutable_copy():
     assert not g.occupied[0, 0]
     with pytest.raises(ValueError):
         g.occupied[0, 0] = True
+
+
+def _numpy_path_length(path):
+    """The numpy definition path_length's kernel must equal to the bit."""
+    p = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    if len(p) < 2:
+        return 0.0
+    d = np.abs(np.diff(p, axis=0))
+    return float(np.sum(np.where((d[:, 0] > 0) & (d[:, 1] > 0), math.sqrt(2.0), d.max(axis=1).astype(float))))
+
+
+@pytest.mark.parametrize("seed", [31, 4096, 777_777])
+def test_path_length_equals_numpys_sum_to_the_bit(seed):
+    rng = np.random.default_rng(seed)
+    for n in list(range(0, 140)) + [int(v) for v in rng.integers(140, 6000, 60)]:
+        path = np.cumsum(rng.integers(-2, 3, (n, 2)), axis=0)
+        assert path_length(path) == _numpy_path_length(path)

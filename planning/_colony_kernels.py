@@ -48,19 +48,23 @@ def _uniform(state):
 
 
 @njit(cache=True)
-def _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, vis, paths):
+def _walk(m, choice, eta_b, start, goal, max_steps, discard, base_seed, stamp, vis, paths):
     """Walk ant ``m`` from start; returns (path cell count, length in cells; inf if failed).
 
     ``vis`` (n,) int32 is the tabu list as visit stamps: a cell is tabu when
     it holds ``stamp``, which must be unique to this walk.
 
     ``choice`` (rows, cols, 8) holds ``tau**alpha * eta**beta`` per edge, 0
-    where the move is not allowed. A weight that is not > 0 (0, or nan from
+    where the move is not allowed; or, with ``eta_b`` (rows, cols, 8) not
+    None and alpha = 1, it is ``tau`` and the walk multiplies the two
+    itself (the same products, with no choice array to fill first). A weight that is not > 0 (0, or nan from
     bad parameters) is never chosen, so a walk cannot leave the grid. Cells
     stay flat indices throughout (a move is a flat offset): no division per step.
     """
     cols = choice.shape[1]
     ch = choice.reshape(-1)
+    if eta_b is not None:
+        eb = eta_b.reshape(-1)
     off = np.empty(8, np.int64)
     for k in range(8):
         off[k] = DR[k] * cols + DC[k]
@@ -80,7 +84,10 @@ def _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, vis, pat
         base = cur * 8
         total = 0.0
         for k in range(8):
-            w = ch[base + k]
+            if eta_b is None:
+                w = ch[base + k]
+            else:
+                w = ch[base + k] * eb[base + k]
             if w > 0.0:
                 if vis[cur + off[k]] == stamp:  # tabu: never revisit (nor re-enter a dead end)
                     w = 0.0
@@ -135,7 +142,7 @@ def colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit
     """
     vis = visit[0]
     for m in range(counts.shape[0]):
-        n, length = _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp + m, vis, paths)
+        n, length = _walk(m, choice, None, start, goal, max_steps, discard, base_seed, stamp + m, vis, paths)
         counts[m] = n
         lengths[m] = length
 
@@ -146,9 +153,32 @@ def colony_pass_parallel(choice, start, goal, max_steps, discard, base_seed, sta
     """As :func:`colony_pass`, the ants in numba threads (same result: one stream per ant);
     ``visit`` is (n_ants, n), a tabu row per ant."""
     for m in prange(counts.shape[0]):
-        n, length = _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp + m, visit[m], paths)
+        n, length = _walk(m, choice, None, start, goal, max_steps, discard, base_seed, stamp + m, visit[m], paths)
         counts[m] = n
         lengths[m] = length
+
+
+@njit(cache=True)
+def flat_directions(cols):
+    """(2 cols + 3,) move index of each flat step ``b - a`` (at ``b - a + cols + 1``), -1 for none.
+
+    With more than two columns every unit move has its own flat offset, so
+    an edge's direction needs no division (which cost most of a deposit).
+    """
+    out = np.full(2 * cols + 3, -1, np.int64)
+    if cols > 2:
+        for k in range(8):
+            out[DR[k] * cols + DC[k] + cols + 1] = k
+    return out
+
+
+@njit(cache=True, inline="always")
+def _edge(a, b, cols, flat_dir):
+    """Flat index, into a (rows * cols * 8) array, of the edge leaving flat cell ``a`` toward ``b``."""
+    if cols > 2:
+        return a * 8 + flat_dir[b - a + cols + 1]
+    r, c = a // cols, a % cols
+    return a * 8 + direction(b // cols - r, b % cols - c)
 
 
 @njit(cache=True)
@@ -165,15 +195,13 @@ def global_update(tau, rho, q, tau_min, paths, counts, lengths, cols):
     for i in range(flat.shape[0]):
         v = flat[i] * keep
         flat[i] = v if v > tau_min else tau_min
+    flat_dir = flat_directions(cols)
     for m in range(counts.shape[0]):
         if not np.isfinite(lengths[m]) or lengths[m] <= 0.0:
             continue
         dep = q / lengths[m]
         for i in range(counts[m] - 1):
-            a, b = paths[m, i], paths[m, i + 1]
-            r, c = a // cols, a % cols
-            k = direction(b // cols - r, b % cols - c)
-            tau[r, c, k] += dep
+            flat[_edge(paths[m, i], paths[m, i + 1], cols, flat_dir)] += dep
 
 
 @njit(cache=True)
@@ -377,74 +405,30 @@ def raise_path(tau, path, count, value, cols):
             tau[r, c, k] = value
 
 
-@njit(cache=True, inline="always")
-def _choice_at(tau, eta_b, alpha, choice, r, c, k):
-    """:func:`choice_weights` on one edge (the same arithmetic)."""
-    if alpha == 1.0:
-        choice[r, c, k] = tau[r, c, k] * eta_b[r, c, k]
-    else:
-        choice[r, c, k] = tau[r, c, k] ** alpha * eta_b[r, c, k]
-
-
 @njit(cache=True)
-def paper_iteration(choice, fresh, tau, eta_b, alpha, allowed, start, goal, max_steps, discard, base_seed, stamp,
+def paper_iteration(choice, tau, eta_b, alpha, allowed, start, goal, max_steps, discard, base_seed, stamp,
                     visit, paths, counts, lengths, rho, q, tau_min, sigma, cols):
     """One iteration of the paper's colony in one call: the walks (:func:`colony_pass`), the global
-    update (:func:`global_update`), eq. 4's diffusion on the best path (:func:`diffuse`, when an ant
-    arrived and ``sigma`` > 0), and the next iteration's choice weights.
+    update (:func:`global_update`) and eq. 4's diffusion on the best path (:func:`diffuse`, when an
+    ant arrived and ``sigma`` > 0). Returns the best ant (the first of least length) and whether it
+    arrived.
 
-    ``choice`` is recomputed first unless ``fresh`` (it holds the weights of
-    the current ``tau`` and ``eta_b``); on return it holds those of the
-    updated ``tau``: the evaporation pass writes them, and the edges a
-    deposit or the diffusion raised afterwards are recomputed. Returns the
-    best ant (the first of least length) and whether it arrived.
+    With alpha = 1 (the paper's) the walks multiply ``tau`` by ``eta_b``
+    edge by edge as they go, which are the products :func:`choice_weights`
+    would have stored, so ``choice`` is not filled (a pass over the
+    (rows, cols, 8) arrays saved); otherwise it is, first.
     """
-    if not fresh:
+    vis = visit[0]
+    if alpha == 1.0:
+        for m in range(counts.shape[0]):
+            counts[m], lengths[m] = _walk(m, tau, eta_b, start, goal, max_steps, discard, base_seed, stamp + m,
+                                          vis, paths)
+    else:
         choice_weights(tau, eta_b, alpha, choice)
-    colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths)
+        colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths)
     best = np.argmin(lengths)
     found = np.isfinite(lengths[best])
-    # Eqs. 2-3 as global_update, with the choice weights of the evaporated field.
-    flat = tau.reshape(-1)
-    e = eta_b.reshape(-1)
-    o = choice.reshape(-1)
-    keep = 1.0 - rho
-    if alpha == 1.0:
-        for i in range(flat.shape[0]):
-            v = flat[i] * keep
-            v = v if v > tau_min else tau_min
-            flat[i] = v
-            o[i] = v * e[i]
-    else:
-        for i in range(flat.shape[0]):
-            v = flat[i] * keep
-            v = v if v > tau_min else tau_min
-            flat[i] = v
-            o[i] = v ** alpha * e[i]
-    for m in range(counts.shape[0]):
-        if not np.isfinite(lengths[m]) or lengths[m] <= 0.0:
-            continue
-        dep = q / lengths[m]
-        for i in range(counts[m] - 1):
-            a, b = paths[m, i], paths[m, i + 1]
-            r, c = a // cols, a % cols
-            k = direction(b // cols - r, b % cols - c)
-            tau[r, c, k] += dep
-    for m in range(counts.shape[0]):
-        if not np.isfinite(lengths[m]) or lengths[m] <= 0.0:
-            continue
-        for i in range(counts[m] - 1):
-            a, b = paths[m, i], paths[m, i + 1]
-            r, c = a // cols, a % cols
-            _choice_at(tau, eta_b, alpha, choice, r, c, direction(b // cols - r, b % cols - c))
-    if found and sigma > 0.0:
-        path = paths[best]
-        diffuse(tau, allowed, path, counts[best], sigma, cols)
-        for i in range(counts[best] - 1):
-            a, b = path[i], path[i + 1]
-            r, c = a // cols, a % cols
-            k = direction(b // cols - r, b % cols - c)
-            for kk in ((k + 7) % 8, (k + 1) % 8):
-                if allowed[r, c, kk]:
-                    _choice_at(tau, eta_b, alpha, choice, r, c, kk)
+    global_update(tau, rho, q, tau_min, paths, counts, lengths, cols)
+    if found:
+        diffuse(tau, allowed, paths[best], counts[best], sigma, cols)
     return best, found

@@ -320,11 +320,8 @@ class Colony:
         self.bounds = (0.0, float("inf"))
         self._alpha = float(config.alpha)
         self._discard = config.dead_end == "discard"
-        # The paper's colony runs as one kernel per iteration (K.paper_iteration),
-        # which leaves the next iteration's choice weights computed ("fresh");
-        # whatever else changes tau or eta_b makes them stale.
+        # The paper's colony runs as one kernel per iteration (K.paper_iteration).
         self._fused = config.paper_update and not config.parallel and config.bounds != "mmas"
-        self._fresh = False
         self._build_heuristic()
         self.tau = np.full((rows, cols, 8), float(config.tau0))
         if config.bounds == "mmas" and self.h is not None and np.isfinite(self.h[start]):
@@ -336,7 +333,6 @@ class Colony:
     def _build_heuristic(self) -> None:
         """eta**beta per edge for the current grid and goal (and h for the cost-to-go)."""
         cfg, g = self.config, self.grid
-        self._fresh = False
         if cfg.heuristic == "euclid":
             K.cell_eta_to_edges(heuristic(g.shape, self.goal) ** cfg.beta, g.allowed, self.eta_b)
             return
@@ -382,7 +378,6 @@ class Colony:
             path = np.empty(0, np.int64) if cells is None else cells[:, 0] * cols + cells[:, 1]
         if len(path) > 1:
             K.raise_path(self.tau, path.astype(np.int64), len(path), self._high_value(), cols)
-            self._fresh = False
 
     def update(self, grid: Grid, start: tuple[int, int]) -> None:
         """A new change period: the grid and/or the start moved on; pheromone is kept.
@@ -401,7 +396,6 @@ class Colony:
             changed = np.ascontiguousarray(grid.occupied != old.occupied)
             value = self._high_value() if cfg.bounds == "mmas" else -1.0
             K.local_reset(self.tau, changed, cfg.local_reset, value)
-            self._fresh = False
         if cfg.seed_path and grid_changed:
             self._seed_path()
 
@@ -433,11 +427,10 @@ class Colony:
             if cfg.diffusion:
                 sigma = cfg.sigma if cfg.sigma is not None else diffusion_factor(cfg.c, cfg.period, period_iteration)
             best, found = K.paper_iteration(
-                self._choice, self._fresh, self.tau, self.eta_b, self._alpha, self.grid.allowed, start, goal,
+                self._choice, self.tau, self.eta_b, self._alpha, self.grid.allowed, start, goal,
                 self._max_steps, self._discard, np.uint64(base_seed), self._stamp, self._visit, self._paths,
                 self.counts, self.lengths, cfg.rho, cfg.q, cfg.tau_min, sigma, cols,
             )
-            self._fresh = True
             self.sigma = sigma if found else 0.0
             self._keep_incumbent(best, found)
         else:
@@ -464,7 +457,6 @@ class Colony:
             self._choice, start, goal, self._max_steps, self._discard, np.uint64(base_seed), self._stamp,
             self._visit, self._paths, self.counts, self.lengths,
         )
-        self._fresh = False  # tau changes below; the choice weights are recomputed next time
         best = int(np.argmin(self.lengths))
         found = bool(np.isfinite(self.lengths[best]))
         self._keep_incumbent(best, found)

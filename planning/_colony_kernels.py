@@ -48,8 +48,20 @@ def _uniform(state):
 
 
 @njit(cache=True)
-def _walk(m, choice, eta_b, start, goal, max_steps, discard, base_seed, stamp, vis, paths):
+def move_offsets(cols):
+    """(8,) int64 flat offset ``dr * cols + dc`` of each move."""
+    off = np.empty(8, np.int64)
+    for k in range(8):
+        off[k] = DR[k] * cols + DC[k]
+    return off
+
+
+@njit(cache=True)
+def _walk(m, choice, eta_b, start, goal, max_steps, discard, base_seed, stamp, vis, paths, off, weights):
     """Walk ant ``m`` from start; returns (path cell count, length in cells; inf if failed).
+
+    ``off`` (8,) int64 holds the flat offset of each move (:func:`move_offsets`);
+    ``weights`` (8,) float is scratch (the caller's: no allocation per walk).
 
     ``vis`` (n,) int32 is the tabu list as visit stamps: a cell is tabu when
     it holds ``stamp``, which must be unique to this walk.
@@ -57,21 +69,18 @@ def _walk(m, choice, eta_b, start, goal, max_steps, discard, base_seed, stamp, v
     ``choice`` (rows, cols, 8) holds ``tau**alpha * eta**beta`` per edge, 0
     where the move is not allowed; or, with ``eta_b`` (rows, cols, 8) not
     None and alpha = 1, it is ``tau`` and the walk multiplies the two
-    itself (the same products, with no choice array to fill first). A weight that is not > 0 (0, or nan from
-    bad parameters) is never chosen, so a walk cannot leave the grid. Cells
+    itself (the same products, with no choice array to fill first). A
+    weight that is not > 0 (0, or nan from bad parameters) is never
+    chosen, so a walk cannot leave the grid. Cells
     stay flat indices throughout (a move is a flat offset): no division per step.
     """
     cols = choice.shape[1]
     ch = choice.reshape(-1)
     if eta_b is not None:
         eb = eta_b.reshape(-1)
-    off = np.empty(8, np.int64)
-    for k in range(8):
-        off[k] = DR[k] * cols + DC[k]
     pth = paths[m]
     state = np.uint64(base_seed) ^ (np.uint64(m + 1) * _M2)
     state, _ = _splitmix(state)
-    weights = np.empty(8)
     cur = start
     pos = 0
     pth[0] = start
@@ -141,8 +150,10 @@ def colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit
     ``stamp + m``: one hot row instead of one per ant.
     """
     vis = visit[0]
+    off, weights = move_offsets(choice.shape[1]), np.empty(8)
     for m in range(counts.shape[0]):
-        n, length = _walk(m, choice, None, start, goal, max_steps, discard, base_seed, stamp + m, vis, paths)
+        n, length = _walk(m, choice, None, start, goal, max_steps, discard, base_seed, stamp + m, vis, paths,
+                          off, weights)
         counts[m] = n
         lengths[m] = length
 
@@ -153,7 +164,8 @@ def colony_pass_parallel(choice, start, goal, max_steps, discard, base_seed, sta
     """As :func:`colony_pass`, the ants in numba threads (same result: one stream per ant);
     ``visit`` is (n_ants, n), a tabu row per ant."""
     for m in prange(counts.shape[0]):
-        n, length = _walk(m, choice, None, start, goal, max_steps, discard, base_seed, stamp + m, visit[m], paths)
+        n, length = _walk(m, choice, None, start, goal, max_steps, discard, base_seed, stamp + m, visit[m], paths,
+                          move_offsets(choice.shape[1]), np.empty(8))
         counts[m] = n
         lengths[m] = length
 
@@ -420,9 +432,10 @@ def paper_iteration(choice, tau, eta_b, alpha, allowed, start, goal, max_steps, 
     """
     vis = visit[0]
     if alpha == 1.0:
+        off, weights = move_offsets(cols), np.empty(8)
         for m in range(counts.shape[0]):
             counts[m], lengths[m] = _walk(m, tau, eta_b, start, goal, max_steps, discard, base_seed, stamp + m,
-                                          vis, paths)
+                                          vis, paths, off, weights)
     else:
         choice_weights(tau, eta_b, alpha, choice)
         colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths)

@@ -49,6 +49,7 @@ import numpy as np
 from pybullet_utils.bullet_client import BulletClient
 
 from planning.grid import Grid
+from sim._sensor_kernels import inflate
 from sim.scene import MOVING_GROUP, STILL_GROUP, Scene
 from worlds.spec import SensorSpec, WorldSpec
 
@@ -286,6 +287,8 @@ class Sensor:
         # Inflation levels: a sample m steps outside a cell's samples lies
         # (m - 0.5) h from the cell's edge (m = 0: inside the cell).
         self._levels = self._inflation_levels()
+        # reach[m]: the farthest y level within the radius of a sample at x level m.
+        self._reach = np.array([max(ns) for _, ns in self._levels], dtype=np.int64)
         self._pad_cells = max(1, math.ceil(self._levels[-1][0] / k)) if self._levels else 1
         self.reset()
 
@@ -500,6 +503,16 @@ class Sensor:
             self.occupied[r0:r1, c0:c1] = self.raw[r0:r1, c0:c1]
             return
         p = self._pad_cells
+        ur0, ur1, uc0, uc1 = max(0, r0 - p), min(rows, r1 + p), max(0, c0 - p), min(cols, c1 + p)
+        inflate(self.fine, k, self._reach, ur0, ur1, uc0, uc1, self.occupied[ur0:ur1, uc0:uc1])
+
+    def _rasterize_numpy(self, window: tuple[int, int, int, int]) -> np.ndarray:
+        """The inflated cells :meth:`_rasterize` updates for ``window``, by numpy's shifted
+        arrays level by level: the reference its kernel is tested against. Returns them."""
+        rows, cols = self.frame.shape
+        k = self.samples
+        r0, r1, c0, c1 = window
+        p = self._pad_cells
         # Cells to update (u*) and the larger input they depend on (i*).
         ur0, ur1, uc0, uc1 = max(0, r0 - p), min(rows, r1 + p), max(0, c0 - p), min(cols, c1 + p)
         ir0, ir1, ic0, ic1 = max(0, ur0 - p), min(rows, ur1 + p), max(0, uc0 - p), min(cols, uc1 + p)
@@ -511,7 +524,7 @@ class Sensor:
             y_levels = _levels(x_levels[m], k, max(ns), axis=0)
             for n in ns:
                 occ |= y_levels[n]
-        self.occupied[ur0:ur1, uc0:uc1] = occ[ur0 - ir0:ur1 - ir0, uc0 - ic0:uc1 - ic0]
+        return occ[ur0 - ir0:ur1 - ir0, uc0 - ic0:uc1 - ic0]
 
 
 def _levels(f: np.ndarray, k: int, m_max: int, axis: int) -> list[np.ndarray]:

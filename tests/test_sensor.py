@@ -281,3 +281,25 @@ def test_benchmark_cli(capsys, tmp_path):
     out = tmp_path / "scan.png"
     assert main(["--world", "static", "--repeats", "1", "--out", str(out)]) == 0
     assert out.exists() and "full grid" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("samples", [1, 2, 3, 5])
+@pytest.mark.parametrize("inflation", [0.0, 0.3, 0.7, 1.6])
+def test_inflation_kernel_equals_numpys_level_by_level_rasterization(samples, inflation):
+    spec = loads(_world_text(w=24.0, h=17.0, cell=1.0).replace("samples = 3", f"samples = {samples}"))
+    rng = np.random.default_rng(int(1e6 * inflation) + 31 * samples + 7)
+    with Scene(spec) as scene:
+        sensor = Sensor(scene, inflation=inflation)
+        rows, cols = sensor.frame.shape
+        for _ in range(12):
+            sensor.fine[:] = rng.random(sensor.fine.shape) < rng.uniform(0.002, 0.05)
+            r0, c0 = int(rng.integers(0, rows)), int(rng.integers(0, cols))
+            window = (r0, int(rng.integers(r0 + 1, rows + 1)), c0, int(rng.integers(c0 + 1, cols + 1)))
+            if not sensor._levels:
+                continue
+            want = sensor._rasterize_numpy(window)
+            sensor._rasterize(window)
+            p = sensor._pad_cells
+            ur0, uc0 = max(0, window[0] - p), max(0, window[2] - p)
+            got = sensor.occupied[ur0:ur0 + want.shape[0], uc0:uc0 + want.shape[1]]
+            np.testing.assert_array_equal(got, want)

@@ -43,9 +43,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 from typing import Sequence
 
 import numpy as np
+import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from planning.grid import Grid
@@ -250,6 +252,15 @@ class Sensor:
             self.client = scene.client
             spec = spec if spec is not None else scene.spec
             self._moving_mask = MOVING_GROUP
+            obstacles = scene.obstacles
+            self._is_box = np.array([o.sensed_as_box for o in obstacles], dtype=bool)
+            self._moves = np.array([o.moves for o in obstacles], dtype=bool)
+            self._moving_index = np.flatnonzero(self._moves)
+            self._lo = np.zeros((len(obstacles), 3))
+            self._hi = np.zeros((len(obstacles), 3))
+            self._active = np.zeros(len(obstacles), dtype=bool)
+            self._bounds_switches = -1
+            self._aabb = partial(pybullet.getAABB, physicsClientId=scene.client._client)
         else:
             if spec is None:
                 raise ValueError("a Sensor on a bare BulletClient needs the WorldSpec: Sensor(client, spec)")
@@ -405,7 +416,6 @@ class Sensor:
         i0, i1, j0, j1 = fwin
         near = {True: np.zeros((i1 - i0, j1 - j0), dtype=bool), False: np.zeros((i1 - i0, j1 - j0), dtype=bool)}
         inside = np.zeros((i1 - i0, j1 - j0), dtype=bool)
-        c = self.client
         x0, y0 = self.frame.origin
         h = self.h
 
@@ -413,29 +423,48 @@ class Sensor:
             # Sample j sits at origin + (j + 0.5) h: the indices inside [lo, hi].
             return (max(a, math.ceil((lo - origin) / h - 0.5)), min(b, math.floor((hi - origin) / h - 0.5) + 1))
 
-        for body, is_box, moves in self._bodies():
-            lo, hi = c.getAABB(body)
-            if hi[2] <= self._z_bottom or lo[2] >= self._z_top:
-                continue
-            ja, jb = span(lo[0], hi[0], x0, j0, j1)
-            ia, ib = span(lo[1], hi[1], y0, i0, i1)
+        lo, hi, is_box, moves = self._bounds()
+        # Only bodies in the band whose box comes near the window (a sample
+        # spacing of slack: span() is the exact test).
+        xa, xb = x0 + (j0 - 0.5) * h, x0 + (j1 + 0.5) * h
+        ya, yb = y0 + (i0 - 0.5) * h, y0 + (i1 + 0.5) * h
+        keep = ((hi[:, 2] > self._z_bottom) & (lo[:, 2] < self._z_top) & (hi[:, 0] >= xa) & (lo[:, 0] <= xb)
+                & (hi[:, 1] >= ya) & (lo[:, 1] <= yb))
+        for b in np.flatnonzero(keep):
+            (lx, ly, _), (hx, hy, _) = lo[b], hi[b]
+            ja, jb = span(lx, hx, x0, j0, j1)
+            ia, ib = span(ly, hy, y0, i0, i1)
             if ja < jb and ia < ib:
-                near[moves][ia - i0:ib - i0, ja - j0:jb - j0] = True
-                if is_box and self.exact_boxes:
-                    ja, jb = span(lo[0] + EDGE, hi[0] - EDGE, x0, j0, j1)
-                    ia, ib = span(lo[1] + EDGE, hi[1] - EDGE, y0, i0, i1)
+                near[bool(moves[b])][ia - i0:ib - i0, ja - j0:jb - j0] = True
+                if is_box[b] and self.exact_boxes:
+                    ja, jb = span(lx + EDGE, hx - EDGE, x0, j0, j1)
+                    ia, ib = span(ly + EDGE, hy - EDGE, y0, i0, i1)
                     if ja < jb and ia < ib:
                         inside[ia - i0:ib - i0, ja - j0:jb - j0] = True
         return near[True], near[False], inside
 
-    def _bodies(self) -> list[tuple[int, bool, bool]]:
-        """(body id, is an axis-aligned box, moves) of every obstacle that exists now."""
-        if self.scene is not None:
-            return [(o.body_id, o.sensed_as_box, o.moves)
-                    for o, up in zip(self.scene.obstacles, self.scene.active) if up]
-        c = self.client
-        return [(c.getBodyUniqueId(i), False, True) for i in range(c.getNumBodies())
-                if c.getBodyUniqueId(i) not in self._exclude]
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Bounding boxes (lo, hi: (n, 3) m) of the obstacles that exist now, whether each is an
+        axis-aligned box and whether it moves. Still bodies' boxes are read once per switch of
+        the scene (Scene.switches), moving ones' at every call; a bare client's, every call."""
+        if self.scene is None:
+            c = self.client
+            ids = [c.getBodyUniqueId(i) for i in range(c.getNumBodies())]
+            ids = [b for b in ids if b not in self._exclude]
+            boxes = [c.getAABB(b) for b in ids]
+            lo = np.array([b[0] for b in boxes], dtype=float).reshape(-1, 3)
+            hi = np.array([b[1] for b in boxes], dtype=float).reshape(-1, 3)
+            return lo, hi, np.zeros(len(ids), dtype=bool), np.ones(len(ids), dtype=bool)
+        sc = self.scene
+        if self._bounds_switches != sc.switches:
+            self._active = sc.active
+            for i in np.flatnonzero(self._active & ~self._moves):
+                self._lo[i], self._hi[i] = self._aabb(sc.obstacles[i].body_id)
+            self._bounds_switches = sc.switches
+        for i in self._moving_index:
+            self._lo[i], self._hi[i] = self._aabb(sc.obstacles[i].body_id)
+        a = self._active
+        return self._lo[a], self._hi[a], self._is_box[a], self._moves[a]
 
     def _still_hits(self, fwin: tuple[int, int, int, int], ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
         """(n,) bool: whether the ray at samples (ii, jj) of the fine window meets a still body,

@@ -64,7 +64,8 @@ class Grid:
     allowed : ndarray of bool, shape (rows, cols, 8)
         ``allowed[r, c, k]`` is True when move ``k`` from ``(r, c)`` stays in
         the grid, lands on a free cell and keeps the corner rule. The source
-        cell itself is not checked. Computed once; planners' kernels read it.
+        cell itself is not checked. Computed on first use (a sensor scan
+        returns a Grid every look), then kept; planners' kernels read it.
     """
 
     def __init__(self, occupied: np.ndarray | Sequence[Sequence[bool]], corner_cutting: bool = False):
@@ -82,8 +83,15 @@ class Grid:
         self.occupied = np.ascontiguousarray(arr, dtype=bool).copy()
         self.occupied.flags.writeable = False
         self.corner_cutting = bool(corner_cutting)
-        self.allowed = _allowed_moves(self.occupied, self.corner_cutting)
-        self.allowed.flags.writeable = False
+        self._allowed: np.ndarray | None = None
+
+    @property
+    def allowed(self) -> np.ndarray:
+        """(rows, cols, 8) bool, read-only: see the class docstring."""
+        if self._allowed is None:
+            self._allowed = _allowed_moves(self.occupied, self.corner_cutting)
+            self._allowed.flags.writeable = False
+        return self._allowed
 
     # -- shape and cells -------------------------------------------------
     @property

@@ -101,6 +101,7 @@ class MotionInflator:
                 )
                 fronts = np.atleast_1d(fronts)
                 reach = self.max_speed * dt / self.cell_size + 1.0  # one cell of rasterization slack
+                boxes = ndimage.find_objects(labels)
                 for i, front in enumerate(fronts, start=1):
                     if front > reach:
                         # Farther from every old footprint than any threat moves in dt:
@@ -111,8 +112,13 @@ class MotionInflator:
                     self.speeds.append(speed)
                     grow = math.ceil(speed * self.horizon / self.cell_size)
                     if grow > 0:
-                        group = labels == i
-                        extra |= ndimage.binary_dilation(group, structure=disk(grow))
+                        # Dilated within the group's box grown by the radius: the same
+                        # cells as dilating the whole map, at a fraction of the cost.
+                        rs, cs = boxes[i - 1]
+                        r0, r1 = max(0, rs.start - grow), min(raw.shape[0], rs.stop + grow)
+                        c0, c1 = max(0, cs.start - grow), min(raw.shape[1], cs.stop + grow)
+                        group = labels[r0:r1, c0:c1] == i
+                        extra[r0:r1, c0:c1] |= ndimage.binary_dilation(group, structure=disk(grow))
         self._prev = raw.copy()
         self._prev_seen = seen.copy()
         self._prev_t = float(t)

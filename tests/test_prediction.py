@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -56,3 +58,43 @@ def test_bad_parameters():
     with pytest.raises(ValueError, match="cell_size"):
         MotionInflator(0.0, 1.0)
     assert disk(2).sum() == 13
+
+
+def _full_map_extra(inflator, raw, prev, seen, prev_seen, dt):
+    """The inflator's cells computed by dilating each group over the whole map (the reference)."""
+    from scipy import ndimage
+
+    from sim.prediction import _EIGHT, disk
+
+    extra = np.zeros(raw.shape, dtype=bool)
+    new = raw & ~prev & seen & prev_seen
+    if not new.any():
+        return extra
+    labels, n = ndimage.label(new, structure=_EIGHT)
+    dist = ndimage.distance_transform_edt(~prev) if prev.any() else None
+    fronts = np.atleast_1d(ndimage.maximum(dist, labels, np.arange(1, n + 1)) if dist is not None else np.full(n, np.inf))
+    reach = inflator.max_speed * dt / inflator.cell_size + 1.0
+    for i, front in enumerate(fronts, start=1):
+        if front > reach:
+            continue
+        speed = min(float(front) * inflator.cell_size / dt, inflator.max_speed)
+        grow = math.ceil(speed * inflator.horizon / inflator.cell_size)
+        if grow > 0:
+            extra |= ndimage.binary_dilation(labels == i, structure=disk(grow))
+    return extra
+
+
+@pytest.mark.parametrize("seed", [5, 8_191, 123_456_789])
+def test_dilating_in_each_groups_window_equals_dilating_the_whole_map(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(20):
+        shape = (int(rng.integers(5, 60)), int(rng.integers(5, 60)))
+        inf = MotionInflator(cell_size=float(rng.uniform(0.5, 2.0)), horizon=float(rng.uniform(0.2, 3.0)),
+                             max_speed=float(rng.uniform(1.0, 30.0)))
+        prev = rng.random(shape) < rng.uniform(0.0, 0.2)
+        raw = prev.copy()
+        raw |= np.roll(prev, int(rng.integers(-2, 3)), axis=int(rng.integers(0, 2))) & (rng.random(shape) < 0.8)
+        seen, prev_seen = rng.random(shape) < 0.95, rng.random(shape) < 0.95
+        inf.update(prev, prev_seen, 0.0)
+        got = inf.update(raw, seen, 0.5)
+        np.testing.assert_array_equal(got, _full_map_extra(inf, raw, prev, seen, prev_seen, 0.5))

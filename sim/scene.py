@@ -127,6 +127,9 @@ class Scene:
         self._other_moving = [(i, kind, item) for i, kind, item in self._moving if not isinstance(kind.pose, threats.OnPath)]
         # PyBullet calls bound once: BulletClient builds a partial at every attribute access.
         self._reset_pose = partial(p.resetBasePositionAndOrientation, physicsClientId=c._client)
+        self._aabb = partial(p.getAABB, physicsClientId=c._client)
+        self._overlapping = partial(p.getOverlappingObjects, physicsClientId=c._client)
+        self._closest = partial(p.getClosestPoints, physicsClientId=c._client)
         self.names = tuple(o.name for o in self.obstacles)
         self._ids = np.array([o.body_id for o in self.obstacles], dtype=np.int64)
         self.time = 0.0
@@ -217,18 +220,17 @@ class Scene:
         ndarray of float, shape (n_obstacles,)
             In the order of :attr:`obstacles`.
         """
-        c = self.client
         if out is None:
             out = np.empty(len(self.obstacles))
         out.fill(np.inf)  # the flight loop passes its own buffer: no allocation per step
-        lo, hi = c.getAABB(body_id)
+        lo, hi = self._aabb(body_id)
         d = float(max_distance)
-        near = c.getOverlappingObjects([lo[0] - d, lo[1] - d, lo[2] - d], [hi[0] + d, hi[1] + d, hi[2] + d])
+        near = self._overlapping((lo[0] - d, lo[1] - d, lo[2] - d), (hi[0] + d, hi[1] + d, hi[2] + d))
         for other, _link in near or ():
             i = self._by_id.get(other)
             if i is None:
                 continue
-            pts = c.getClosestPoints(body_id, other, d)
+            pts = self._closest(body_id, other, d)
             if pts:
                 out[i] = min(pt[8] for pt in pts)
         return out

@@ -79,3 +79,21 @@ def near_fronts(points, velocities, times, t, p, reach, horizon, out):
         out[f] = near
         found |= near
     return found
+
+
+@njit(cache=True)
+def command_clearance(p, v, cmd, taus, accel, points, velocities, times, t, reach, horizon, spread, clearance,
+                      near, traj, clear):
+    """The check of the commanded motion in one call: mark the fronts near ``p`` (:func:`near_fronts`
+    into ``near`` (m,)); if any, the trajectory flying ``cmd`` (1, 2) m/s (:func:`trajectories` into
+    ``traj`` (1, n, 2)) and its least clearance to them (:func:`front_clearances` into ``clear``
+    (1, n)). Returns (whether any front is near, that least clearance in m; inf when none is)."""
+    if not near_fronts(points, velocities, times, t, p, reach, horizon, near):
+        return False, np.inf
+    trajectories(p, v, cmd, taus, accel, traj)
+    front_clearances(traj, points, velocities, times, near, t, taus, spread, clearance, clear)
+    least = np.inf
+    for j in range(clear.shape[1]):
+        if clear[0, j] < least:
+            least = clear[0, j]
+    return True, least

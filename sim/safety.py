@@ -276,6 +276,7 @@ class SafetyMonitor:
         self._targets = np.vstack([np.zeros((2, 2)), self.speed * self._dirs, 0.5 * self.speed * self._dirs])
         self._traj = np.empty((len(self._targets), samples, 2))
         self._clear = np.empty((len(self._targets), samples))
+        self._cmd, self._cmd_traj, self._cmd_clear = self._targets[:1], self._traj[:1], self._clear[:1]
         self._near = np.zeros(0, dtype=bool)
         self._p = np.zeros(2)
         self._v = np.zeros(2)
@@ -355,17 +356,14 @@ class SafetyMonitor:
         if len(self._near) < m:
             self._near = np.zeros(2 * m, dtype=bool)
         near = self._near[:m]
-        p, v = self._p, self._v
+        p, v, targets = self._p, self._v, self._targets
         p[0], p[1] = position[0], position[1]
-        if not K.near_fronts(tracker.points, tracker.velocities, tracker.times, float(t), p, self.reach,
-                             self.horizon, near):
-            return None
-        targets = self._targets
-        targets[0, 0], targets[0, 1] = command[0], command[1]
         v[0], v[1] = velocity[0], velocity[1]
-        cmd_traj = K.trajectories(p, v, targets[:1], self.taus, self.accel, self._traj[:1])
-        cmd_clear = self._threat_clearances(cmd_traj, tracker, t, near, self._clear[:1])
-        if cmd_clear.min() >= (0.5 * self.buffer if evading else 0.0):
+        targets[0, 0], targets[0, 1] = command[0], command[1]
+        any_near, least = K.command_clearance(
+            p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, float(t),
+            self.reach, self.horizon, self.spread, self.clearance, near, self._cmd_traj, self._cmd_clear)
+        if not any_near or least >= (0.5 * self.buffer if evading else 0.0):
             return None
         traj = K.trajectories(p, v, targets, self.taus, self.accel, self._traj)
         clear = np.minimum(self._threat_clearances(traj, tracker, t, near, self._clear), self._static_clearances(traj))  # (k, n)

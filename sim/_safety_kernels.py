@@ -57,7 +57,13 @@ def front_clearances(traj, points, velocities, times, near, t, taus, spread, cle
             py = points[f, 1] + velocities[f, 1] * ahead
             widen = spread * ahead
             for i in range(k):
-                d = math.hypot(traj[i, j, 0] - px, traj[i, j, 1] - py) - widen
+                dx = traj[i, j, 0] - px
+                dy = traj[i, j, 1] - py
+                # hypot(dx, dy) >= max(|dx|, |dy|): a front that cannot come
+                # nearer than the nearest so far is skipped (the same minimum).
+                if max(abs(dx), abs(dy)) - widen >= out[i, j]:
+                    continue
+                d = math.hypot(dx, dy) - widen
                 if d < out[i, j]:
                     out[i, j] = d
     for i in range(k):

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 
 def _as_axes(value: float | np.ndarray, n: int, name: str) -> np.ndarray:
@@ -102,14 +103,9 @@ class PID:
         self._y_prev = np.zeros(n)
         self._yd = np.zeros(n)
         self._started = False
-        # Scratch buffers so that update() allocates nothing but its output view.
-        self._e = np.zeros(n)
-        self._u = np.zeros(n)
-        self._tmp = np.zeros(n)
+        # The output buffer (update() allocates nothing) and a zero rate / feed-forward.
         self._out = np.zeros(n)
-        self._mask = np.zeros(n, dtype=bool)
-        self._mask2 = np.zeros(n, dtype=bool)
-        self._mask3 = np.zeros(n, dtype=bool)
+        self._zero = np.zeros(n)
 
     def reset(self, measurement: np.ndarray | None = None, integral: np.ndarray | None = None) -> None:
         """Clear the state.
@@ -160,46 +156,55 @@ class PID:
             The limited output. The array is owned by the controller and
             overwritten by the next call; copy it to keep it.
         """
-        e, u, tmp, m1, m2 = self._e, self._u, self._tmp, self._mask, self._mask2
-        np.subtract(setpoint, measurement, out=e)
+        n = self.n_axes
+        setpoint, measurement = _axes_array(setpoint, n, "setpoint"), _axes_array(measurement, n, "measurement")
+        rate = self._zero if setpoint_rate is None else _axes_array(setpoint_rate, n, "setpoint_rate")
+        ff = self._zero if feedforward is None else _axes_array(feedforward, n, "feedforward")
         if not self._started:
             # No history yet: the first derivative sample is zero, not a spike.
             self._y_prev[:] = measurement
             self._started = True
-        # Filtered derivative of the measurement.
-        np.subtract(measurement, self._y_prev, out=tmp)
-        tmp *= (1.0 - self.alpha) / self.dt
-        self._yd *= self.alpha
-        self._yd += tmp
-        self._y_prev[:] = measurement
-        # u = kp e + kd (r_dot - yd) + ff  (+ integral below)
-        if setpoint_rate is None:
-            np.negative(self._yd, out=tmp)
-        else:
-            np.subtract(setpoint_rate, self._yd, out=tmp)
-        tmp *= self.kd
-        np.multiply(self.kp, e, out=u)
-        u += tmp
-        if feedforward is not None:
-            u += feedforward
-        # Candidate integral; keep the old one on axes where integrating would
-        # deepen a saturation (conditional integration).
-        np.multiply(self.ki, e, out=tmp)
-        tmp *= self.dt
-        tmp += self._integral
-        u += tmp
-        m3 = self._mask3
-        np.greater(u, self.out_max, out=m1)
-        np.greater(e, 0.0, out=m2)
-        m1 &= m2
-        np.less(u, self.out_min, out=m2)
-        np.less(e, 0.0, out=m3)
-        m2 &= m3
-        m1 |= m2
-        np.logical_not(m1, out=m1)
-        np.copyto(self._integral, tmp, where=m1)
-        # Output with the integral actually kept.
-        u -= tmp
-        u += self._integral
-        np.clip(u, self.out_min, self.out_max, out=self._out)
+        _pid_step(self.kp, self.ki, self.kd, self.dt, (1.0 - self.alpha) / self.dt, self.alpha, self.out_min,
+                  self.out_max, self._integral, self._y_prev, self._yd, setpoint, measurement, rate,
+                  setpoint_rate is not None, ff, feedforward is not None, self._out)
         return self._out
+
+
+def _axes_array(value: np.ndarray, n: int, name: str) -> np.ndarray:
+    """``value`` as a float64 array of shape (n,) (no copy when it is one); ValueError otherwise
+    (the kernel reads n entries and checks nothing)."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (n,):
+        raise ValueError(f"PID {name} must have shape ({n},), one value per axis, got shape {arr.shape}")
+    return arr
+
+
+@njit(cache=True)
+def _pid_step(kp, ki, kd, dt, d_gain, alpha, lo, hi, integral, y_prev, yd, setpoint, measurement, rate, has_rate,
+              ff, has_ff, out):
+    """One sample of the law on every axis, into ``out``: the module docstring's equations with the
+    operations in the order the numpy form had them (so the same numbers). ``d_gain`` is
+    ``(1 - alpha) / dt``; without ``has_rate`` the derivative's reference is 0, without ``has_ff``
+    nothing is fed forward."""
+    for i in range(out.shape[0]):
+        e = setpoint[i] - measurement[i]
+        # Filtered derivative of the measurement.
+        yd[i] = yd[i] * alpha + (measurement[i] - y_prev[i]) * d_gain
+        y_prev[i] = measurement[i]
+        d = (rate[i] - yd[i]) if has_rate else -yd[i]
+        u = kp[i] * e + d * kd[i]
+        if has_ff:
+            u += ff[i]
+        # Candidate integral; kept unless integrating deepens a saturation
+        # (conditional integration).
+        cand = ki[i] * e * dt + integral[i]
+        u += cand
+        if not ((u > hi[i] and e > 0.0) or (u < lo[i] and e < 0.0)):
+            integral[i] = cand
+        # Output with the integral actually kept.
+        u -= cand
+        u += integral[i]
+        if u != u:
+            out[i] = u
+        else:
+            out[i] = min(max(u, lo[i]), hi[i])

@@ -118,6 +118,7 @@ class Scene:
             if kind.active is not None:
                 self._scheduled.append((i, kind, item))
         self._up = np.zeros(len(self._scheduled), dtype=bool)
+        self._up_list = [False] * len(self._scheduled)
         self._scheduled_index = np.array([i for i, _, _ in self._scheduled], dtype=np.int64)
         # Bodies that follow their spec's path move from one packed table
         # (sim/path_table.py); any other moving kind is asked for its pose.
@@ -166,8 +167,7 @@ class Scene:
         """Move every moving body to time ``t`` (s) and raise or park the scheduled ones."""
         reset = self._reset_pose
         q = (0.0, 0.0, 0.0, 1.0)
-        up = np.array([kind.active(item, t) for _, kind, item in self._scheduled], dtype=bool)
-        changed = up != self._up
+        up = [bool(kind.active(item, t)) for _, kind, item in self._scheduled]
         if self._table.n:
             for (body, kind, item), pos in zip(self._on_path, self._table.positions(t).tolist()):
                 if kind.active is not None and not kind.active(item, t):
@@ -179,14 +179,15 @@ class Scene:
             else:
                 pos = self._parked(kind, item)
             reset(self.obstacles[i].body_id, pos, q)
-        for j in np.flatnonzero(changed):
-            i, kind, item = self._scheduled[j]
-            if not kind.moves:
-                pos = kind.pose(item, self.spec, t).tolist() if up[j] else self._parked(kind, item)
-                reset(self.obstacles[i].body_id, pos, q)
-        if changed.any():
+        if up != self._up_list:  # a switch: raise or park the still bodies that switched
+            for j, (now, before) in enumerate(zip(up, self._up_list)):
+                i, kind, item = self._scheduled[j]
+                if now != before and not kind.moves:
+                    pos = kind.pose(item, self.spec, t).tolist() if now else self._parked(kind, item)
+                    reset(self.obstacles[i].body_id, pos, q)
             self.switches += 1
-        self._up = up
+            self._up_list = up
+            self._up = np.array(up, dtype=bool)
         self.time = float(t)
 
     @property

@@ -106,3 +106,45 @@ def test_output_always_within_limits(refs, meas):
     for r, y in zip(refs, meas):
         u = float(pid.update(np.array([r]), np.array([y]))[0])
         assert -6.0 <= u <= 6.0
+
+
+def _numpy_law(pid_state, sp, y, rate, ff):
+    """The law as numpy wrote it before the kernel, operation for operation: the kernel's reference."""
+    kp, ki, kd, dt, alpha, lo, hi, integ, y_prev, yd = pid_state
+    e = sp - y
+    tmp = (y - y_prev) * ((1.0 - alpha) / dt)
+    yd[:] = yd * alpha + tmp
+    y_prev[:] = y
+    tmp = (-yd if rate is None else rate - yd) * kd
+    u = kp * e + tmp
+    if ff is not None:
+        u = u + ff
+    cand = ki * e * dt + integ
+    u = u + cand
+    keep = ~(((u > hi) & (e > 0.0)) | ((u < lo) & (e < 0.0)))
+    integ[:] = np.where(keep, cand, integ)
+    return np.clip(u - cand + integ, lo, hi)
+
+
+@pytest.mark.parametrize("seed", [3, 70_001, 5_555_555])
+def test_the_kernel_law_equals_the_numpy_law_to_the_bit(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 5))
+    kp, ki, kd = (rng.uniform(0.0, 10.0, n) for _ in range(3))
+    dt, tf = float(rng.uniform(0.001, 0.1)), float(rng.uniform(0.0, 0.2))
+    lo = -rng.uniform(0.5, 5.0, n)
+    pid = PID(kp, ki, kd, dt, tf=tf, out_min=lo, out_max=-lo, n_axes=n)
+    y0 = rng.normal(size=n)
+    pid.reset(y0)
+    state = (kp, ki, kd, dt, pid.alpha, lo, -lo, np.zeros(n), y0.copy(), np.zeros(n))
+    for _ in range(400):
+        sp, y = rng.normal(size=n) * 3, rng.normal(size=n) * 3
+        rate = rng.normal(size=n) if rng.random() < 0.5 else None
+        ff = rng.normal(size=n) if rng.random() < 0.5 else None
+        np.testing.assert_array_equal(pid.update(sp, y, rate, ff), _numpy_law(state, sp, y, rate, ff))
+
+
+def test_an_input_of_the_wrong_shape_is_refused():
+    pid = PID(1.0, 0.0, 0.1, 0.02)
+    with pytest.raises(ValueError, match="shape"):
+        pid.update(np.zeros(2), np.zeros(3))

@@ -48,26 +48,39 @@ def _uniform(state):
 
 
 @njit(cache=True)
-def _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, vis, paths):
+def move_offsets(cols):
+    """(8,) int64 flat offset ``dr * cols + dc`` of each move."""
+    off = np.empty(8, np.int64)
+    for k in range(8):
+        off[k] = DR[k] * cols + DC[k]
+    return off
+
+
+@njit(cache=True)
+def _walk(m, choice, eta_b, start, goal, max_steps, discard, base_seed, stamp, vis, paths, off, weights):
     """Walk ant ``m`` from start; returns (path cell count, length in cells; inf if failed).
+
+    ``off`` (8,) int64 holds the flat offset of each move (:func:`move_offsets`);
+    ``weights`` (8,) float is scratch (the caller's: no allocation per walk).
 
     ``vis`` (n,) int32 is the tabu list as visit stamps: a cell is tabu when
     it holds ``stamp``, which must be unique to this walk.
 
     ``choice`` (rows, cols, 8) holds ``tau**alpha * eta**beta`` per edge, 0
-    where the move is not allowed. A weight that is not > 0 (0, or nan from
-    bad parameters) is never chosen, so a walk cannot leave the grid. Cells
+    where the move is not allowed; or, with ``eta_b`` (rows, cols, 8) not
+    None and alpha = 1, it is ``tau`` and the walk multiplies the two
+    itself (the same products, with no choice array to fill first). A
+    weight that is not > 0 (0, or nan from bad parameters) is never
+    chosen, so a walk cannot leave the grid. Cells
     stay flat indices throughout (a move is a flat offset): no division per step.
     """
     cols = choice.shape[1]
     ch = choice.reshape(-1)
-    off = np.empty(8, np.int64)
-    for k in range(8):
-        off[k] = DR[k] * cols + DC[k]
+    if eta_b is not None:
+        eb = eta_b.reshape(-1)
     pth = paths[m]
     state = np.uint64(base_seed) ^ (np.uint64(m + 1) * _M2)
     state, _ = _splitmix(state)
-    weights = np.empty(8)
     cur = start
     pos = 0
     pth[0] = start
@@ -80,7 +93,10 @@ def _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp, vis, pat
         base = cur * 8
         total = 0.0
         for k in range(8):
-            w = ch[base + k]
+            if eta_b is None:
+                w = ch[base + k]
+            else:
+                w = ch[base + k] * eb[base + k]
             if w > 0.0:
                 if vis[cur + off[k]] == stamp:  # tabu: never revisit (nor re-enter a dead end)
                     w = 0.0
@@ -134,8 +150,10 @@ def colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit
     ``stamp + m``: one hot row instead of one per ant.
     """
     vis = visit[0]
+    off, weights = move_offsets(choice.shape[1]), np.empty(8)
     for m in range(counts.shape[0]):
-        n, length = _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp + m, vis, paths)
+        n, length = _walk(m, choice, None, start, goal, max_steps, discard, base_seed, stamp + m, vis, paths,
+                          off, weights)
         counts[m] = n
         lengths[m] = length
 
@@ -146,9 +164,33 @@ def colony_pass_parallel(choice, start, goal, max_steps, discard, base_seed, sta
     """As :func:`colony_pass`, the ants in numba threads (same result: one stream per ant);
     ``visit`` is (n_ants, n), a tabu row per ant."""
     for m in prange(counts.shape[0]):
-        n, length = _walk(m, choice, start, goal, max_steps, discard, base_seed, stamp + m, visit[m], paths)
+        n, length = _walk(m, choice, None, start, goal, max_steps, discard, base_seed, stamp + m, visit[m], paths,
+                          move_offsets(choice.shape[1]), np.empty(8))
         counts[m] = n
         lengths[m] = length
+
+
+@njit(cache=True)
+def flat_directions(cols):
+    """(2 cols + 3,) move index of each flat step ``b - a`` (at ``b - a + cols + 1``), -1 for none.
+
+    With more than two columns every unit move has its own flat offset, so
+    an edge's direction needs no division (which cost most of a deposit).
+    """
+    out = np.full(2 * cols + 3, -1, np.int64)
+    if cols > 2:
+        for k in range(8):
+            out[DR[k] * cols + DC[k] + cols + 1] = k
+    return out
+
+
+@njit(cache=True, inline="always")
+def _edge(a, b, cols, flat_dir):
+    """Flat index, into a (rows * cols * 8) array, of the edge leaving flat cell ``a`` toward ``b``."""
+    if cols > 2:
+        return a * 8 + flat_dir[b - a + cols + 1]
+    r, c = a // cols, a % cols
+    return a * 8 + direction(b // cols - r, b % cols - c)
 
 
 @njit(cache=True)
@@ -165,15 +207,13 @@ def global_update(tau, rho, q, tau_min, paths, counts, lengths, cols):
     for i in range(flat.shape[0]):
         v = flat[i] * keep
         flat[i] = v if v > tau_min else tau_min
+    flat_dir = flat_directions(cols)
     for m in range(counts.shape[0]):
         if not np.isfinite(lengths[m]) or lengths[m] <= 0.0:
             continue
         dep = q / lengths[m]
         for i in range(counts[m] - 1):
-            a, b = paths[m, i], paths[m, i + 1]
-            r, c = a // cols, a % cols
-            k = direction(b // cols - r, b % cols - c)
-            tau[r, c, k] += dep
+            flat[_edge(paths[m, i], paths[m, i + 1], cols, flat_dir)] += dep
 
 
 @njit(cache=True)
@@ -375,3 +415,33 @@ def raise_path(tau, path, count, value, cols):
         k = direction(b // cols - r, b % cols - c)
         if tau[r, c, k] < value:
             tau[r, c, k] = value
+
+
+@njit(cache=True)
+def paper_iteration(choice, tau, eta_b, alpha, allowed, start, goal, max_steps, discard, base_seed, stamp,
+                    visit, paths, counts, lengths, rho, q, tau_min, sigma, cols):
+    """One iteration of the paper's colony in one call: the walks (:func:`colony_pass`), the global
+    update (:func:`global_update`) and eq. 4's diffusion on the best path (:func:`diffuse`, when an
+    ant arrived and ``sigma`` > 0). Returns the best ant (the first of least length) and whether it
+    arrived.
+
+    With alpha = 1 (the paper's) the walks multiply ``tau`` by ``eta_b``
+    edge by edge as they go, which are the products :func:`choice_weights`
+    would have stored, so ``choice`` is not filled (a pass over the
+    (rows, cols, 8) arrays saved); otherwise it is, first.
+    """
+    vis = visit[0]
+    if alpha == 1.0:
+        off, weights = move_offsets(cols), np.empty(8)
+        for m in range(counts.shape[0]):
+            counts[m], lengths[m] = _walk(m, tau, eta_b, start, goal, max_steps, discard, base_seed, stamp + m,
+                                          vis, paths, off, weights)
+    else:
+        choice_weights(tau, eta_b, alpha, choice)
+        colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths)
+    best = np.argmin(lengths)
+    found = np.isfinite(lengths[best])
+    global_update(tau, rho, q, tau_min, paths, counts, lengths, cols)
+    if found:
+        diffuse(tau, allowed, paths[best], counts[best], sigma, cols)
+    return best, found

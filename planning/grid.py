@@ -18,6 +18,8 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from planning._length_kernels import cells_length
+
 SQRT2 = math.sqrt(2.0)
 
 #: (8, 2) int array of (d_row, d_col): N, NE, E, SE, S, SW, W, NW (clockwise).
@@ -62,7 +64,8 @@ class Grid:
     allowed : ndarray of bool, shape (rows, cols, 8)
         ``allowed[r, c, k]`` is True when move ``k`` from ``(r, c)`` stays in
         the grid, lands on a free cell and keeps the corner rule. The source
-        cell itself is not checked. Computed once; planners' kernels read it.
+        cell itself is not checked. Computed on first use (a sensor scan
+        returns a Grid every look), then kept; planners' kernels read it.
     """
 
     def __init__(self, occupied: np.ndarray | Sequence[Sequence[bool]], corner_cutting: bool = False):
@@ -80,8 +83,15 @@ class Grid:
         self.occupied = np.ascontiguousarray(arr, dtype=bool).copy()
         self.occupied.flags.writeable = False
         self.corner_cutting = bool(corner_cutting)
-        self.allowed = _allowed_moves(self.occupied, self.corner_cutting)
-        self.allowed.flags.writeable = False
+        self._allowed: np.ndarray | None = None
+
+    @property
+    def allowed(self) -> np.ndarray:
+        """(rows, cols, 8) bool, read-only: see the class docstring."""
+        if self._allowed is None:
+            self._allowed = _allowed_moves(self.occupied, self.corner_cutting)
+            self._allowed.flags.writeable = False
+        return self._allowed
 
     # -- shape and cells -------------------------------------------------
     @property
@@ -217,11 +227,10 @@ def octile(a: Iterable[int], b: Iterable[int]) -> float:
 
 def path_length(path: np.ndarray | Sequence[Sequence[int]]) -> float:
     """Length in cells of a path of cells, shape (k, 2): sum of step lengths."""
-    p = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    p = np.ascontiguousarray(np.asarray(path, dtype=np.int64).reshape(-1, 2))
     if len(p) < 2:
         return 0.0
-    d = np.abs(np.diff(p, axis=0))
-    return float(np.sum(np.where((d[:, 0] > 0) & (d[:, 1] > 0), SQRT2, d.max(axis=1).astype(float))))
+    return float(cells_length(p, np.empty(len(p) - 1)))
 
 
 def is_valid_path(grid: Grid, path: np.ndarray | Sequence[Sequence[int]], start: Iterable[int], goal: Iterable[int]) -> bool:

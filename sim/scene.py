@@ -8,12 +8,14 @@ whose kind is not ``active`` at ``t`` (a radar that is down) is parked 1000 m
 below the ground so that rays and distance queries never see it.
 
 Obstacle bodies carry the collision group bit :data:`OBSTACLE_GROUP`, so the
-sensor's rays ignore the ground and the vehicle itself.
+sensor's rays ignore the ground and the vehicle itself, and one of
+:data:`MOVING_GROUP` and :data:`STILL_GROUP`, so it can cast at either alone.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import pybullet as p
@@ -21,11 +23,16 @@ import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
 from sim import threats
+from sim.path_table import PathTable
 from worlds.spec import WorldSpec
 
 #: Collision group bit of every obstacle body (rays use it as their mask).
 OBSTACLE_GROUP = 4
-#: Static bodies keep Bullet's StaticFilter bit (2) so they do not collide with each other.
+#: Also on the obstacles whose kind moves, and on those that never move
+#: (buildings; radars, raised or parked only when they switch).
+MOVING_GROUP = 8
+STILL_GROUP = 16
+#: Static bodies keep Bullet's StaticFilter bit (2).
 _STATIC_FILTER = 2
 _ALL = -1
 #: z of the centre of a parked (inactive) radar, metres.
@@ -49,6 +56,11 @@ class Obstacle:
         return threats.KINDS[self.kind].solid
 
     @property
+    def moves(self) -> bool:
+        """Whether its kind moves it with time (else it stays put, raised or parked)."""
+        return threats.KINDS[self.kind].moves
+
+    @property
     def sensed_as_box(self) -> bool:
         """Whether its bounding box is the body (the sensor trusts samples deep inside it)."""
         return threats.KINDS[self.kind].sensed_as_box
@@ -64,7 +76,11 @@ class Scene:
         A client to build into; by default a new DIRECT one (closed by
         :meth:`close`).
     ground : bool, default True
-        Load ``plane.urdf`` as the ground (z = 0).
+        Show ``plane.urdf`` as the ground (z = 0). It is visual only: its
+        collision box (200 m wide, overlapping every body's bounding box)
+        tripled the cost of a physics step, and nothing flies into it: the
+        flight counts the vehicle reaching the ground as a collision
+        (sim/monitor.py).
 
     Attributes
     ----------
@@ -87,7 +103,7 @@ class Scene:
         self.ground_id = -1
         if ground:
             c.setAdditionalSearchPath(pybullet_data.getDataPath())
-            self.ground_id = c.loadURDF("plane.urdf")
+            self.ground_id = c.loadURDF("plane.urdf", flags=p.URDF_IGNORE_COLLISION_SHAPES)
         self.obstacles: list[Obstacle] = []
         self._by_id: dict[int, int] = {}
         self._moving: list[tuple[int, threats.ThreatKind, object]] = []  # (obstacle index, kind, spec)
@@ -102,7 +118,19 @@ class Scene:
             if kind.active is not None:
                 self._scheduled.append((i, kind, item))
         self._up = np.zeros(len(self._scheduled), dtype=bool)
+        self._up_list = [False] * len(self._scheduled)
         self._scheduled_index = np.array([i for i, _, _ in self._scheduled], dtype=np.int64)
+        # Bodies that follow their spec's path move from one packed table
+        # (sim/path_table.py); any other moving kind is asked for its pose.
+        on_path = [(i, kind, item) for i, kind, item in self._moving if isinstance(kind.pose, threats.OnPath)]
+        self._on_path = [(self.obstacles[i].body_id, kind, item) for i, kind, item in on_path]
+        self._table = PathTable([item.path for _, _, item in on_path], [kind.pose.z(item, spec) for _, kind, item in on_path])
+        self._other_moving = [(i, kind, item) for i, kind, item in self._moving if not isinstance(kind.pose, threats.OnPath)]
+        # PyBullet calls bound once: BulletClient builds a partial at every attribute access.
+        self._reset_pose = partial(p.resetBasePositionAndOrientation, physicsClientId=c._client)
+        self._aabb = partial(p.getAABB, physicsClientId=c._client)
+        self._overlapping = partial(p.getOverlappingObjects, physicsClientId=c._client)
+        self._closest = partial(p.getClosestPoints, physicsClientId=c._client)
         self.names = tuple(o.name for o in self.obstacles)
         self._ids = np.array([o.body_id for o in self.obstacles], dtype=np.int64)
         self.time = 0.0
@@ -125,7 +153,11 @@ class Scene:
         vis = c.createVisualShape(geom, rgbaColor=kind.colour, **vshape)
         body = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
                                  basePosition=list(map(float, pos)))
-        c.setCollisionFilterGroupMask(body, -1, _STATIC_FILTER | OBSTACLE_GROUP, _ALL ^ _STATIC_FILTER)
+        # Obstacles never collide with each other: a moved kinematic body wakes
+        # up, and its pairs with every building it passed stayed in Bullet's
+        # pair cache, quintupling the physics step over a flight.
+        group = _STATIC_FILTER | OBSTACLE_GROUP | (MOVING_GROUP if kind.moves else STILL_GROUP)
+        c.setCollisionFilterGroupMask(body, -1, group, _ALL ^ (_STATIC_FILTER | OBSTACLE_GROUP | MOVING_GROUP | STILL_GROUP))
         self._by_id[body] = len(self.obstacles)
         self.obstacles.append(Obstacle(name, kind.name, body, len(self.obstacles)))
         return body
@@ -133,24 +165,29 @@ class Scene:
     # -- time -------------------------------------------------------------
     def update(self, t: float) -> None:
         """Move every moving body to time ``t`` (s) and raise or park the scheduled ones."""
-        c = self.client
+        reset = self._reset_pose
         q = (0.0, 0.0, 0.0, 1.0)
-        up = np.array([kind.active(item, t) for _, kind, item in self._scheduled], dtype=bool)
-        changed = up != self._up
-        for i, kind, item in self._moving:
+        up = [bool(kind.active(item, t)) for _, kind, item in self._scheduled]
+        if self._table.n:
+            for (body, kind, item), pos in zip(self._on_path, self._table.positions(t).tolist()):
+                if kind.active is not None and not kind.active(item, t):
+                    pos = self._parked(kind, item)
+                reset(body, pos, q)
+        for i, kind, item in self._other_moving:
             if kind.active is None or kind.active(item, t):
                 pos = kind.pose(item, self.spec, t).tolist()
             else:
                 pos = self._parked(kind, item)
-            c.resetBasePositionAndOrientation(self.obstacles[i].body_id, pos, q)
-        for j in np.flatnonzero(changed):
-            i, kind, item = self._scheduled[j]
-            if not kind.moves:
-                pos = kind.pose(item, self.spec, t).tolist() if up[j] else self._parked(kind, item)
-                c.resetBasePositionAndOrientation(self.obstacles[i].body_id, pos, q)
-        if changed.any():
+            reset(self.obstacles[i].body_id, pos, q)
+        if up != self._up_list:  # a switch: raise or park the still bodies that switched
+            for j, (now, before) in enumerate(zip(up, self._up_list)):
+                i, kind, item = self._scheduled[j]
+                if now != before and not kind.moves:
+                    pos = kind.pose(item, self.spec, t).tolist() if now else self._parked(kind, item)
+                    reset(self.obstacles[i].body_id, pos, q)
             self.switches += 1
-        self._up = up
+            self._up_list = up
+            self._up = np.array(up, dtype=bool)
         self.time = float(t)
 
     @property
@@ -184,18 +221,17 @@ class Scene:
         ndarray of float, shape (n_obstacles,)
             In the order of :attr:`obstacles`.
         """
-        c = self.client
         if out is None:
             out = np.empty(len(self.obstacles))
         out.fill(np.inf)  # the flight loop passes its own buffer: no allocation per step
-        lo, hi = c.getAABB(body_id)
+        lo, hi = self._aabb(body_id)
         d = float(max_distance)
-        near = c.getOverlappingObjects([lo[0] - d, lo[1] - d, lo[2] - d], [hi[0] + d, hi[1] + d, hi[2] + d])
+        near = self._overlapping((lo[0] - d, lo[1] - d, lo[2] - d), (hi[0] + d, hi[1] + d, hi[2] + d))
         for other, _link in near or ():
             i = self._by_id.get(other)
             if i is None:
                 continue
-            pts = c.getClosestPoints(body_id, other, d)
+            pts = self._closest(body_id, other, d)
             if pts:
                 out[i] = min(pt[8] for pt in pts)
         return out

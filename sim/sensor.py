@@ -43,13 +43,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 from typing import Sequence
 
 import numpy as np
+import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from planning.grid import Grid
-from sim.scene import OBSTACLE_GROUP, Scene
+from sim._sensor_kernels import inflate
+from sim.scene import MOVING_GROUP, STILL_GROUP, Scene
 from worlds.spec import SensorSpec, WorldSpec
 
 #: pybullet refuses batches larger than this many rays.
@@ -248,13 +251,22 @@ class Sensor:
             self.scene: Scene | None = scene
             self.client = scene.client
             spec = spec if spec is not None else scene.spec
-            self._mask = OBSTACLE_GROUP
+            self._moving_mask = MOVING_GROUP
+            obstacles = scene.obstacles
+            self._is_box = np.array([o.sensed_as_box for o in obstacles], dtype=bool)
+            self._moves = np.array([o.moves for o in obstacles], dtype=bool)
+            self._moving_index = np.flatnonzero(self._moves)
+            self._lo = np.zeros((len(obstacles), 3))
+            self._hi = np.zeros((len(obstacles), 3))
+            self._active = np.zeros(len(obstacles), dtype=bool)
+            self._bounds_switches = -1
+            self._aabb = partial(pybullet.getAABB, physicsClientId=scene.client._client)
         else:
             if spec is None:
                 raise ValueError("a Sensor on a bare BulletClient needs the WorldSpec: Sensor(client, spec)")
             self.scene = None
             self.client = scene
-            self._mask = -1
+            self._moving_mask = -1
         self.spec = spec
         self.settings = sensor if sensor is not None else spec.sensor
         self.frame = GridFrame.from_spec(spec)
@@ -286,6 +298,8 @@ class Sensor:
         # Inflation levels: a sample m steps outside a cell's samples lies
         # (m - 0.5) h from the cell's edge (m = 0: inside the cell).
         self._levels = self._inflation_levels()
+        # reach[m]: the farthest y level within the radius of a sample at x level m.
+        self._reach = np.array([max(ns) for _, ns in self._levels], dtype=np.int64)
         self._pad_cells = max(1, math.ceil(self._levels[-1][0] / k)) if self._levels else 1
         self.reset()
 
@@ -300,6 +314,12 @@ class Sensor:
         self.observed = np.zeros((rows, cols), dtype=bool)
         self.last_observed = np.zeros((rows, cols), dtype=bool)
         self.rays_cast = 0
+        # What a ray at each sample meets of the bodies that never move: it
+        # changes only when a scheduled body switches (Scene.switches), so
+        # those rays are cast once per switch, not once per scan.
+        self._still_known = np.zeros_like(self.fine)
+        self._still_hit = np.zeros_like(self.fine)
+        self._still_switches = -1
 
     @property
     def grid(self) -> Grid:
@@ -367,29 +387,35 @@ class Sensor:
             seen = np.repeat(np.repeat(win, k, axis=0), k, axis=1)
             if self.dropout > 0:
                 seen &= self.rng.random(seen.shape) >= self.dropout
-            near, inside = self._culled((r0 * k, r1 * k, c0 * k, c1 * k))
+            fwin = (r0 * k, r1 * k, c0 * k, c1 * k)
+            near_moving, near_still, inside = self._culled(fwin)
             hits = seen & inside
-            ii, jj = np.nonzero(seen & near & ~inside)
+            want = seen & ~inside
+            ii, jj = np.nonzero(want & near_moving)
             if len(ii):
-                hits[ii, jj] = self._cast(self._xs[c0 * k + jj], self._ys[r0 * k + ii])
+                hits[ii, jj] = self._cast(self._xs[c0 * k + jj], self._ys[r0 * k + ii], self._moving_mask)
+            ii, jj = np.nonzero(want & near_still)
+            if len(ii):
+                hits[ii, jj] |= self._still_hits(fwin, ii, jj)
             fine = self.fine[r0 * k:r1 * k, c0 * k:c1 * k]
             fine[seen] = hits[seen]
             self.observed |= mask
             self._rasterize(window)
         return Grid(self.occupied, corner_cutting=self.corner_cutting)
 
-    def _culled(self, fwin: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    def _culled(self, fwin: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Bullet's broadphase answer for the samples of a fine window.
 
-        Returns ``(near, inside)``: samples inside some obstacle's bounding
-        box (they need a ray), and samples deeper than :data:`EDGE` inside
-        the bounding box of an axis-aligned box body, which equals the box,
-        so the ray's answer is known to be a hit (with ``exact_boxes``).
+        Returns ``(near_moving, near_still, inside)``: samples inside the
+        bounding box of some moving body and of some still one (they need a
+        ray), and samples deeper than :data:`EDGE` inside the bounding box
+        of an axis-aligned box body, which equals the box, so the ray's
+        answer is known to be a hit (with ``exact_boxes``). On a bare
+        client every body counts as moving.
         """
         i0, i1, j0, j1 = fwin
-        near = np.zeros((i1 - i0, j1 - j0), dtype=bool)
-        inside = np.zeros_like(near)
-        c = self.client
+        near = {True: np.zeros((i1 - i0, j1 - j0), dtype=bool), False: np.zeros((i1 - i0, j1 - j0), dtype=bool)}
+        inside = np.zeros((i1 - i0, j1 - j0), dtype=bool)
         x0, y0 = self.frame.origin
         h = self.h
 
@@ -397,32 +423,65 @@ class Sensor:
             # Sample j sits at origin + (j + 0.5) h: the indices inside [lo, hi].
             return (max(a, math.ceil((lo - origin) / h - 0.5)), min(b, math.floor((hi - origin) / h - 0.5) + 1))
 
-        for body, is_box in self._bodies():
-            lo, hi = c.getAABB(body)
-            if hi[2] <= self._z_bottom or lo[2] >= self._z_top:
-                continue
-            ja, jb = span(lo[0], hi[0], x0, j0, j1)
-            ia, ib = span(lo[1], hi[1], y0, i0, i1)
+        lo, hi, is_box, moves = self._bounds()
+        # Only bodies in the band whose box comes near the window (a sample
+        # spacing of slack: span() is the exact test).
+        xa, xb = x0 + (j0 - 0.5) * h, x0 + (j1 + 0.5) * h
+        ya, yb = y0 + (i0 - 0.5) * h, y0 + (i1 + 0.5) * h
+        keep = ((hi[:, 2] > self._z_bottom) & (lo[:, 2] < self._z_top) & (hi[:, 0] >= xa) & (lo[:, 0] <= xb)
+                & (hi[:, 1] >= ya) & (lo[:, 1] <= yb))
+        for b in np.flatnonzero(keep):
+            (lx, ly, _), (hx, hy, _) = lo[b], hi[b]
+            ja, jb = span(lx, hx, x0, j0, j1)
+            ia, ib = span(ly, hy, y0, i0, i1)
             if ja < jb and ia < ib:
-                near[ia - i0:ib - i0, ja - j0:jb - j0] = True
-                if is_box and self.exact_boxes:
-                    ja, jb = span(lo[0] + EDGE, hi[0] - EDGE, x0, j0, j1)
-                    ia, ib = span(lo[1] + EDGE, hi[1] - EDGE, y0, i0, i1)
+                near[bool(moves[b])][ia - i0:ib - i0, ja - j0:jb - j0] = True
+                if is_box[b] and self.exact_boxes:
+                    ja, jb = span(lx + EDGE, hx - EDGE, x0, j0, j1)
+                    ia, ib = span(ly + EDGE, hy - EDGE, y0, i0, i1)
                     if ja < jb and ia < ib:
                         inside[ia - i0:ib - i0, ja - j0:jb - j0] = True
-        return near, inside
+        return near[True], near[False], inside
 
-    def _bodies(self) -> list[tuple[int, bool]]:
-        """(body id, is an axis-aligned box) of every obstacle that exists now."""
-        if self.scene is not None:
-            return [(o.body_id, o.sensed_as_box)
-                    for o, up in zip(self.scene.obstacles, self.scene.active) if up]
-        c = self.client
-        return [(c.getBodyUniqueId(i), False) for i in range(c.getNumBodies())
-                if c.getBodyUniqueId(i) not in self._exclude]
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Bounding boxes (lo, hi: (n, 3) m) of the obstacles that exist now, whether each is an
+        axis-aligned box and whether it moves. Still bodies' boxes are read once per switch of
+        the scene (Scene.switches), moving ones' at every call; a bare client's, every call."""
+        if self.scene is None:
+            c = self.client
+            ids = [c.getBodyUniqueId(i) for i in range(c.getNumBodies())]
+            ids = [b for b in ids if b not in self._exclude]
+            boxes = [c.getAABB(b) for b in ids]
+            lo = np.array([b[0] for b in boxes], dtype=float).reshape(-1, 3)
+            hi = np.array([b[1] for b in boxes], dtype=float).reshape(-1, 3)
+            return lo, hi, np.zeros(len(ids), dtype=bool), np.ones(len(ids), dtype=bool)
+        sc = self.scene
+        if self._bounds_switches != sc.switches:
+            self._active = sc.active
+            for i in np.flatnonzero(self._active & ~self._moves):
+                self._lo[i], self._hi[i] = self._aabb(sc.obstacles[i].body_id)
+            self._bounds_switches = sc.switches
+        for i in self._moving_index:
+            self._lo[i], self._hi[i] = self._aabb(sc.obstacles[i].body_id)
+        a = self._active
+        return self._lo[a], self._hi[a], self._is_box[a], self._moves[a]
 
-    def _cast(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """(n,) bool: whether the vertical ray at each (x, y) meets a body above z_min."""
+    def _still_hits(self, fwin: tuple[int, int, int, int], ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+        """(n,) bool: whether the ray at samples (ii, jj) of the fine window meets a still body,
+        from the cache, casting the rays it does not hold yet."""
+        if self.scene.switches != self._still_switches:
+            self._still_known.fill(False)
+            self._still_switches = self.scene.switches
+        gi, gj = fwin[0] + ii, fwin[2] + jj
+        known = self._still_known[gi, gj]
+        if not known.all():
+            ui, uj = gi[~known], gj[~known]
+            self._still_hit[ui, uj] = self._cast(self._xs[uj], self._ys[ui], STILL_GROUP)
+            self._still_known[ui, uj] = True
+        return self._still_hit[gi, gj]
+
+    def _cast(self, x: np.ndarray, y: np.ndarray, mask: int) -> np.ndarray:
+        """(n,) bool: whether the vertical ray at each (x, y) meets a body of collision group ``mask`` above z_min."""
         n = len(x)
         self.rays_cast += n
         frm = np.empty((n, 3))
@@ -433,8 +492,8 @@ class Sensor:
         frm_l, to_l = frm.tolist(), to.tolist()
         out = np.empty(n, dtype=bool)
         for a in range(0, n, MAX_BATCH):
-            res = self.client.rayTestBatch(frm_l[a:a + MAX_BATCH], to_l[a:a + MAX_BATCH], numThreads=0,
-                                           collisionFilterMask=self._mask)
+            res = self.client.rayTestBatch(frm_l[a:a + MAX_BATCH], to_l[a:a + MAX_BATCH], numThreads=1,
+                                           collisionFilterMask=mask)
             out[a:a + len(res)] = np.fromiter((r[0] >= 0 for r in res), dtype=bool, count=len(res))
         return out
 
@@ -473,6 +532,16 @@ class Sensor:
             self.occupied[r0:r1, c0:c1] = self.raw[r0:r1, c0:c1]
             return
         p = self._pad_cells
+        ur0, ur1, uc0, uc1 = max(0, r0 - p), min(rows, r1 + p), max(0, c0 - p), min(cols, c1 + p)
+        inflate(self.fine, k, self._reach, ur0, ur1, uc0, uc1, self.occupied[ur0:ur1, uc0:uc1])
+
+    def _rasterize_numpy(self, window: tuple[int, int, int, int]) -> np.ndarray:
+        """The inflated cells :meth:`_rasterize` updates for ``window``, by numpy's shifted
+        arrays level by level: the reference its kernel is tested against. Returns them."""
+        rows, cols = self.frame.shape
+        k = self.samples
+        r0, r1, c0, c1 = window
+        p = self._pad_cells
         # Cells to update (u*) and the larger input they depend on (i*).
         ur0, ur1, uc0, uc1 = max(0, r0 - p), min(rows, r1 + p), max(0, c0 - p), min(cols, c1 + p)
         ir0, ir1, ic0, ic1 = max(0, ur0 - p), min(rows, ur1 + p), max(0, uc0 - p), min(cols, uc1 + p)
@@ -484,7 +553,7 @@ class Sensor:
             y_levels = _levels(x_levels[m], k, max(ns), axis=0)
             for n in ns:
                 occ |= y_levels[n]
-        self.occupied[ur0:ur1, uc0:uc1] = occ[ur0 - ir0:ur1 - ir0, uc0 - ic0:uc1 - ic0]
+        return occ[ur0 - ir0:ur1 - ir0, uc0 - ic0:uc1 - ic0]
 
 
 def _levels(f: np.ndarray, k: int, m_max: int, axis: int) -> list[np.ndarray]:

@@ -1,0 +1,105 @@
+"""Numba kernels of the safety layer's per-step check (sim/safety.py).
+
+They repeat the numpy expressions of :class:`sim.safety.SafetyMonitor`
+operation for operation (so the chosen moves are the same), without the
+(k, n, m) temporaries numpy needed: the check runs every control step, and
+with a truck's body tracked as a few hundred front cells those temporaries
+were most of a convoy flight's time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def trajectories(p, v, targets, taus, accel, out):
+    """Fill ``out`` (k, n, 2) with the positions (m) over ``taus`` (n,) s when velocity ``v`` (2,) m/s
+    is driven to each of ``targets`` (k, 2) m/s at ``accel`` m/s^2 from ``p`` (2,) m; returns ``out``."""
+    half_a = 0.5 * accel
+    for i in range(targets.shape[0]):
+        dv0 = targets[i, 0] - v[0]
+        dv1 = targets[i, 1] - v[1]
+        mag = math.hypot(dv0, dv1)
+        t_acc = mag / accel
+        div = mag if mag > 0 else 1.0
+        u0 = dv0 / div
+        u1 = dv1 / div
+        for j in range(taus.shape[0]):
+            tau = taus[j]
+            ta = min(tau, t_acc)
+            coast = max(tau - t_acc, 0.0)
+            ta2 = ta * ta
+            out[i, j, 0] = p[0] + (v[0] * tau + half_a * u0 * ta2 + dv0 * coast)
+            out[i, j, 1] = p[1] + (v[1] * tau + half_a * u1 * ta2 + dv1 * coast)
+    return out
+
+
+@njit(cache=True)
+def front_clearances(traj, points, velocities, times, near, t, taus, spread, clearance, out):
+    """Fill ``out`` (k, n) with the least distance (m) minus ``clearance`` from each sample of ``traj``
+    (k, n, 2) m to the fronts with ``near`` (m,) set, each extrapolated from ``points`` (m, 2) m at
+    ``velocities`` (m, 2) m/s since ``times`` (m,) s and widened by ``spread`` m/s; returns ``out``."""
+    k, n = traj.shape[0], traj.shape[1]
+    for i in range(k):
+        for j in range(n):
+            out[i, j] = np.inf
+    for f in range(points.shape[0]):
+        if not near[f]:
+            continue
+        base = t - times[f]
+        for j in range(n):
+            ahead = base + taus[j]
+            px = points[f, 0] + velocities[f, 0] * ahead
+            py = points[f, 1] + velocities[f, 1] * ahead
+            widen = spread * ahead
+            for i in range(k):
+                dx = traj[i, j, 0] - px
+                dy = traj[i, j, 1] - py
+                # hypot(dx, dy) >= max(|dx|, |dy|): a front that cannot come
+                # nearer than the nearest so far is skipped (the same minimum).
+                if max(abs(dx), abs(dy)) - widen >= out[i, j]:
+                    continue
+                d = math.hypot(dx, dy) - widen
+                if d < out[i, j]:
+                    out[i, j] = d
+    for i in range(k):
+        for j in range(n):
+            out[i, j] -= clearance
+    return out
+
+
+@njit(cache=True)
+def near_fronts(points, velocities, times, t, p, reach, horizon, out):
+    """Set ``out`` (m,) bool where a front extrapolated to ``t`` s lies within ``reach`` m plus its
+    own travel over ``horizon`` s of ``p`` (2,) m; returns whether any does."""
+    found = False
+    for f in range(points.shape[0]):
+        dt = max(0.0, t - times[f])
+        x = points[f, 0] + velocities[f, 0] * dt
+        y = points[f, 1] + velocities[f, 1] * dt
+        near = math.hypot(x - p[0], y - p[1]) < reach + math.hypot(velocities[f, 0], velocities[f, 1]) * horizon
+        out[f] = near
+        found |= near
+    return found
+
+
+@njit(cache=True)
+def command_clearance(p, v, cmd, taus, accel, points, velocities, times, t, reach, horizon, spread, clearance,
+                      near, traj, clear):
+    """The check of the commanded motion in one call: mark the fronts near ``p`` (:func:`near_fronts`
+    into ``near`` (m,)); if any, the trajectory flying ``cmd`` (1, 2) m/s (:func:`trajectories` into
+    ``traj`` (1, n, 2)) and its least clearance to them (:func:`front_clearances` into ``clear``
+    (1, n)). Returns (whether any front is near, that least clearance in m; inf when none is)."""
+    if not near_fronts(points, velocities, times, t, p, reach, horizon, near):
+        return False, np.inf
+    trajectories(p, v, cmd, taus, accel, traj)
+    front_clearances(traj, points, velocities, times, near, t, taus, spread, clearance, clear)
+    least = np.inf
+    for j in range(clear.shape[1]):
+        if clear[0, j] < least:
+            least = clear[0, j]
+    return True, least

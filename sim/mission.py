@@ -241,8 +241,9 @@ class Mission:
     safety : bool
         Run the reactive safety layer (default True).
     record : path, optional
-        Write an MP4 of the flight there; a second process renders and
-        encodes it while the flight goes on (sim/video_process.py).
+        Write an MP4 of the flight there; render processes (two, drawing
+        alternate frames) and an encoder process make it while the flight
+        goes on (sim/video_process.py).
     fps : int
         Frames per simulated second of the video.
     size : (width, height)

@@ -88,6 +88,20 @@ def test_process_frames_equal_in_process_frames(tmp_path, world, seconds, egl):
     assert not list(tmp_path.glob("*partial*")), "the partial file was not moved into place"
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "known: at 640x480 frames 2 and 3 of the battlefield (seed 7) differ in 1 and 3 pixels of the vehicle, "
+    "by up to 6 grey levels; every later frame is identical (the full flight's MP4 differs in one 4x4 block "
+    "of frame 3). The vehicle's pose as the flight's renderer draws it is not yet matched exactly there."))
+def test_process_frames_equal_in_process_frames_full_size(tmp_path):
+    r = subprocess.run([sys.executable, "-c", _COMPARE.replace("(160, 128)", "(640, 480)"), "battlefield", "0.2",
+                        "None", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    h, w = 480, 640 + 480
+    reference = np.fromfile(tmp_path / "in_process.rgb", np.uint8).reshape(-1, h, w, 3)
+    got = np.fromfile(tmp_path / "process.rgb", np.uint8).reshape(-1, h, w, 3)
+    assert reference.shape == got.shape and np.array_equal(reference, got)
+
+
 def test_mission_records_through_the_process(tmp_path):
     out = tmp_path / "sub" / "flight.mp4"
     with Mission(load("static"), seed=3, record=out, size=SIZE) as m:

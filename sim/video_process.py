@@ -149,6 +149,10 @@ class VideoProcess:
         How the vehicle's body is built.
     fps, size, camera, egl, quality, preset
         As for :class:`~sim.render.Recorder` (checked here, before any process starts).
+        The preset defaults to "ultrafast": the same frames at the same CRF,
+        encoded in about a third of superfast's time (the battlefield's
+        recorded flight 42 s instead of 48 s on 2 cores) for a file about
+        1.6 times larger.
     workers : int
         Render processes, drawing frames in turn (2 keeps both cores of a
         2-core machine busy: one process alone leaves a core idle while it
@@ -183,7 +187,7 @@ class VideoProcess:
         camera: str = "chase",
         egl: bool | None = None,
         quality: float = 7.0,
-        preset: str = "superfast",
+        preset: str = "ultrafast",
         workers: int = 2,
         queue_frames: int = 24,
         sink: Callable[[np.ndarray], None] | None = None,

@@ -452,6 +452,22 @@ def _floats(v: Sequence[float], n: int) -> tuple[float, ...]:
 
 
 # -- the encoder process --------------------------------------------------------------
+def _stop_on_signal(signum: int, _frame: object) -> None:
+    """SIGTERM in a child: leave through SystemExit, so its finally blocks close the files."""
+    raise SystemExit(f"signal {signum}")
+
+
+def _teller(conn: Any) -> Callable[..., None]:
+    """A function sending its arguments as one tuple on ``conn``, silent when the other end is gone
+    (a flight that died reads nothing)."""
+
+    def tell(*what: object) -> None:
+        with contextlib.suppress(OSError):
+            conn.send(what)
+
+    return tell
+
+
 def _encode(news: list[Any], free: list[Any], slots: Any, results: Any, shm_name: str, shape: tuple[int, int, int],
             path: str, partial: str, fps: int, quality: float, preset: str,
             sink: Callable[[np.ndarray], None] | None, t0: float) -> None:
@@ -462,14 +478,8 @@ def _encode(news: list[Any], free: list[Any], slots: Any, results: Any, shm_name
     error is passed on to the flight and ends the file where it is.
     """
 
-    def _stop(signum: int, _frame: object) -> None:
-        raise SystemExit(f"signal {signum}")
-
-    def _tell(*what: object) -> None:
-        with contextlib.suppress(OSError):  # a flight that is gone reads nothing
-            results.send(what)
-
-    signal.signal(signal.SIGTERM, _stop)
+    _tell = _teller(results)
+    signal.signal(signal.SIGTERM, _stop_on_signal)
     n = len(news)
     nbytes = shape[0] * shape[1] * shape[2]
     waiting: list[collections.deque] = [collections.deque() for _ in range(n)]
@@ -539,14 +549,8 @@ def _serve(k: int, n: int, spec_bytes: bytes, frame: GridFrame, look: VehicleLoo
            frames: Any, news: Any, free: Any, shm_name: str, shape: tuple[int, int, int]) -> None:
     """Render process ``k`` of ``n``: follow every message, draw frames ``k, k + n, ...`` into the ring."""
 
-    def _stop(signum: int, _frame: object) -> None:
-        raise SystemExit(f"signal {signum}")
-
-    def _tell(*what: object) -> None:
-        with contextlib.suppress(OSError):  # a flight that is gone reads nothing
-            news.send(what)
-
-    signal.signal(signal.SIGTERM, _stop)
+    _tell = _teller(news)
+    signal.signal(signal.SIGTERM, _stop_on_signal)
     parent = mp.parent_process()
     replay = shm = None
     nbytes = shape[0] * shape[1] * shape[2]

@@ -2,6 +2,7 @@
 
 import ast
 import importlib
+import os
 import re
 import sys
 import tomllib
@@ -59,8 +60,11 @@ def _dry_run(tmp_path, target):
         pytest.skip("no make on PATH")
     for name in ("Makefile", "pyproject.toml"):
         shutil.copy(ROOT / name, tmp_path / name)
-    out = subprocess.run(["make", "-n", target, "PYTHON=" + sys.executable], cwd=tmp_path,
-                         capture_output=True, text=True, check=True)
+    # Under `make test` (as CI runs it) a parent make's MAKEFLAGS and MAKELEVEL
+    # would leak in, and make would print "Entering directory" around the plan.
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "MAKEOVERRIDES")}
+    out = subprocess.run(["make", "--no-print-directory", "-n", target, "PYTHON=" + sys.executable], cwd=tmp_path,
+                         capture_output=True, text=True, check=True, env=env)
     return out.stdout
 
 

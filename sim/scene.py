@@ -151,8 +151,11 @@ class Scene:
         if geom == p.GEOM_CYLINDER:
             vshape["length"] = vshape.pop("height")
         vis = c.createVisualShape(geom, rgbaColor=kind.colour, **vshape)
+        # A plain rigid body (maximal coordinates), not a fixed-base multibody:
+        # Bullet steps every multibody each physics step, so 40 of them tripled
+        # the step (12 -> 4 us); distances, rays and pictures are the same.
         body = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
-                                 basePosition=list(map(float, pos)))
+                                 basePosition=list(map(float, pos)), useMaximalCoordinates=True)
         # Obstacles never collide with each other: a moved kinematic body wakes
         # up, and its pairs with every building it passed stayed in Bullet's
         # pair cache, quintupling the physics step over a flight.

@@ -17,15 +17,16 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any, TextIO
-
-from tqdm import tqdm
+from typing import TYPE_CHECKING, Any, TextIO
 
 from planning.api import known_names, planner_class
 from sim.files import atomic_write_text, check_output_path
 from sim.mission import CONTROL_HZ, Mission, MissionResult
 from worlds import WorldError, available, load, loads
 from worlds.spec import MAX_TIME
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 #: Wall seconds between redraws of the bar on a stream that is not a terminal.
 PLAIN_INTERVAL = 10.0
@@ -46,6 +47,8 @@ class Progress:
 
     def __call__(self, t: float, limit: float) -> None:
         if self.bar is None:
+            from tqdm import tqdm  # here: a --quiet flight never pays for the import
+
             tty = _is_tty(self.stream)
             self.bar = tqdm(total=float(limit), desc=self.label, file=self.stream, ascii=not tty,
                             mininterval=0.2 if tty else PLAIN_INTERVAL, dynamic_ncols=True,

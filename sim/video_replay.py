@@ -135,13 +135,8 @@ class Replay:
     frame : GridFrame
         The grid's place in the world (the panel's cells).
     look : VehicleLook
-    size : (W, H)
-        Pixels of the 3-D view; the frame is ``(W + H) x H``.
-    camera : {"chase", "overview"}
-    egl : bool or None
-        As for :class:`~sim.render.Recorder`.
-    fps : int
-        The frame rate the chase camera smooths for.
+    size, camera, egl, fps
+        As for :class:`~sim.flight_video.FrameMaker` (the same frames).
 
     Attributes
     ----------

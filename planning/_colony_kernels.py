@@ -149,13 +149,17 @@ def colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit
     They share the tabu row ``visit[0]`` (n,) int32, ant m stamping it with
     ``stamp + m``: one hot row instead of one per ant.
     """
+    _serial_walks(choice, None, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths)
+
+
+@njit(cache=True)
+def _serial_walks(choice, eta_b, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths):
+    """The ants of :func:`colony_pass` one after the other, with :func:`_walk`'s ``choice``/``eta_b`` rule."""
     vis = visit[0]
     off, weights = move_offsets(choice.shape[1]), np.empty(8)
     for m in range(counts.shape[0]):
-        n, length = _walk(m, choice, None, start, goal, max_steps, discard, base_seed, stamp + m, vis, paths,
-                          off, weights)
-        counts[m] = n
-        lengths[m] = length
+        counts[m], lengths[m] = _walk(m, choice, eta_b, start, goal, max_steps, discard, base_seed, stamp + m, vis,
+                                      paths, off, weights)
 
 
 @njit(cache=True, parallel=True)
@@ -430,12 +434,8 @@ def paper_iteration(choice, tau, eta_b, alpha, allowed, start, goal, max_steps, 
     would have stored, so ``choice`` is not filled (a pass over the
     (rows, cols, 8) arrays saved); otherwise it is, first.
     """
-    vis = visit[0]
     if alpha == 1.0:
-        off, weights = move_offsets(cols), np.empty(8)
-        for m in range(counts.shape[0]):
-            counts[m], lengths[m] = _walk(m, tau, eta_b, start, goal, max_steps, discard, base_seed, stamp + m,
-                                          vis, paths, off, weights)
+        _serial_walks(tau, eta_b, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths)
     else:
         choice_weights(tau, eta_b, alpha, choice)
         colony_pass(choice, start, goal, max_steps, discard, base_seed, stamp, visit, paths, counts, lengths)

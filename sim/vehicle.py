@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from functools import partial
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 import pybullet as p
@@ -252,7 +252,7 @@ class Vehicle:
         self._reset_pose((self._pos[0], self._pos[1], self._pos[2]), _quat_yaw(self.yaw))
         self._reset_velocity((self._vel[0], self._vel[1], self._vel[2]), (0.0, 0.0, 0.0))
 
-    def step(self, accel: np.ndarray | None = None, before_substep: Callable[[int], None] | None = None) -> None:
+    def step(self, accel: np.ndarray | None = None) -> None:
         """One control period: command ``accel`` (if given) and run the physics.
 
         Runs :attr:`substeps` physics steps of the whole world, applying the
@@ -262,17 +262,11 @@ class Vehicle:
         ----------
         accel : ndarray, shape (3,), optional
             Desired acceleration [m/s^2]; omitted, the last thrust is kept.
-        before_substep : callable(s), optional
-            Called with the substep's index ``s`` (0 .. substeps - 1) before
-            each physics step, e.g. to move the world's other bodies to the
-            time that step ends at.
         """
         if accel is not None:
             self.command(accel)
         self.update_attitude()
-        for s in range(self.substeps):
-            if before_substep is not None:
-                before_substep(s)
+        for _ in range(self.substeps):
             self.apply_forces()
             self._step_simulation()
         self._fresh = False

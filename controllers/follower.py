@@ -146,11 +146,25 @@ class WaypointFollower:
         acceptance radius and slower than ``arrive_speed`` (as of the last update)."""
         return self._arrived
 
-    def hold(self, position: np.ndarray) -> None:
-        """Drop the path and hover at ``position`` (3,) [m]."""
+    def hold(self, position: np.ndarray, velocity: np.ndarray | None = None) -> None:
+        """Drop the path and hover at ``position`` (3,) [m].
+
+        With the vehicle's ``velocity`` (3,) [m/s], a path set next
+        (:meth:`set_path`) starts at that speed along it rather than from
+        rest: a vehicle handed back its plan after an evasion flies on
+        instead of braking to a stop wherever it is.
+        """
         self._build(np.asarray(position, dtype=float).reshape(1, 3))
         self._v = 0.0
         self._eval(0.0)
+        if velocity is not None:
+            speed = float(np.linalg.norm(velocity))
+            if not math.isfinite(speed):
+                raise ValueError(f"velocity must be 3 finite numbers in m/s, got {velocity!r}")
+            if speed > _EPS:
+                self._tan[:] = velocity
+                self._tan /= speed
+                self._v = speed
         self._has_setpoint = True
 
     def set_path(self, waypoints: np.ndarray, position: np.ndarray) -> None:

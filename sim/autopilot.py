@@ -38,10 +38,11 @@ class Autopilot:
         self.drag_per_mass = vehicle.drag / vehicle.mass  # 1/s
         self._ff = np.zeros(3)
 
-    def hold(self, position: np.ndarray) -> None:
-        """Hover at ``position`` (m, (3,)): the PID's memory cleared, the follower holding there."""
+    def hold(self, position: np.ndarray, velocity: np.ndarray | None = None) -> None:
+        """Hover at ``position`` (m, (3,)): the PID's memory cleared, the follower holding there
+        (with ``velocity`` (m/s, (3,)), a path set next starts at the vehicle's speed along it)."""
         self.pid.reset(position.copy())
-        self.follower.hold(position.copy())
+        self.follower.hold(position.copy(), None if velocity is None else velocity.copy())
 
     def setpoint(self, position: np.ndarray, velocity: np.ndarray) -> Setpoint:
         """The follower's setpoint for this control step (its buffers, overwritten by the next call)."""

@@ -13,9 +13,8 @@ safety layer's check (it may override the follower with an evasion), the
 PID, the world's threats moved once to where they are at the period's end,
 the physics, the clearances, the log and a video frame when due; then, unless the flight is
 over, what the next period starts with: a full scan and replan every
-sensing period, a short look every ``WATCH_PERIOD`` that replans at once
-when the remaining plan is blocked, and scans without planning while the
-safety layer evades.
+sensing period (while the safety layer evades too), and a short look every
+``WATCH_PERIOD`` that replans at once when the remaining plan is blocked.
 """
 
 from __future__ import annotations
@@ -158,11 +157,10 @@ class Flight:
     def _schedule(self, t: float, pos: np.ndarray) -> None:
         """What the period starting at ``t`` (s) starts with: scan and replan, scan, or a short look."""
         m, k = self.mission, self.k
-        if k >= self._next_scan and not self._evading:
-            self._replan(t, pos)
-        elif k >= self._next_scan:
-            m._sense(t, pos)  # keep sensing while evading; plan once clear
-            self._next_scan = k + self._steps_per_scan
+        if k >= self._next_scan:
+            # While evading too: the layer flies the safe move nearest the
+            # plan's command, so the plan must know where the threat went.
+            self._replan(t, pos, "evading" if self._evading else "")
         elif k % self._steps_per_watch == 0 and not self._evading and m._watch(pos):
             # A newly occupied cell on the way: scan and replan now, and
             # start a new sensing period from here.
@@ -187,7 +185,7 @@ class Flight:
             # Clear again: fly on from here, replanning at once.
             self._evading = False
             self.log.evades[-1][1] = round(t, 4)
-            m.autopilot.hold(pos)
+            m.autopilot.hold(pos, vel)  # on at the speed it has: braking in a truck's lane is no refuge
             self._replan(t, pos, "evade")
             sp = m.autopilot.setpoint(pos, vel)
         if velocity is not None:

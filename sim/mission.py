@@ -11,7 +11,8 @@ flies through the PID at the control rate while PyBullet steps at 240 Hz.
 A replan happens every period; its reason is "blocked" when a newly occupied
 cell lies on the remaining path, "no path" while none exists (the vehicle
 then moves to the roomiest reachable place nearby, or hovers, and keeps
-trying) and "period" otherwise.
+trying), "evading" while the safety layer overrides the follower, and
+"period" otherwise.
 
 Plan commitment: at every replan the remaining part of the current plan is
 checked against the new grid. It stays the plan ("kept") unless it is
@@ -22,8 +23,9 @@ nearly equal routes because one period's iterations found the other.
 Under the planner, the reactive safety layer (sim/safety.py) checks the
 motion the follower asks for against the moving fronts the sensor saw,
 every control step; when contact is predicted within its horizon it
-overrides the follower with an evasive velocity ("evade" events) and
-replans once the danger is over.
+overrides the follower with an evasive velocity ("evade" events), the
+planner going on every period, and hands the plan back once the danger is
+over.
 
 Scenarios: unless ``nominal``, the mission's seed first draws one scenario
 from the world's ``[scenario]`` ranges (worlds/scenario.py); the planner
@@ -526,7 +528,7 @@ class Mission:
         self.grid = Grid(occ)
         self._panel_maps = None
         if self.planner is None:  # flying a given route: sensing only
-            if self.waypoints is None or trigger == "evade":
+            if self.waypoints is None or trigger in ("evade", "evading"):
                 self.waypoints = np.column_stack([self.route, np.full(len(self.route), self.altitude)])
                 self.follower.set_path(self.waypoints, position)
             return Replan(round(t, 4), trigger or "route", 0, 0.0, float("nan"), len(self.waypoints), "kept")
@@ -556,7 +558,7 @@ class Mission:
         new_length = _polyline_length(pruned) if pruned is not None else length
         if incumbent is not None and not new_length < (1.0 - self.switch_margin) * kept_length:
             decision = "kept"  # still valid, and the new one is not clearly shorter
-            if trigger == "evade":  # the follower was holding: fly the kept plan on from here
+            if trigger in ("evade", "evading"):  # the vehicle left the plan: fly it on from here
                 self._fly_waypoints(incumbent[0], position)
         elif math.isfinite(length):
             decision = "switched" if incumbent is not None else ("blocked" if had_plan else "new")

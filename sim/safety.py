@@ -27,9 +27,15 @@ only what the sensor saw (never the world file's truth):
   turn), it scores candidate manoeuvres (brake, and a move at full and half
   speed in each of 16 directions: side-steps away from the threat's motion,
   retreat along the way it came) by their least predicted clearance to the fronts and to
-  the sensed static occupancy, and returns the best one's velocity. The
-  mission then overrides the follower, logs an ``evade`` event and replans
-  when the danger is over.
+  the sensed occupancy (the distance to the nearest occupied cell's square),
+  and returns the best one's velocity: the move nearest the command among
+  those that keep a buffer; with none, the one whose predicted contact comes
+  latest, among the moves that keep off the sensed occupancy when any does
+  (an obstacle is where it was seen; a threat only may be where it is
+  predicted). The mission then overrides the follower, logs an ``evade``
+  event, keeps replanning every sensing period (the command it filters is
+  the latest plan's) and hands the plan back at the vehicle's speed when
+  the danger is over.
 
 Units: metres, seconds; positions are world (x, y).
 """
@@ -266,7 +272,7 @@ class SafetyMonitor:
         self.taus = np.linspace(horizon / samples, horizon, samples)
         a = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
         self._dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
-        self._static: np.ndarray | None = None
+        self._static: tuple[np.ndarray, np.ndarray] | None = None  # nearest occupied (rows, cols) per cell
         self._frame: tuple[float, float, float] = (0.0, 0.0, 1.0)
         self.reach = speed * horizon + 2.0 * clearance
         #: metres an evasive move keeps beyond ``clearance`` when it can
@@ -284,10 +290,12 @@ class SafetyMonitor:
     def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float) -> None:
         """Take the sensed occupancy (rows, cols) bool: a distance map (m) to it, once per scan."""
         if occupied.any():
-            # Conservative: the vehicle may be anywhere in its cell, the obstacle fill its own.
-            self._static = (ndimage.distance_transform_edt(~occupied) - 1.0) * cell - self.radius
+            # The nearest occupied cell of every cell: a sample's clearance is then
+            # its distance to that cell's square (the sensed obstacle fills it).
+            _, idx = ndimage.distance_transform_edt(~occupied, return_indices=True)
+            self._static = (np.ascontiguousarray(idx[0]), np.ascontiguousarray(idx[1]))
         else:
-            self._static = np.full(occupied.shape, np.inf)
+            self._static = None
         self._frame = (float(origin[0]), float(origin[1]), float(cell))
 
     def _trajectories(self, p: np.ndarray, v: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -314,16 +322,14 @@ class SafetyMonitor:
         return self._threat_clearances(traj, tracker, t).min(axis=1)
 
     def _static_clearances(self, traj: np.ndarray) -> np.ndarray:
-        """(k, n) clearance (m) of each trajectory's samples to the sensed static occupancy
-        (the first two samples count as clear: the vehicle cannot be elsewhere by then)."""
+        """(k, n) clearance (m) of each trajectory's samples to the sensed occupancy: the distance
+        from the vehicle's centre to the nearest occupied cell's square minus its radius, -1 off
+        the grid (the first two samples count as clear: the vehicle cannot be elsewhere by then)."""
         if self._static is None:
             return np.full(traj.shape[:2], np.inf)
         x0, y0, cell = self._frame
-        rows, cols = self._static.shape
-        r = np.clip(((traj[..., 1] - y0) / cell).astype(int), 0, rows - 1)
-        c = np.clip(((traj[..., 0] - x0) / cell).astype(int), 0, cols - 1)
-        outside = (traj[..., 0] < x0) | (traj[..., 1] < y0) | (traj[..., 0] > x0 + cols * cell) | (traj[..., 1] > y0 + rows * cell)
-        val = np.where(outside, -1.0, self._static[r, c])
+        val = K.static_clearances(traj, self._static[0], self._static[1], x0, y0, cell, self.radius,
+                                  np.empty(traj.shape[:2]))
         if val.shape[1] > 2:
             val[:, :2] = np.inf
         return val
@@ -366,17 +372,23 @@ class SafetyMonitor:
         if not any_near or least >= (0.5 * self.buffer if evading else 0.0):
             return None
         traj = K.trajectories(p, v, targets, self.taus, self.accel, self._traj)
-        clear = np.minimum(self._threat_clearances(traj, tracker, t, near, self._clear), self._static_clearances(traj))  # (k, n)
+        static = self._static_clearances(traj)  # (k, n)
+        clear = np.minimum(self._threat_clearances(traj, tracker, t, near, self._clear), static)  # (k, n)
         score = clear.min(axis=1)
         # Of the moves that keep a buffer, the one nearest the commanded
-        # velocity. With none, the one whose first predicted contact (with a
-        # threat or a sensed obstacle) comes latest, then the one that keeps
-        # the most: every step chooses again, so time bought is a later choice.
+        # velocity. With none, the one whose first predicted contact comes
+        # latest, then the one that keeps the most: every step chooses again,
+        # so time bought is a later choice. A sensed obstacle is where it was
+        # seen, a threat only may be where it is predicted: moves into the
+        # former are the last resort.
         good = np.flatnonzero(score >= self.buffer)
         cmd = targets[:1]
         if len(good) == 0:
-            hit = clear < 0.0
+            pool = np.flatnonzero(static.min(axis=1) >= 0.0)
+            if len(pool) == 0:
+                pool = np.arange(len(targets))
+            hit = clear[pool] < 0.0
             first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
-            pool = np.flatnonzero(first == first.max())
+            pool = pool[first == first.max()]
             return targets[pool[int(np.argmax(score[pool]))]].copy()
         return targets[good[int(np.argmin(np.hypot(*(targets[good] - cmd).T)))]].copy()

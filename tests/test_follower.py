@@ -171,3 +171,31 @@ def test_path_swapped_mid_flight_gives_no_setpoint_jump():
         assert np.linalg.norm(log.position[-1] - new[-1]) <= 0.2
     finally:
         client.disconnect()
+
+
+@pytest.mark.parametrize("heading_deg, speed", [(0.0, 3.0), (40.0, 4.5), (100.0, 2.0)])
+def test_a_hold_with_the_vehicles_velocity_hands_it_on_to_the_next_path(heading_deg, speed):
+    # After an evasion the plan is handed back from where the vehicle is: at
+    # its speed along the new path, not from rest (which braked it in place).
+    a = math.radians(heading_deg)
+    vel = speed * np.array([math.cos(a), math.sin(a), 0.0])
+    here = np.array([3.0, -2.0, 5.0])
+    path = np.array([[13.0, -2.0, 5.0], [13.0, 20.0, 5.0]])  # due east first
+    moving, resting = WaypointFollower(DT, speed=5.0), WaypointFollower(DT, speed=5.0)
+    moving.hold(here, vel)
+    resting.hold(here)
+    moving.set_path(path, here)
+    resting.set_path(path, here)
+    first = moving.update(here).velocity.copy()
+    along = speed * math.cos(a)  # the velocity's component along the new path
+    expect = max(0.0, along)
+    assert first[0] == pytest.approx(min(5.0, expect + moving.accel * DT), abs=0.05 + moving.accel * DT)
+    assert resting.update(here).velocity[0] <= resting.accel * DT + 1e-9
+    if along > 1.0:
+        assert first[0] > resting.setpoint.velocity[0] + 0.5
+
+
+def test_a_hold_rejects_a_non_finite_velocity():
+    f = WaypointFollower(DT)
+    with pytest.raises(ValueError, match="velocity"):
+        f.hold(np.zeros(3), np.array([np.nan, 0.0, 0.0]))

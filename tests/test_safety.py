@@ -131,3 +131,49 @@ def test_spread_makes_a_near_miss_an_evasion():
 def test_tracker_rejects_bad_parameters(kwargs):
     with pytest.raises(ValueError):
         ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, **kwargs)
+
+
+def test_a_move_into_a_sensed_building_is_the_last_resort():
+    # A front as wide as the street comes east faster than any side-step
+    # clears it; running ahead at full speed buys the most time from it but
+    # ends in the building 3.5 m east. The layer must pick a move that keeps
+    # off the building (a threat is only predicted there; the building is).
+    tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0)
+    ys = np.arange(-12.0, 12.5, 1.0)
+    tr.points = np.stack([np.full_like(ys, -4.0), ys], axis=1)
+    tr.velocities = np.tile([5.0, 0.0], (len(ys), 1))
+    tr.times = np.zeros(len(ys))
+    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    occ = np.zeros((40, 40), dtype=bool)
+    occ[:, 24:] = True  # cells from x = 4 m (origin -20 m)
+    mon.set_static(occ, (-20.0, -20.0), 1.0)
+    here, still = np.array([0.5, 0.5]), np.zeros(2)
+    v = mon.check(0.0, here, still, still, tr)
+    assert v is not None
+    traj = mon._trajectories(here, still, np.vstack([v, [6.0, 0.0]]))
+    static = mon._static_clearances(traj).min(axis=1)
+    assert static[1] < 0.0  # running ahead would hit the building: the test means something
+    assert static[0] >= 0.0
+
+
+@pytest.mark.parametrize("seed", [7, 2_024, 51_337, 880_001, 4_000_000_007])
+def test_static_clearance_is_the_distance_to_the_nearest_sensed_square(seed):
+    # Against brute force over every occupied cell's square: the clearance to
+    # sensed obstacles is geometric, not rounded to whole cells (which made
+    # every move beside a building read as contact).
+    rng = np.random.default_rng(seed)
+    occ = rng.random((30, 30)) < rng.uniform(0.01, 0.2)
+    occ[rng.integers(30), rng.integers(30)] = True
+    cell, x0, y0 = float(rng.choice([0.5, 1.0, 2.0])), -3.0, 2.0
+    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    mon.set_static(occ, (x0, y0), cell)
+    pts = np.stack([rng.uniform(x0, x0 + 30 * cell, (6, 12)), rng.uniform(y0, y0 + 30 * cell, (6, 12))], axis=-1)
+    got = mon._static_clearances(pts)[:, 2:]  # the first two samples count as clear
+    r, c = np.nonzero(occ)
+    left, bottom, p = x0 + c * cell, y0 + r * cell, pts[:, 2:, None, :]
+    dx = np.maximum(np.maximum(left - p[..., 0], p[..., 0] - left - cell), 0.0)
+    dy = np.maximum(np.maximum(bottom - p[..., 1], p[..., 1] - bottom - cell), 0.0)
+    true = np.hypot(dx, dy).min(axis=-1) - 0.25
+    np.testing.assert_allclose(got, true, atol=1e-9)
+    off = mon._static_clearances(np.array([[[x0 - 1.0, y0 + 1.0]] * 3]))
+    assert off[0, 2] == -1.0  # off the grid counts as contact

@@ -134,3 +134,43 @@ def static_clearances(traj, near_r, near_c, x0, y0, cell, radius, out):
                         best = d
             out[i, j] = best - radius
     return out
+
+
+@njit(cache=True)
+def brake_after(p, v, targets, t_commit, taus, accel, out):
+    """Fill ``out`` (k, n, 2) with the positions (m) over ``taus`` (n,) s when velocity ``v`` (2,) m/s
+    is driven toward each of ``targets`` (k, 2) m/s at ``accel`` m/s^2 from ``p`` (2,) m for
+    ``t_commit`` s, and the vehicle then brakes to a stop at ``accel`` (and stays); returns ``out``."""
+    half_a = 0.5 * accel
+    for i in range(targets.shape[0]):
+        dv0 = targets[i, 0] - v[0]
+        dv1 = targets[i, 1] - v[1]
+        mag = math.hypot(dv0, dv1)
+        t_acc = mag / accel
+        div = mag if mag > 0 else 1.0
+        u0 = dv0 / div
+        u1 = dv1 / div
+        # The state when the braking starts.
+        ta = min(t_commit, t_acc)
+        coast = max(t_commit - t_acc, 0.0)
+        pc0 = p[0] + (v[0] * t_commit + half_a * u0 * ta * ta + dv0 * coast)
+        pc1 = p[1] + (v[1] * t_commit + half_a * u1 * ta * ta + dv1 * coast)
+        vc0 = v[0] + u0 * accel * ta
+        vc1 = v[1] + u1 * accel * ta
+        speed = math.hypot(vc0, vc1)
+        t_stop = speed / accel
+        b0 = vc0 / speed if speed > 0 else 0.0
+        b1 = vc1 / speed if speed > 0 else 0.0
+        for j in range(taus.shape[0]):
+            tau = taus[j]
+            if tau <= t_commit:
+                ta = min(tau, t_acc)
+                coast = max(tau - t_acc, 0.0)
+                out[i, j, 0] = p[0] + (v[0] * tau + half_a * u0 * ta * ta + dv0 * coast)
+                out[i, j, 1] = p[1] + (v[1] * tau + half_a * u1 * ta * ta + dv1 * coast)
+            else:
+                tb = min(tau - t_commit, t_stop)
+                run = speed * tb - half_a * tb * tb
+                out[i, j, 0] = pc0 + b0 * run
+                out[i, j, 1] = pc1 + b1 * run
+    return out

@@ -30,9 +30,10 @@ only what the sensor saw (never the world file's truth):
   the sensed occupancy (the distance to the nearest occupied cell's square),
   and returns the best one's velocity: the move nearest the command among
   those that keep a buffer; with none, the one whose predicted contact comes
-  latest, among the moves that keep off the sensed occupancy when any does
-  (an obstacle is where it was seen; a threat only may be where it is
-  predicted). The mission then overrides the follower, logs an ``evade``
+  latest, among the moves after which the vehicle can still brake to a stop
+  short of the sensed occupancy when any can (flown for ``commit`` seconds,
+  then braked: an obstacle is where it was seen, a threat only may be where
+  it is predicted). The mission then overrides the follower, logs an ``evade``
   event, keeps replanning every sensing period (the command it filters is
   the latest plan's) and hands the plan back at the vehicle's speed when
   the danger is over.
@@ -270,6 +271,10 @@ class SafetyMonitor:
         self.radius = float(vehicle_radius)
         self.spread = float(spread)
         self.taus = np.linspace(horizon / samples, horizon, samples)
+        #: Seconds a move is flown before the vehicle could brake (the velocity hold's lag).
+        self.commit = 0.25
+        # Samples of a move flown for ``commit`` and then braked to a stop.
+        self._brake_taus = np.linspace(self.commit / 2, self.commit + 1.2 * speed / accel, 2 * samples)
         a = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
         self._dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
         self._static: tuple[np.ndarray, np.ndarray] | None = None  # nearest occupied (rows, cols) per cell
@@ -281,6 +286,7 @@ class SafetyMonitor:
         # check's buffers: it runs every control step.
         self._targets = np.vstack([np.zeros((2, 2)), self.speed * self._dirs, 0.5 * self.speed * self._dirs])
         self._traj = np.empty((len(self._targets), samples, 2))
+        self._brake_traj = np.empty((len(self._targets), len(self._brake_taus), 2))
         self._clear = np.empty((len(self._targets), samples))
         self._cmd, self._cmd_traj, self._cmd_clear = self._targets[:1], self._traj[:1], self._clear[:1]
         self._near = np.zeros(0, dtype=bool)
@@ -372,23 +378,25 @@ class SafetyMonitor:
         if not any_near or least >= (0.5 * self.buffer if evading else 0.0):
             return None
         traj = K.trajectories(p, v, targets, self.taus, self.accel, self._traj)
-        static = self._static_clearances(traj)  # (k, n)
-        clear = np.minimum(self._threat_clearances(traj, tracker, t, near, self._clear), static)  # (k, n)
-        score = clear.min(axis=1)
+        threat = self._threat_clearances(traj, tracker, t, near, self._clear)  # (k, n)
+        score = np.minimum(threat, self._static_clearances(traj)).min(axis=1)
         # Of the moves that keep a buffer, the one nearest the commanded
-        # velocity. With none, the one whose first predicted contact comes
-        # latest, then the one that keeps the most: every step chooses again,
-        # so time bought is a later choice. A sensed obstacle is where it was
-        # seen, a threat only may be where it is predicted: moves into the
-        # former are the last resort.
+        # velocity.
         good = np.flatnonzero(score >= self.buffer)
         cmd = targets[:1]
         if len(good) == 0:
-            pool = np.flatnonzero(static.min(axis=1) >= 0.0)
+            # None: the one whose first predicted contact with a threat comes
+            # latest, then the one that keeps the most from threats (every
+            # step chooses again, so time bought is a later choice), among
+            # the moves after which the vehicle can still stop short of the
+            # sensed occupancy when any can: an obstacle is where it was
+            # seen, a threat only may be where it is predicted.
+            stop = K.brake_after(p, v, targets, self.commit, self._brake_taus, self.accel, self._brake_traj)
+            pool = np.flatnonzero(self._static_clearances(stop).min(axis=1) >= 0.0)
             if len(pool) == 0:
                 pool = np.arange(len(targets))
-            hit = clear[pool] < 0.0
+            hit = threat[pool] < 0.0
             first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
             pool = pool[first == first.max()]
-            return targets[pool[int(np.argmax(score[pool]))]].copy()
+            return targets[pool[int(np.argmax(threat[pool].min(axis=1)))]].copy()
         return targets[good[int(np.argmin(np.hypot(*(targets[good] - cmd).T)))]].copy()

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from sim.mission import Mission
+from sim import _safety_kernels as K
 from sim.safety import SafetyMonitor, ThreatTracker
 from worlds import load
 
@@ -133,27 +134,33 @@ def test_tracker_rejects_bad_parameters(kwargs):
         ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, **kwargs)
 
 
-def test_a_move_into_a_sensed_building_is_the_last_resort():
+def test_a_move_that_cannot_stop_short_of_a_sensed_building_is_the_last_resort():
     # A front as wide as the street comes east faster than any side-step
-    # clears it; running ahead at full speed buys the most time from it but
-    # ends in the building 3.5 m east. The layer must pick a move that keeps
-    # off the building (a threat is only predicted there; the building is).
+    # clears it; the vehicle flies east at 4 m/s with a building 3.5 m ahead.
+    # Running ahead at full speed buys the most time from the front but
+    # leaves no room to stop before the building. The layer must pick a
+    # move after which the vehicle can still stop (a threat is only
+    # predicted where it may be; the building is where it was seen).
     tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0)
     ys = np.arange(-12.0, 12.5, 1.0)
-    tr.points = np.stack([np.full_like(ys, -4.0), ys], axis=1)
-    tr.velocities = np.tile([5.0, 0.0], (len(ys), 1))
+    tr.points = np.stack([np.full_like(ys, -3.0), ys], axis=1)
+    tr.velocities = np.tile([7.0, 0.0], (len(ys), 1))
     tr.times = np.zeros(len(ys))
     mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
     occ = np.zeros((40, 40), dtype=bool)
     occ[:, 24:] = True  # cells from x = 4 m (origin -20 m)
     mon.set_static(occ, (-20.0, -20.0), 1.0)
-    here, still = np.array([0.5, 0.5]), np.zeros(2)
-    v = mon.check(0.0, here, still, still, tr)
+    here, vel = np.array([0.5, 0.5]), np.array([4.0, 0.0])
+    v = mon.check(0.0, here, vel, vel, tr)
     assert v is not None
-    traj = mon._trajectories(here, still, np.vstack([v, [6.0, 0.0]]))
-    static = mon._static_clearances(traj).min(axis=1)
-    assert static[1] < 0.0  # running ahead would hit the building: the test means something
+    moves = np.vstack([v, [6.0, 0.0]])
+    stop = K.brake_after(here, vel, moves, mon.commit, mon._brake_taus, mon.accel,
+                         np.empty((2, len(mon._brake_taus), 2)))
+    static = mon._static_clearances(stop).min(axis=1)
+    assert static[1] < 0.0  # running ahead could not stop: the test means something
     assert static[0] >= 0.0
+    ahead = mon._threat_clear(mon._trajectories(here, vel, moves), tr, 0.0)
+    assert ahead[1] > ahead[0]  # and running ahead was the threat's best answer
 
 
 @pytest.mark.parametrize("seed", [7, 2_024, 51_337, 880_001, 4_000_000_007])
@@ -177,3 +184,30 @@ def test_static_clearance_is_the_distance_to_the_nearest_sensed_square(seed):
     np.testing.assert_allclose(got, true, atol=1e-9)
     off = mon._static_clearances(np.array([[[x0 - 1.0, y0 + 1.0]] * 3]))
     assert off[0, 2] == -1.0  # off the grid counts as contact
+
+
+@pytest.mark.parametrize("seed", [11, 90_210, 3_141_592])
+def test_brake_after_matches_a_fine_integration_of_move_then_brake(seed):
+    rng = np.random.default_rng(seed)
+    p, v = rng.uniform(-5, 5, 2), rng.uniform(-6, 6, 2)
+    targets = rng.uniform(-8, 8, (4, 2))
+    accel, commit = 4.0, 0.25
+    taus = np.linspace(0.1, 2.5, 9)
+    got = K.brake_after(p, v, targets, commit, taus, accel, np.empty((4, 9, 2)))
+    dt = 1e-4
+    for i, target in enumerate(targets):
+        x, u, t, k, want = p.copy(), v.copy(), 0.0, 0, np.zeros((9, 2))
+        while k < 9:
+            goal = target if t < commit else np.zeros(2)
+            dv = goal - u
+            step = min(np.hypot(*dv), accel * dt)
+            if t >= commit and step >= np.hypot(*dv):
+                u = np.zeros(2)  # stopped: stays
+            elif step > 0:
+                u = u + dv / np.hypot(*dv) * step
+            x = x + u * dt
+            t += dt
+            if t >= taus[k] - 1e-12:
+                want[k] = x
+                k += 1
+        np.testing.assert_allclose(got[i], want, atol=2e-3)

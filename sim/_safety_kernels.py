@@ -106,33 +106,46 @@ def command_clearance(p, v, cmd, taus, accel, points, velocities, times, t, reac
 
 
 @njit(cache=True)
-def static_clearances(traj, near_r, near_c, x0, y0, cell, radius, out):
-    """Fill ``out`` (k, n) with the distance (m) from each sample of ``traj`` (k, n, 2) m to the nearest
-    occupied cell's square, minus ``radius``; -1 outside the grid. ``near_r``, ``near_c`` (rows, cols)
-    hold every cell's nearest occupied cell (a distance transform's indices); the nearest of those of
-    the sample's cell and its 8 neighbours is taken, which is the nearest square to within a small
-    fraction of a cell. Returns ``out``."""
+def _nearest_square(x, y, r, c, near_r, near_c, x0, y0, cell):
+    """Distance (m) from (x, y) m in cell (r, c) to the nearest of the squares ``near_r``, ``near_c``
+    (rows, cols) name for that cell and its 8 neighbours."""
+    rows, cols = near_r.shape
+    best = np.inf
+    for rr in range(max(r - 1, 0), min(r + 2, rows)):
+        for cc in range(max(c - 1, 0), min(c + 2, cols)):
+            left = x0 + near_c[rr, cc] * cell
+            bottom = y0 + near_r[rr, cc] * cell
+            dx = max(left - x, 0.0, x - left - cell)
+            dy = max(bottom - y, 0.0, y - bottom - cell)
+            d = math.hypot(dx, dy)
+            if d < best:
+                best = d
+    return best
+
+
+@njit(cache=True)
+def static_clearances(traj, occupied, near_r, near_c, free_r, free_c, x0, y0, cell, radius, out):
+    """Fill ``out`` (k, n) with the signed clearance (m) of each sample of ``traj`` (k, n, 2) m to the
+    sensed occupancy ``occupied`` (rows, cols) bool: the distance to the nearest occupied cell's
+    square minus ``radius``, or, inside one, minus the distance to the nearest free square too
+    (how deep it is); -1 - ``radius`` outside the grid. ``near_r``, ``near_c`` and ``free_r``,
+    ``free_c`` (rows, cols) hold every cell's nearest occupied and nearest free cell (distance
+    transforms' indices); the nearest of those of the sample's cell and its 8 neighbours is taken,
+    which is the nearest square to within a small fraction of a cell. Returns ``out``."""
     rows, cols = near_r.shape
     for i in range(traj.shape[0]):
         for j in range(traj.shape[1]):
             x = traj[i, j, 0]
             y = traj[i, j, 1]
             if x < x0 or y < y0 or x > x0 + cols * cell or y > y0 + rows * cell:
-                out[i, j] = -1.0
+                out[i, j] = -1.0 - radius
                 continue
             c = min(int((x - x0) / cell), cols - 1)
             r = min(int((y - y0) / cell), rows - 1)
-            best = np.inf
-            for rr in range(max(r - 1, 0), min(r + 2, rows)):
-                for cc in range(max(c - 1, 0), min(c + 2, cols)):
-                    left = x0 + near_c[rr, cc] * cell
-                    bottom = y0 + near_r[rr, cc] * cell
-                    dx = max(left - x, 0.0, x - left - cell)
-                    dy = max(bottom - y, 0.0, y - bottom - cell)
-                    d = math.hypot(dx, dy)
-                    if d < best:
-                        best = d
-            out[i, j] = best - radius
+            if occupied[r, c]:
+                out[i, j] = -_nearest_square(x, y, r, c, free_r, free_c, x0, y0, cell) - radius
+            else:
+                out[i, j] = _nearest_square(x, y, r, c, near_r, near_c, x0, y0, cell) - radius
     return out
 
 

@@ -517,7 +517,9 @@ class Mission:
         self._extra = self.inflator.update(raw, seen, t)
         self.tracker.update(raw, seen, t)
         if self.safety is not None:
-            self.safety.set_static(raw, self.frame.origin, self.frame.cell)
+            # A sliver of an obstacle narrower than half a sample pitch may hide past its cells.
+            blind = 0.5 * self.frame.cell / self.spec.sensor.samples
+            self.safety.set_static(raw, self.frame.origin, self.frame.cell, blind)
         return self.sensor.occupied | self._extra
 
     def _sense_and_plan(self, t: float, position: np.ndarray, trigger: str = "") -> Replan:

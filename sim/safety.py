@@ -277,8 +277,10 @@ class SafetyMonitor:
         self._brake_taus = np.linspace(self.commit / 2, self.commit + 1.2 * speed / accel, 2 * samples)
         a = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
         self._dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
-        self._static: tuple[np.ndarray, np.ndarray] | None = None  # nearest occupied (rows, cols) per cell
+        #: the sensed occupancy and its cells' nearest occupied and nearest free cells (rows, cols)
+        self._static: tuple[np.ndarray, ...] | None = None
         self._frame: tuple[float, float, float] = (0.0, 0.0, 1.0)
+        self._blind = 0.0
         self.reach = speed * horizon + 2.0 * clearance
         #: metres an evasive move keeps beyond ``clearance`` when it can
         self.buffer = 0.5
@@ -293,16 +295,24 @@ class SafetyMonitor:
         self._p = np.zeros(2)
         self._v = np.zeros(2)
 
-    def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float) -> None:
-        """Take the sensed occupancy (rows, cols) bool: a distance map (m) to it, once per scan."""
+    def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float, blind: float = 0.0) -> None:
+        """Take the sensed occupancy (rows, cols) bool, once per scan; ``blind`` (m): how far an
+        obstacle may reach past its sensed cells unseen (half the sensor's sample pitch)."""
         if occupied.any():
             # The nearest occupied cell of every cell: a sample's clearance is then
             # its distance to that cell's square (the sensed obstacle fills it).
-            _, idx = ndimage.distance_transform_edt(~occupied, return_indices=True)
-            self._static = (np.ascontiguousarray(idx[0]), np.ascontiguousarray(idx[1]))
+            _, near = ndimage.distance_transform_edt(~occupied, return_indices=True)
+            if occupied.all():
+                free = np.full((2,) + occupied.shape, -(10 ** 6), dtype=near.dtype)  # no free cell anywhere near
+            else:
+                _, free = ndimage.distance_transform_edt(occupied, return_indices=True)
+            self._static = (np.ascontiguousarray(occupied), np.ascontiguousarray(near[0]),
+                            np.ascontiguousarray(near[1]), np.ascontiguousarray(free[0]),
+                            np.ascontiguousarray(free[1]))
         else:
             self._static = None
         self._frame = (float(origin[0]), float(origin[1]), float(cell))
+        self._blind = float(blind)
 
     def _trajectories(self, p: np.ndarray, v: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """(k, n, 2) positions over ``taus`` when velocity ``v`` is driven to each of ``targets`` (k, 2):
@@ -328,15 +338,19 @@ class SafetyMonitor:
         return self._threat_clearances(traj, tracker, t).min(axis=1)
 
     def _static_clearances(self, traj: np.ndarray) -> np.ndarray:
-        """(k, n) clearance (m) of each trajectory's samples to the sensed occupancy: the distance
-        from the vehicle's centre to the nearest occupied cell's square minus its radius, -1 off
-        the grid (the first two samples count as clear: the vehicle cannot be elsewhere by then)."""
+        """(k, n) signed clearance (m) of each trajectory's samples to the sensed occupancy: the
+        distance from the vehicle's centre to the nearest occupied cell's square minus its radius
+        and the sensor's blind band (inside one, minus how deep), -1 minus those off the grid; with ``skip``, the first two
+        samples count as clear (the vehicle cannot be elsewhere by then)."""
+        return self._static_signed(traj, skip=True)
+
+    def _static_signed(self, traj: np.ndarray, skip: bool = False) -> np.ndarray:
         if self._static is None:
             return np.full(traj.shape[:2], np.inf)
         x0, y0, cell = self._frame
-        val = K.static_clearances(traj, self._static[0], self._static[1], x0, y0, cell, self.radius,
+        val = K.static_clearances(traj, *self._static, x0, y0, cell, self.radius + self._blind,
                                   np.empty(traj.shape[:2]))
-        if val.shape[1] > 2:
+        if skip and val.shape[1] > 2:
             val[:, :2] = np.inf
         return val
 
@@ -392,7 +406,10 @@ class SafetyMonitor:
             # sensed occupancy when any can: an obstacle is where it was
             # seen, a threat only may be where it is predicted.
             stop = K.brake_after(p, v, targets, self.commit, self._brake_taus, self.accel, self._brake_traj)
-            pool = np.flatnonzero(self._static_clearances(stop).min(axis=1) >= 0.0)
+            # Already inside a sensed cell (they are coarser than the obstacle):
+            # then the moves that go no deeper.
+            floor = min(0.0, float(self._static_signed(p.reshape(1, 1, 2))[0, 0]))
+            pool = np.flatnonzero(self._static_signed(stop).min(axis=1) >= floor - 1e-9)
             if len(pool) == 0:
                 pool = np.arange(len(targets))
             hit = threat[pool] < 0.0

@@ -165,9 +165,11 @@ def test_a_move_that_cannot_stop_short_of_a_sensed_building_is_the_last_resort()
 
 @pytest.mark.parametrize("seed", [7, 2_024, 51_337, 880_001, 4_000_000_007])
 def test_static_clearance_is_the_distance_to_the_nearest_sensed_square(seed):
-    # Against brute force over every occupied cell's square: the clearance to
-    # sensed obstacles is geometric, not rounded to whole cells (which made
-    # every move beside a building read as contact).
+    # Against brute force over every occupied (and, inside one, free) cell's
+    # square: the clearance to sensed obstacles is geometric, not rounded to
+    # whole cells (which made every move beside a building read as contact),
+    # and signed (a sensed cell is coarser than the obstacle; how deep the
+    # vehicle is in one tells a move that goes deeper).
     rng = np.random.default_rng(seed)
     occ = rng.random((30, 30)) < rng.uniform(0.01, 0.2)
     occ[rng.integers(30), rng.integers(30)] = True
@@ -176,14 +178,25 @@ def test_static_clearance_is_the_distance_to_the_nearest_sensed_square(seed):
     mon.set_static(occ, (x0, y0), cell)
     pts = np.stack([rng.uniform(x0, x0 + 30 * cell, (6, 12)), rng.uniform(y0, y0 + 30 * cell, (6, 12))], axis=-1)
     got = mon._static_clearances(pts)[:, 2:]  # the first two samples count as clear
-    r, c = np.nonzero(occ)
-    left, bottom, p = x0 + c * cell, y0 + r * cell, pts[:, 2:, None, :]
-    dx = np.maximum(np.maximum(left - p[..., 0], p[..., 0] - left - cell), 0.0)
-    dy = np.maximum(np.maximum(bottom - p[..., 1], p[..., 1] - bottom - cell), 0.0)
-    true = np.hypot(dx, dy).min(axis=-1) - 0.25
+    p = pts[:, 2:, None, :]
+
+    def nearest(cells):  # distance (m) from every sample to the nearest square of ``cells``
+        r, c = np.nonzero(cells)
+        left, bottom = x0 + c * cell, y0 + r * cell
+        dx = np.maximum(np.maximum(left - p[..., 0], p[..., 0] - left - cell), 0.0)
+        dy = np.maximum(np.maximum(bottom - p[..., 1], p[..., 1] - bottom - cell), 0.0)
+        return np.hypot(dx, dy).min(axis=-1)
+
+    inside = occ[((pts[:, 2:, 1] - y0) // cell).astype(int), ((pts[:, 2:, 0] - x0) // cell).astype(int)]
+    true = np.where(inside, -nearest(~occ), nearest(occ)) - 0.25  # inside: how deep, negative
     np.testing.assert_allclose(got, true, atol=1e-9)
+    assert (got < -0.25).any() == inside.any()
     off = mon._static_clearances(np.array([[[x0 - 1.0, y0 + 1.0]] * 3]))
-    assert off[0, 2] == -1.0  # off the grid counts as contact
+    assert off[0, 2] == -1.25  # off the grid counts as contact
+    # A sliver narrower than half the sensor's sample pitch may hide past a
+    # sensed cell: the blind band comes off every clearance.
+    mon.set_static(occ, (x0, y0), cell, blind=cell / 6)
+    np.testing.assert_allclose(mon._static_clearances(pts)[:, 2:], true - cell / 6, atol=1e-9)
 
 
 @pytest.mark.parametrize("seed", [11, 90_210, 3_141_592])

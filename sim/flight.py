@@ -13,7 +13,8 @@ safety layer's check (it may override the follower with an evasion), the
 PID, the world's threats moved once to where they are at the period's end,
 the physics, the clearances, the log and a video frame when due; then, unless the flight is
 over, what the next period starts with: a full scan and replan every
-sensing period (while the safety layer evades too), and a short look every
+sensing period (during an evasion once it has lasted ``EVADE_PATIENCE``;
+before that, scans without planning), and a short look every
 ``WATCH_PERIOD`` that replans at once when the remaining plan is blocked.
 """
 
@@ -40,6 +41,13 @@ WATCH_PERIOD = 0.125
 #: a replan and the controller's lag); a radar switching on closer than
 #: cruise speed times this is an unavoidable ambush, not a collision.
 AMBUSH_REACTION = 0.6
+#: Seconds an evasion lasts before the planner replans during it: the plan
+#: must learn where the threat went when the layer cannot shake it off (a
+#: 6 s evasion into a dead end, battlefield 1010), but replanning from the
+#: first scan made short evasions flip routes (3 reversals, battlefield
+#: 139307899). Chosen among 0.75, 1.0, 1.25, 1.5 and 2.5 s on those flights
+#: and the slow suite's; the arena's held-out seeds are its check.
+EVADE_PATIENCE = 0.75
 #: Seconds of samples the flight log grows by.
 LOG_CHUNK_SECONDS = 60
 
@@ -96,6 +104,7 @@ class Flight:
         self.frames = 0
         self.setpoint = None
         self._evading = False
+        self._evade_start = 0.0
         self._next_scan = 0
         self._steps_per_scan = max(1, int(round(m.spec.sensor.period / self.dt)))
         self._steps_per_watch = max(1, int(round(WATCH_PERIOD / self.dt)))
@@ -157,9 +166,12 @@ class Flight:
     def _schedule(self, t: float, pos: np.ndarray) -> None:
         """What the period starting at ``t`` (s) starts with: scan and replan, scan, or a short look."""
         m, k = self.mission, self.k
-        if k >= self._next_scan:
-            # While evading too: the layer flies the safe move nearest the
-            # plan's command, so the plan must know where the threat went.
+        if k >= self._next_scan and self._evading and t - self._evade_start < EVADE_PATIENCE:
+            m._sense(t, pos)  # a short evasion: the plan stays (replanning at once made routes flip)
+            self._next_scan = k + self._steps_per_scan
+        elif k >= self._next_scan:
+            # A long evasion too: the layer flies the safe move nearest the
+            # plan's command, so the plan must learn where the threat went.
             self._replan(t, pos, "evading" if self._evading else "")
         elif k % self._steps_per_watch == 0 and not self._evading and m._watch(pos):
             # A newly occupied cell on the way: scan and replan now, and
@@ -179,6 +191,7 @@ class Flight:
         if target is not None:
             if not self._evading:
                 self._evading = True
+                self._evade_start = t
                 self.log.evades.append([round(t, 4), None])
             return sp, m.velocity_hold.command(pos, vel, target, self._u)
         if self._evading:

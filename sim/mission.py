@@ -11,8 +11,8 @@ flies through the PID at the control rate while PyBullet steps at 240 Hz.
 A replan happens every period; its reason is "blocked" when a newly occupied
 cell lies on the remaining path, "no path" while none exists (the vehicle
 then moves to the roomiest reachable place nearby, or hovers, and keeps
-trying), "evading" while the safety layer overrides the follower, and
-"period" otherwise.
+trying), "evading" while the safety layer overrides the follower (after
+``sim.flight.EVADE_PATIENCE``), and "period" otherwise.
 
 Plan commitment: at every replan the remaining part of the current plan is
 checked against the new grid. It stays the plan ("kept") unless it is
@@ -24,7 +24,8 @@ Under the planner, the reactive safety layer (sim/safety.py) checks the
 motion the follower asks for against the moving fronts the sensor saw,
 every control step; when contact is predicted within its horizon it
 overrides the follower with an evasive velocity ("evade" events), the
-planner going on every period, and hands the plan back once the danger is
+planner going on every period once the evasion has lasted
+``sim.flight.EVADE_PATIENCE``, and hands the plan back once the danger is
 over.
 
 Scenarios: unless ``nominal``, the mission's seed first draws one scenario

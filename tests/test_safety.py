@@ -224,3 +224,19 @@ def test_brake_after_matches_a_fine_integration_of_move_then_brake(seed):
                 want[k] = x
                 k += 1
         np.testing.assert_allclose(got[i], want, atol=2e-3)
+
+
+def test_the_planner_replans_during_an_evasion_only_once_it_has_lasted_the_patience():
+    from sim.flight import EVADE_PATIENCE
+
+    spec = load(DATA / "safety_chase.toml")  # a mover runs the vehicle down its lane: long evasions
+    with Mission(spec, route=ROUTES["safety_chase"], seed=5) as m:
+        result, log = m.run()
+    assert result.outcome != "collision", result.reason
+    during = [r.t for r in log.replans if r.reason == "evading"]
+    assert during, "the test world must hold an evasion longer than the patience"
+    dt = 1.0 / 48
+    for t in during:
+        assert any(a + EVADE_PATIENCE - dt <= t <= b for a, b in log.evades), t
+    long = [(a, b) for a, b in log.evades if b - a > EVADE_PATIENCE + spec.sensor.period]
+    assert all(any(a <= t <= b for t in during) for a, b in long)  # a long one is replanned in

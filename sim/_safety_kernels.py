@@ -15,26 +15,36 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def _toward(target0, target1, v, accel):
+    """(dv0, dv1, u0, u1, t_acc): the velocity change to a target, its unit direction and the
+    seconds it takes at ``accel`` m/s^2."""
+    dv0 = target0 - v[0]
+    dv1 = target1 - v[1]
+    mag = math.hypot(dv0, dv1)
+    div = mag if mag > 0 else 1.0
+    return dv0, dv1, dv0 / div, dv1 / div, mag / accel
+
+
+@njit(cache=True, inline="always")
+def _driven(p, v, dv0, dv1, u0, u1, t_acc, half_a, tau):
+    """(x, y) m at ``tau`` s of a vehicle accelerating along (u0, u1) until ``t_acc``, then holding."""
+    ta = min(tau, t_acc)
+    coast = max(tau - t_acc, 0.0)
+    ta2 = ta * ta
+    return (p[0] + (v[0] * tau + half_a * u0 * ta2 + dv0 * coast),
+            p[1] + (v[1] * tau + half_a * u1 * ta2 + dv1 * coast))
+
+
 @njit(cache=True)
 def trajectories(p, v, targets, taus, accel, out):
     """Fill ``out`` (k, n, 2) with the positions (m) over ``taus`` (n,) s when velocity ``v`` (2,) m/s
     is driven to each of ``targets`` (k, 2) m/s at ``accel`` m/s^2 from ``p`` (2,) m; returns ``out``."""
     half_a = 0.5 * accel
     for i in range(targets.shape[0]):
-        dv0 = targets[i, 0] - v[0]
-        dv1 = targets[i, 1] - v[1]
-        mag = math.hypot(dv0, dv1)
-        t_acc = mag / accel
-        div = mag if mag > 0 else 1.0
-        u0 = dv0 / div
-        u1 = dv1 / div
+        dv0, dv1, u0, u1, t_acc = _toward(targets[i, 0], targets[i, 1], v, accel)
         for j in range(taus.shape[0]):
-            tau = taus[j]
-            ta = min(tau, t_acc)
-            coast = max(tau - t_acc, 0.0)
-            ta2 = ta * ta
-            out[i, j, 0] = p[0] + (v[0] * tau + half_a * u0 * ta2 + dv0 * coast)
-            out[i, j, 1] = p[1] + (v[1] * tau + half_a * u1 * ta2 + dv1 * coast)
+            out[i, j, 0], out[i, j, 1] = _driven(p, v, dv0, dv1, u0, u1, t_acc, half_a, taus[j])
     return out
 
 
@@ -156,18 +166,10 @@ def brake_after(p, v, targets, t_commit, taus, accel, out):
     ``t_commit`` s, and the vehicle then brakes to a stop at ``accel`` (and stays); returns ``out``."""
     half_a = 0.5 * accel
     for i in range(targets.shape[0]):
-        dv0 = targets[i, 0] - v[0]
-        dv1 = targets[i, 1] - v[1]
-        mag = math.hypot(dv0, dv1)
-        t_acc = mag / accel
-        div = mag if mag > 0 else 1.0
-        u0 = dv0 / div
-        u1 = dv1 / div
+        dv0, dv1, u0, u1, t_acc = _toward(targets[i, 0], targets[i, 1], v, accel)
         # The state when the braking starts.
+        pc0, pc1 = _driven(p, v, dv0, dv1, u0, u1, t_acc, half_a, t_commit)
         ta = min(t_commit, t_acc)
-        coast = max(t_commit - t_acc, 0.0)
-        pc0 = p[0] + (v[0] * t_commit + half_a * u0 * ta * ta + dv0 * coast)
-        pc1 = p[1] + (v[1] * t_commit + half_a * u1 * ta * ta + dv1 * coast)
         vc0 = v[0] + u0 * accel * ta
         vc1 = v[1] + u1 * accel * ta
         speed = math.hypot(vc0, vc1)
@@ -177,10 +179,7 @@ def brake_after(p, v, targets, t_commit, taus, accel, out):
         for j in range(taus.shape[0]):
             tau = taus[j]
             if tau <= t_commit:
-                ta = min(tau, t_acc)
-                coast = max(tau - t_acc, 0.0)
-                out[i, j, 0] = p[0] + (v[0] * tau + half_a * u0 * ta * ta + dv0 * coast)
-                out[i, j, 1] = p[1] + (v[1] * tau + half_a * u1 * ta * ta + dv1 * coast)
+                out[i, j, 0], out[i, j, 1] = _driven(p, v, dv0, dv1, u0, u1, t_acc, half_a, tau)
             else:
                 tb = min(tau - t_commit, t_stop)
                 run = speed * tb - half_a * tb * tb

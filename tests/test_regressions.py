@@ -29,3 +29,26 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
     assert result.nominal
     assert_safe_arrival(result, log)
     assert result.reversals <= 2
+
+
+#: Drawn scenarios (``--seed``, ``--dropout 0.1``) that collided: before the
+#: safety layer's rework (c8a3979), evading 6 s into a dead end and a radar
+#: (battlefield 1010) and evading into a wall from a radar read as a mover
+#: (popup 1099); at steps of the rework, braking in a truck's lane after an
+#: evasion (convoy 1089), drifting into a building whose face the raw
+#: samples missed (battlefield 1005) and stopping in front of a missile
+#: because every fast move "hit" a building within 1.5 s (battlefield 3025).
+@pytest.mark.slow
+@pytest.mark.parametrize("world, planner, seed", [
+    ("battlefield", "pdaco", 1010),
+    ("popup", "pdaco", 1099),
+    ("convoy", "astar", 1089),
+    ("battlefield", "astar", 1005),
+    ("battlefield", "pdaco", 3025),
+])
+def test_drawn_scenario_the_old_safety_layer_failed_now_arrives_without_contact(world, planner, seed):
+    with Mission(load(world), planner=planner, seed=seed, dropout=0.1) as m:
+        result, log = m.run()
+    assert not result.nominal
+    assert_safe_arrival(result, log)
+    assert result.reversals <= 2

@@ -375,6 +375,8 @@ class Mission:
         self.tracker = ThreatTracker(self.frame.origin, spec.cell_size, max_speed=v.max_speed)
         self.accel_limit = min(ACCEL_LIMIT, v.max_accel * 1.5)
         self.safety = None
+        # A sliver of an obstacle narrower than half a sample pitch may hide past its cells (m).
+        self._blind = 0.5 * spec.cell_size / spec.sensor.samples
         if safety:
             self.safety = SafetyMonitor(
                 clearance=v.radius + SAFETY_MARGIN + 0.5 * math.sqrt(2.0) * spec.cell_size,
@@ -518,9 +520,7 @@ class Mission:
         self._extra = self.inflator.update(raw, seen, t)
         self.tracker.update(raw, seen, t)
         if self.safety is not None:
-            # A sliver of an obstacle narrower than half a sample pitch may hide past its cells.
-            blind = 0.5 * self.frame.cell / self.spec.sensor.samples
-            self.safety.set_static(raw, self.frame.origin, self.frame.cell, blind)
+            self.safety.set_static(raw, self.frame.origin, self.frame.cell, self._blind)
         return self.sensor.occupied | self._extra
 
     def _sense_and_plan(self, t: float, position: np.ndarray, trigger: str = "") -> Replan:

@@ -34,9 +34,10 @@ only what the sensor saw (never the world file's truth):
   short of the sensed occupancy when any can (flown for ``commit`` seconds,
   then braked: an obstacle is where it was seen, a threat only may be where
   it is predicted). The mission then overrides the follower, logs an ``evade``
-  event, keeps replanning every sensing period (the command it filters is
-  the latest plan's) and hands the plan back at the vehicle's speed when
-  the danger is over.
+  event, replans every sensing period once the evasion has lasted
+  ``sim.flight.EVADE_PATIENCE`` (the command the layer filters is then the
+  latest plan's) and hands the plan back at the vehicle's speed when the
+  danger is over.
 
 Units: metres, seconds; positions are world (x, y).
 """
@@ -277,8 +278,8 @@ class SafetyMonitor:
         self._brake_taus = np.linspace(self.commit / 2, self.commit + 1.2 * speed / accel, 2 * samples)
         a = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
         self._dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
-        #: the sensed occupancy and its cells' nearest occupied and nearest free cells (rows, cols)
-        self._static: tuple[np.ndarray, ...] | None = None
+        self._occupied: np.ndarray | None = None  # the last sensed occupancy (rows, cols), None if empty
+        self._static: tuple[np.ndarray, ...] | None = None  # its distance maps, made on first use
         self._frame: tuple[float, float, float] = (0.0, 0.0, 1.0)
         self._blind = 0.0
         self.reach = speed * horizon + 2.0 * clearance
@@ -296,9 +297,20 @@ class SafetyMonitor:
         self._v = np.zeros(2)
 
     def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float, blind: float = 0.0) -> None:
-        """Take the sensed occupancy (rows, cols) bool, once per scan; ``blind`` (m): how far an
-        obstacle may reach past its sensed cells unseen (half the sensor's sample pitch)."""
-        if occupied.any():
+        """Take the sensed occupancy (rows, cols) bool, once per scan (copied: the sensor reuses
+        its buffer); ``blind`` (m): how far an obstacle may reach past its sensed cells unseen
+        (half the sensor's sample pitch). Its distance maps are made when a check first needs them."""
+        self._occupied = occupied.copy() if occupied.any() else None
+        self._static = None
+        self._frame = (float(origin[0]), float(origin[1]), float(cell))
+        self._blind = float(blind)
+
+    def _static_maps(self) -> tuple[np.ndarray, ...] | None:
+        """(occupied, nearest occupied rows, cols, nearest free rows, cols), each (rows, cols), of
+        the last occupancy taken, or None when it had nothing: made once per scan, on first use
+        (most scans need none, as no threat comes near)."""
+        if self._static is None and self._occupied is not None:
+            occupied = self._occupied
             # The nearest occupied cell of every cell: a sample's clearance is then
             # its distance to that cell's square (the sensed obstacle fills it).
             _, near = ndimage.distance_transform_edt(~occupied, return_indices=True)
@@ -306,13 +318,9 @@ class SafetyMonitor:
                 free = np.full((2,) + occupied.shape, -(10 ** 6), dtype=near.dtype)  # no free cell anywhere near
             else:
                 _, free = ndimage.distance_transform_edt(occupied, return_indices=True)
-            self._static = (np.ascontiguousarray(occupied), np.ascontiguousarray(near[0]),
-                            np.ascontiguousarray(near[1]), np.ascontiguousarray(free[0]),
-                            np.ascontiguousarray(free[1]))
-        else:
-            self._static = None
-        self._frame = (float(origin[0]), float(origin[1]), float(cell))
-        self._blind = float(blind)
+            self._static = (occupied, np.ascontiguousarray(near[0]), np.ascontiguousarray(near[1]),
+                            np.ascontiguousarray(free[0]), np.ascontiguousarray(free[1]))
+        return self._static
 
     def _trajectories(self, p: np.ndarray, v: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """(k, n, 2) positions over ``taus`` when velocity ``v`` is driven to each of ``targets`` (k, 2):
@@ -337,19 +345,17 @@ class SafetyMonitor:
         """(k,) least distance (m) minus ``clearance`` from each trajectory to the predicted fronts."""
         return self._threat_clearances(traj, tracker, t).min(axis=1)
 
-    def _static_clearances(self, traj: np.ndarray) -> np.ndarray:
-        """(k, n) signed clearance (m) of each trajectory's samples to the sensed occupancy: the
-        distance from the vehicle's centre to the nearest occupied cell's square minus its radius
-        and the sensor's blind band (inside one, minus how deep), -1 minus those off the grid; with ``skip``, the first two
-        samples count as clear (the vehicle cannot be elsewhere by then)."""
-        return self._static_signed(traj, skip=True)
-
-    def _static_signed(self, traj: np.ndarray, skip: bool = False) -> np.ndarray:
-        if self._static is None:
+    def _static_clearances(self, traj: np.ndarray, skip: bool = True) -> np.ndarray:
+        """(k, n) signed clearance (m) of the samples of ``traj`` (k, n, 2) to the sensed occupancy:
+        the distance from the vehicle's centre to the nearest occupied cell's square, less its
+        radius and the sensor's blind band (inside a cell, less how deep too); -1 less those off
+        the grid. With ``skip`` the first two samples count as clear (the vehicle cannot be
+        elsewhere by then)."""
+        maps = self._static_maps()
+        if maps is None:
             return np.full(traj.shape[:2], np.inf)
         x0, y0, cell = self._frame
-        val = K.static_clearances(traj, *self._static, x0, y0, cell, self.radius + self._blind,
-                                  np.empty(traj.shape[:2]))
+        val = K.static_clearances(traj, *maps, x0, y0, cell, self.radius + self._blind, np.empty(traj.shape[:2]))
         if skip and val.shape[1] > 2:
             val[:, :2] = np.inf
         return val
@@ -408,8 +414,8 @@ class SafetyMonitor:
             stop = K.brake_after(p, v, targets, self.commit, self._brake_taus, self.accel, self._brake_traj)
             # Already inside a sensed cell (they are coarser than the obstacle):
             # then the moves that go no deeper.
-            floor = min(0.0, float(self._static_signed(p.reshape(1, 1, 2))[0, 0]))
-            pool = np.flatnonzero(self._static_signed(stop).min(axis=1) >= floor - 1e-9)
+            floor = min(0.0, float(self._static_clearances(p.reshape(1, 1, 2), skip=False)[0, 0]))
+            pool = np.flatnonzero(self._static_clearances(stop, skip=False).min(axis=1) >= floor - 1e-9)
             if len(pool) == 0:
                 pool = np.arange(len(targets))
             hit = threat[pool] < 0.0

@@ -31,7 +31,8 @@ too): arrival, collisions, ambushes and time-outs as counts with Wilson 95 %
 intervals; flight time and distance over the A* flight of the same world
 and scenario seed (paired, both arrived: median, IQR, percentile bootstrap
 95 % interval of the median); least clearance (min and median); share of
-wall time planning; route reversals (max and mean). ``arena.png`` beside it
+wall time planning; route reversals (max and mean; and the max of those on the plan,
+outside evasions). ``arena.png`` beside it
 plots the arrival rate with its Wilson interval and the paired flight-time
 ratios per planner per world. Statistics: ``benchmarks/arena_stats.py``.
 
@@ -95,7 +96,7 @@ KEY_COLUMNS: tuple[str, ...] = (
 #: Outcome of the flight.
 OUTCOME_COLUMNS: tuple[str, ...] = (
     "outcome", "arrived", "reason", "flight_time", "distance", "min_clearance", "min_clearance_to",
-    "ambushes", "replans", "reversals", "backtracks", "evades", "kept", "switched", "blocked",
+    "ambushes", "replans", "reversals", "plan_reversals", "backtracks", "evades", "kept", "switched", "blocked",
     "iterations", "planning_seconds", "wall_seconds", "planning_share", "max_period_planning",
 )
 #: Where the row comes from.
@@ -365,7 +366,7 @@ def fly(flight: Flight) -> dict[str, Any]:
             planning_seconds=float(res.planning_seconds), wall_seconds=float(res.wall_seconds),
             planning_share=float(res.planning_share), max_period_planning=float(res.max_period_planning),
         )
-        for c in ("reversals", "evades", "kept", "switched", "blocked"):
+        for c in ("reversals", "plan_reversals", "evades", "kept", "switched", "blocked"):
             v = getattr(res, c, None)
             row[c] = "" if v is None else int(v)
         if getattr(res, "nominal", None) not in (None, flight.nominal):
@@ -610,6 +611,7 @@ def summarize(rows: Sequence[Mapping[str, str]], reference: str = REFERENCE) -> 
         clear = np.array([v for v in (_num(r["min_clearance"]) for r in flown) if math.isfinite(v)])
         rev_col = "reversals" if flown and all(r["reversals"] != "" for r in flown) else "backtracks"
         rev = np.array([_num(r[rev_col]) for r in flown if math.isfinite(_num(r[rev_col]))])
+        plan_rev = np.array([v for v in (_num(r.get("plan_reversals", "")) for r in flown) if math.isfinite(v)])
         plan = sum(_num(r["planning_seconds"]) for r in flown if math.isfinite(_num(r["planning_seconds"])))
         wall = np.array([_num(r["wall_seconds"]) for r in flown if math.isfinite(_num(r["wall_seconds"]))])
         out.append({
@@ -629,6 +631,7 @@ def summarize(rows: Sequence[Mapping[str, str]], reference: str = REFERENCE) -> 
             "reversals_from": rev_col,
             "reversals_max": int(rev.max()) if len(rev) else math.nan,
             "reversals_mean": float(rev.mean()) if len(rev) else math.nan,
+            "plan_reversals_max": int(plan_rev.max()) if len(plan_rev) else math.nan,
         })
     return out
 
@@ -661,6 +664,7 @@ def summary_markdown(stats: Sequence[Mapping[str, Any]]) -> str:
             + ["flights", "arrived (% [95 % CI])", "collisions", "ambushed", "time-outs", "errors",
                "flight time / A* (median [95 % CI])", "distance / A* (median [95 % CI])",
                "least clearance m (min / median)", "planning % of wall", "route reversals (max / mean)",
+               "on the plan (max)",
                "wall s per flight (median)"])
     lines = ["| " + " | ".join(head) + " |",
              "|" + "|".join(["---"] * (2 + len(extra)) + ["---:"] * (len(head) - 2 - len(extra))) + "|"]
@@ -672,6 +676,7 @@ def summary_markdown(stats: Sequence[Mapping[str, Any]]) -> str:
             _f(100 * s["planning_share"], ".0f"),
             f"{_f(s['reversals_max'], 'd')} / {_f(s['reversals_mean'], '.2f')}"
             + ("*" if s["reversals_from"] == "backtracks" else ""),
+            _f(s["plan_reversals_max"], "d"),
             _f(s["wall_median"], ".1f"),
         ]
         lines.append("| " + " | ".join(cells) + " |")
@@ -709,7 +714,9 @@ def write_summary(rows: Sequence[Mapping[str, str]], path: str | Path, command: 
         "Least clearance: the smallest signed distance to a box or active threat volume per flight "
         "(negative: contact), min and median over flights. Planning: wall seconds planning over wall seconds "
         "flying, summed over flights.",
-        "Route reversals: the mission's count per flight"
+        "Route reversals: the flown path turning back on itself (sim/flight_metrics.py), evasive "
+        "retreats included; on the plan: those with no evasion in their windows (the plan turning back). "
+        "The mission's count per flight"
         + ("; * marks groups where the mission gives none and the arena's backtrack count stands in "
            f"(the progress along the start-goal line turning around by at least {BACKTRACK_M:g} m)."
            if any(s["reversals_from"] == "backtracks" for s in stats) else "."),

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from sim.flight_metrics import route_reversals
+from sim.flight_metrics import evading_samples, route_reversals
 from sim.flight_video import FrameClock
 from sim.mission_log import LogWriter, MissionLog
 from sim.monitor import FlightMonitor
@@ -258,6 +258,7 @@ class Flight:
             planning_seconds=sum(r.seconds for r in log.replans), wall_seconds=time.perf_counter() - self._wall0,
             max_period_planning=max((r.seconds for r in log.replans), default=0.0), frames=self.frames,
             ambushes=len(log.ambushes), outcome=self.outcome, reversals=route_reversals(log.position, self.dt),
+            plan_reversals=route_reversals(log.position, self.dt, exclude=evading_samples(log.t, log.evades)),
             evades=len(log.evades), kept=decisions.count("kept"), switched=decisions.count("switched"),
             blocked=decisions.count("blocked"), nominal=m.nominal, cut=sum(r.cut for r in log.replans),
         )

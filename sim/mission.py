@@ -151,6 +151,8 @@ class MissionResult:
     outcome : {"arrived", "collision", "timeout"}
     reversals : int
         Times the flown route turned back on itself (sim/flight_metrics.py).
+    plan_reversals : int
+        Those of them flown on the plan, outside every evasion (sim/flight_metrics.py).
     evades : int
         Times the safety layer overrode the follower.
     kept, switched, blocked : int
@@ -178,6 +180,7 @@ class MissionResult:
     ambushes: int = 0
     outcome: str = "timeout"
     reversals: int = 0
+    plan_reversals: int = 0
     evades: int = 0
     kept: int = 0
     switched: int = 0
@@ -198,7 +201,7 @@ class MissionResult:
                 f"{head} ({self.world}, {self.planner}, seed {self.seed}, {scenario}): {self.reason}",
                 f"  flight time {self.flight_time:.1f} s, distance {self.distance:.1f} m, {self.replans} replans "
                 f"(plan kept {self.kept}, switched {self.switched}, blocked {self.blocked}); "
-                f"{self.evades} evasion(s), {self.reversals} route reversal(s)",
+                f"{self.evades} evasion(s), {self.reversals} route reversal(s) ({self.plan_reversals} on the plan)",
                 f"  least clearance {self.min_clearance:.2f} m (to {self.min_clearance_to or '-'})"
                 + (f"; ambushed by {self.ambushes} radar(s) switching on around it" if self.ambushes else ""),
                 f"  wall {self.wall_seconds:.1f} s ({self.flight_time / max(self.wall_seconds, 1e-9):.1f}x real time), "

@@ -10,7 +10,10 @@ only what the sensor saw (never the world file's truth):
   earlier scan at least ``baseline`` seconds old (both observed). Each front's
   velocity is its advance (its largest distance from the old occupancy, as
   in sim/prediction.py, capped) along the mean offset of its cells from their
-  nearest old occupied cell; the cells of its body within ``extent`` of it
+  nearest old occupied cell, unless that differs by more than 60 degrees from
+  the way from the cells its old body vacated to them (a missile coming out
+  of a radar's cylinder seems, from the nearest old cells, to grow sideways
+  along the cylinder's edge); the cells of its body within ``extent`` of it
   move with it, so two trucks merged into one body, or a missile leaving a
   radar's cylinder, keep their own motions. A front farther from every old
   footprint than a threat can move appeared (a radar popping up) and gets no
@@ -56,6 +59,9 @@ _EIGHT = np.ones((3, 3), dtype=bool)
 #: m/s: a group that grew no faster than this counts as moving even when it
 #: vacated nothing nearby (its back may be hidden in another volume).
 SLOW_THREAT = 4.0
+#: cos of the largest angle between a front's two motion estimates (from its
+#: nearest old cells, and from the vacated cells near it) for the first to be kept.
+VACATED_AGREE = math.cos(math.radians(60.0))
 
 
 class ThreatTracker:
@@ -183,6 +189,7 @@ class ThreatTracker:
         reach = self.max_speed * dt / self.cell + 1.5  # cells, with rasterization slack
         slow = min(self.max_speed, SLOW_THREAT) * dt / self.cell + 1.5
         dist, idx = ndimage.distance_transform_edt(~old, return_indices=True)
+        old_bodies = None  # the old scan's bodies, labelled when a front needs them
         # A body holds only cells once seen free, so a threat passing a building
         # does not lend the building its velocity.
         bodies, _ = ndimage.label(raw & self._ever_free, structure=_EIGHT)
@@ -210,6 +217,20 @@ class ThreatTracker:
                 # radar's cylinder) vacates nothing either, hence the bound.
                 continue
             off = np.stack([r - idx[0][r, c], c - idx[1][r, c]], axis=1).astype(float).mean(axis=0)
+            if old_bodies is None:
+                old_bodies, _ = ndimage.label(old & self._ever_free, structure=_EIGHT)
+            mine = np.unique(old_bodies[idx[0][r, c], idx[1][r, c]])
+            vr, vc = np.nonzero(vacated[win] & np.isin(old_bodies[win], mine[mine > 0]))
+            if len(vr):
+                # A body moved from where it left to where it came: the
+                # centroids of the cells its old body vacated and of the new
+                # ones. The nearest old cell may be a still volume's (a missile
+                # leaving a radar's cylinder looks as if it grew sideways out
+                # of it); trust it only when the two agree.
+                back = np.array([r.mean() - (vr.mean() + win[0].start), c.mean() - (vc.mean() + win[1].start)])
+                nb, no = math.hypot(back[0], back[1]), math.hypot(off[0], off[1])
+                if nb > 0 and (no == 0 or float(back @ off) < VACATED_AGREE * nb * no):
+                    off = back
             norm = math.hypot(off[0], off[1])
             if norm == 0:
                 continue

@@ -20,7 +20,7 @@ from worlds import load
 #: Scenario seeds from a wide range (not the arena's 1000-1099).
 SEEDS = [int(s) for s in np.random.default_rng(771133).integers(5000, 2**31 - 1, 2)]
 SAME = ("arrived", "reason", "flight_time", "distance", "replans", "min_clearance", "min_clearance_to",
-        "frames", "ambushes", "outcome", "reversals", "evades", "kept", "switched", "blocked")
+        "frames", "ambushes", "outcome", "reversals", "plan_reversals", "evades", "kept", "switched", "blocked")
 
 
 def stepped(flight: Flight, steps: int | None = None):

@@ -38,6 +38,9 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
 #: evasion (convoy 1089), drifting into a building whose face the raw
 #: samples missed (battlefield 1005) and stopping in front of a missile
 #: because every fast move "hit" a building within 1.5 s (battlefield 3025).
+#: Then the tracker: the hunter missile coming out of radar_west's cylinder was
+#: read as moving east along the cylinder's edge, not south down its street,
+#: and ran into both planners' vehicles (battlefield 5023).
 @pytest.mark.slow
 @pytest.mark.parametrize("world, planner, seed", [
     ("battlefield", "pdaco", 1010),
@@ -45,6 +48,8 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
     ("convoy", "astar", 1089),
     ("battlefield", "astar", 1005),
     ("battlefield", "pdaco", 3025),
+    ("battlefield", "pdaco", 5023),
+    ("battlefield", "astar", 5023),
 ])
 def test_drawn_scenario_the_old_safety_layer_failed_now_arrives_without_contact(world, planner, seed):
     with Mission(load(world), planner=planner, seed=seed, dropout=0.1) as m:

@@ -240,3 +240,65 @@ def test_the_planner_replans_during_an_evasion_only_once_it_has_lasted_the_patie
         assert any(a + EVADE_PATIENCE - dt <= t <= b for a, b in log.evades), t
     long = [(a, b) for a, b in log.evades if b - a > EVADE_PATIENCE + spec.sensor.period]
     assert all(any(a <= t <= b for t in during) for a, b in long)  # a long one is replanned in
+
+
+#: Two scans a second apart of the hunter missile going south through
+#: radar_west's cylinder (battlefield 5023, t = 10.6 and 11.6 s; rows north
+#: first): ``#`` occupied in both, ``+`` only in the second (the missile's
+#: front coming out of the cylinder's south edge, into a notch of its
+#: rasterized edge), ``-`` only in the first (its back leaving the north edge).
+HUNTER_SCANS = """
+..###.-.........
+..#####----###..
+..#######--###..
+.#########-###..
+.#############..
+##############..
+##############..
+##############..
+##############..
+.#########+###..
+..#######..###..
+..######........
+................
+"""
+
+
+def test_a_missile_coming_out_of_a_radar_cylinder_moves_the_way_it_goes():
+    lines = HUNTER_SCANS.strip().splitlines()
+    art = np.array([list(r) for r in lines[::-1]])  # row 0 south
+    old, new = np.isin(art, ["#", "-"]), np.isin(art, ["#", "+"])
+    seen = np.ones(art.shape, dtype=bool)
+    tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0)
+    tr.update(np.zeros(art.shape, dtype=bool), seen, 0.0)  # seen free first: a volume, not a building
+    tr.update(old, seen, 1.0)
+    tr.update(new, seen, 2.0)
+    r, c = np.argwhere(art == "+")[0]
+    front = np.hypot(tr.points[:, 0] - (c + 0.5), tr.points[:, 1] - (r + 0.5)) < 0.1
+    assert front.any()
+    vx, vy = tr.velocities[front][0]
+    # From the nearest old cells alone (the notch's sides) it read (1, 0) m/s, east.
+    assert vy < -abs(vx), (vx, vy)
+
+
+@pytest.mark.parametrize("col", [9, 12, 15, 18])
+def test_a_body_leaving_a_still_volume_moves_the_way_it_goes(col):
+    # A 5x5 missile going south at 2 cells/s through a radar's disk and out of
+    # its southern edge, at several offsets from its centre: every front found
+    # south of the disk moves south (the vacated cells' check must not turn a
+    # right estimate).
+    seen = np.ones((60, 30), dtype=bool)
+    disk = np.hypot(*(np.mgrid[0:60, 0:30] - np.array([30, 15])[:, None, None])) <= 8
+    tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0)
+    tr.update(np.zeros((60, 30), dtype=bool), seen, 0.0)  # seen free first: a volume, not a building
+    found = []
+    for k in range(1, 14):
+        body = box((60, 30), 40 - 2 * k, col - 2, 5, 5)
+        tr.update(body | disk, seen, float(k))
+        fresh = tr.times == float(k)
+        out = fresh & (tr.points[:, 1] < 22.0)  # fronts south of the disk
+        if out.any():
+            found.append(tr.velocities[out].mean(axis=0))
+    assert found, "the body left the disk: a front south of it must be found"
+    v = np.array(found)
+    assert np.all(v[:, 1] < -0.5) and np.all(v[:, 1] < -np.abs(v[:, 0])), v  # south, not along the edge

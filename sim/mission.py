@@ -517,11 +517,16 @@ class Mission:
         self.follower.set_path(wp, position)
 
     def _sense(self, t: float, position: np.ndarray) -> np.ndarray:
-        """A full scan: update the prediction, the tracker and the safety map; the planner's occupancy."""
+        """A full scan: update the prediction, the tracker and the safety map; the planner's occupancy.
+
+        The tracker reads the sensor's opaque view (no radars' cylinders: a missile inside one
+        stays in sight); the prediction, the safety layer's static map and the planner, all of it
+        (feeding the prediction the opaque view too grew missiles out of radars for the planner,
+        but led two slow-suite flights into traps: battlefield 1828552942 and 3025)."""
         self.sensor.scan(position)
         raw, seen = self.sensor.raw, self.sensor.last_observed
         self._extra = self.inflator.update(raw, seen, t)
-        self.tracker.update(raw, seen, t)
+        self.tracker.update(self.sensor.raw_opaque, seen, t)
         if self.safety is not None:
             self.safety.set_static(raw, self.frame.origin, self.frame.cell, self._blind)
         return self.sensor.occupied | self._extra

@@ -3,25 +3,27 @@
 Mobile robots keep two layers of decision: a global planner that proposes
 a route, and under it a reactive layer that keeps the vehicle out of
 contact whatever the plan says. This module is that layer, and it reads
-only what the sensor saw (never the world file's truth):
+only what the sensor saw (never the world file's truth): the occupancy of
+the bodies it cannot see through (sim/sensor.py's ``raw_opaque``; a radar's
+cylinder is a detection volume, and a missile crossing it stays in sight).
 
 - :class:`ThreatTracker` takes every full scan and finds the *fronts* of
   moving threats: 8-connected groups of cells occupied now but free at an
   earlier scan at least ``baseline`` seconds old (both observed). Each front's
-  velocity is its advance (its largest distance from the old occupancy, as
-  in sim/prediction.py, capped) along the mean offset of its cells from their
-  nearest old occupied cell, unless that differs by more than 60 degrees from
-  the way from the cells its old body vacated to them (a missile coming out
-  of a radar's cylinder seems, from the nearest old cells, to grow sideways
-  along the cylinder's edge); the cells of its body within ``extent`` of it
-  move with it, so two trucks merged into one body, or a missile leaving a
-  radar's cylinder, keep their own motions. A front farther from every old
-  footprint than a threat can move appeared (a radar popping up) and gets no
-  velocity. A slow threat crosses a cell boundary only every few scans, so
-  fronts are remembered for ``memory`` seconds, each extrapolated from the
-  time it was seen, and up to ``hidden_memory`` seconds while predicted
-  inside a volume that is not moving (a missile crossing a radar's cylinder
-  is hidden from the sensor until it comes out).
+  velocity is its advance (its largest distance from the old occupancy of
+  threats, cells once seen free, as in sim/prediction.py, capped) along the
+  mean offset of its cells from their nearest such old cell, unless that
+  differs by more than 60 degrees from the way from the cells its old body
+  vacated to them (a missile coming out of a volume that stays, seen from
+  the nearest old cells, grows sideways along the volume's edge); the cells
+  of its body within ``extent`` of it move with it, so two trucks merged into
+  one body, or a missile leaving a volume, keep their own motions. A front
+  farther from every old footprint than a threat can move appeared (a radar
+  popping up) and gets no velocity. A slow threat crosses a cell boundary
+  only every few scans, so fronts are remembered for ``memory`` seconds, each
+  extrapolated from the time it was seen, and up to ``hidden_memory`` seconds
+  while predicted inside a volume that is not moving (a missile crossing an
+  opaque volume is hidden from the sensor until it comes out).
 - :class:`SafetyMonitor` runs every control step. It predicts the next
   ``horizon`` seconds of the motion the follower asks for (a double
   integrator reaching the commanded velocity at the acceleration limit)
@@ -188,7 +190,9 @@ class ThreatTracker:
         vacated = old & ~raw & both
         reach = self.max_speed * dt / self.cell + 1.5  # cells, with rasterization slack
         slow = min(self.max_speed, SLOW_THREAT) * dt / self.cell + 1.5
-        dist, idx = ndimage.distance_transform_edt(~old, return_indices=True)
+        # Where a front came from: old cells of threats only (a building never
+        # lends a passing missile its cells).
+        dist, idx = ndimage.distance_transform_edt(~(old & self._ever_free), return_indices=True)
         old_bodies = None  # the old scan's bodies, labelled when a front needs them
         # A body holds only cells once seen free, so a threat passing a building
         # does not lend the building its velocity.
@@ -224,9 +228,9 @@ class ThreatTracker:
             if len(vr):
                 # A body moved from where it left to where it came: the
                 # centroids of the cells its old body vacated and of the new
-                # ones. The nearest old cell may be a still volume's (a missile
-                # leaving a radar's cylinder looks as if it grew sideways out
-                # of it); trust it only when the two agree.
+                # ones. The nearest old cell may be a volume's that stays (a
+                # missile leaving it looks as if it grew sideways out of it);
+                # trust it only when the two agree.
                 back = np.array([r.mean() - (vr.mean() + win[0].start), c.mean() - (vc.mean() + win[1].start)])
                 nb, no = math.hypot(back[0], back[1]), math.hypot(off[0], off[1])
                 if nb > 0 and (no == 0 or float(back @ off) < VACATED_AGREE * nb * no):

@@ -9,7 +9,8 @@ below the ground so that rays and distance queries never see it.
 
 Obstacle bodies carry the collision group bit :data:`OBSTACLE_GROUP`, so the
 sensor's rays ignore the ground and the vehicle itself, and one of
-:data:`MOVING_GROUP` and :data:`STILL_GROUP`, so it can cast at either alone.
+:data:`MOVING_GROUP`, :data:`STILL_GROUP` and :data:`ZONE_GROUP` (still and
+transparent), so it can cast at each alone.
 """
 
 from __future__ import annotations
@@ -32,6 +33,9 @@ OBSTACLE_GROUP = 4
 #: (buildings; radars, raised or parked only when they switch).
 MOVING_GROUP = 8
 STILL_GROUP = 16
+#: Instead of STILL_GROUP on the still bodies of a transparent kind (radars:
+#: detection volumes the sensor sees through, sim/threats.py).
+ZONE_GROUP = 32
 #: Static bodies keep Bullet's StaticFilter bit (2).
 _STATIC_FILTER = 2
 _ALL = -1
@@ -159,8 +163,10 @@ class Scene:
         # Obstacles never collide with each other: a moved kinematic body wakes
         # up, and its pairs with every building it passed stayed in Bullet's
         # pair cache, quintupling the physics step over a flight.
-        group = _STATIC_FILTER | OBSTACLE_GROUP | (MOVING_GROUP if kind.moves else STILL_GROUP)
-        c.setCollisionFilterGroupMask(body, -1, group, _ALL ^ (_STATIC_FILTER | OBSTACLE_GROUP | MOVING_GROUP | STILL_GROUP))
+        ray_group = MOVING_GROUP if kind.moves else ZONE_GROUP if kind.transparent else STILL_GROUP
+        group = _STATIC_FILTER | OBSTACLE_GROUP | ray_group
+        c.setCollisionFilterGroupMask(
+            body, -1, group, _ALL ^ (_STATIC_FILTER | OBSTACLE_GROUP | MOVING_GROUP | STILL_GROUP | ZONE_GROUP))
         self._by_id[body] = len(self.obstacles)
         self.obstacles.append(Obstacle(name, kind.name, body, len(self.obstacles)))
         return body

@@ -51,8 +51,9 @@ import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from planning.grid import Grid
+from sim import threats
 from sim._sensor_kernels import inflate
-from sim.scene import MOVING_GROUP, STILL_GROUP, Scene
+from sim.scene import MOVING_GROUP, STILL_GROUP, ZONE_GROUP, Scene
 from worlds.spec import SensorSpec, WorldSpec
 
 #: pybullet refuses batches larger than this many rays.
@@ -224,6 +225,11 @@ class Sensor:
         Last known hit of every sample (row-major like the grid).
     raw : ndarray of bool, shape (rows, cols)
         Uninflated occupancy: any sample of the cell hit.
+    raw_opaque : ndarray of bool, shape (rows, cols)
+        The same, of the bodies the sensor cannot see through: every body
+        but transparent detection volumes (radars, sim/threats.py), so a
+        missile inside a radar's cylinder shows here (the threat tracker's
+        view). On a bare client, ``raw``.
     occupied : ndarray of bool, shape (rows, cols)
         Inflated occupancy, the planner's view.
     observed : ndarray of bool, shape (rows, cols)
@@ -252,6 +258,8 @@ class Sensor:
             self.client = scene.client
             spec = spec if spec is not None else scene.spec
             self._moving_mask = MOVING_GROUP
+            # Transparent volumes need rays of their own (sim/scene.py's ZONE_GROUP).
+            self._zones = any(threats.KINDS[o.kind].transparent for o in scene.obstacles)
             obstacles = scene.obstacles
             self._is_box = np.array([o.sensed_as_box for o in obstacles], dtype=bool)
             self._moves = np.array([o.moves for o in obstacles], dtype=bool)
@@ -267,6 +275,7 @@ class Sensor:
             self.scene = None
             self.client = scene
             self._moving_mask = -1
+            self._zones = False
         self.spec = spec
         self.settings = sensor if sensor is not None else spec.sensor
         self.frame = GridFrame.from_spec(spec)
@@ -310,6 +319,9 @@ class Sensor:
         k = self.samples
         self.fine = np.zeros((rows * k, cols * k), dtype=bool)
         self.raw = np.zeros((rows, cols), dtype=bool)
+        # Without transparent bodies the opaque view is the raw one (the same array).
+        self.raw_opaque = np.zeros((rows, cols), dtype=bool) if self._zones else self.raw
+        self.fine_opaque = np.zeros((rows * k, cols * k), dtype=bool) if self._zones else self.fine
         self.occupied = np.zeros((rows, cols), dtype=bool)
         self.observed = np.zeros((rows, cols), dtype=bool)
         self.last_observed = np.zeros((rows, cols), dtype=bool)
@@ -318,7 +330,8 @@ class Sensor:
         # changes only when a scheduled body switches (Scene.switches), so
         # those rays are cast once per switch, not once per scan.
         self._still_known = np.zeros_like(self.fine)
-        self._still_hit = np.zeros_like(self.fine)
+        self._still_hit = np.zeros_like(self.fine)  # an opaque still body (a building)
+        self._zone_hit = np.zeros_like(self.fine)  # a transparent one (a radar's cylinder)
         self._still_switches = -1
 
     @property
@@ -389,16 +402,23 @@ class Sensor:
                 seen &= self.rng.random(seen.shape) >= self.dropout
             fwin = (r0 * k, r1 * k, c0 * k, c1 * k)
             near_moving, near_still, inside = self._culled(fwin)
-            hits = seen & inside
+            hits = seen & inside  # boxes: never transparent
             want = seen & ~inside
             ii, jj = np.nonzero(want & near_moving)
             if len(ii):
                 hits[ii, jj] = self._cast(self._xs[c0 * k + jj], self._ys[r0 * k + ii], self._moving_mask)
+            opaque = hits.copy() if self._zones else hits
             ii, jj = np.nonzero(want & near_still)
             if len(ii):
-                hits[ii, jj] |= self._still_hits(fwin, ii, jj)
+                solid, zone = self._still_hits(fwin, ii, jj)
+                opaque[ii, jj] |= solid
+                if self._zones:
+                    hits[ii, jj] |= solid | zone
             fine = self.fine[r0 * k:r1 * k, c0 * k:c1 * k]
             fine[seen] = hits[seen]
+            if self._zones:
+                fine_opaque = self.fine_opaque[r0 * k:r1 * k, c0 * k:c1 * k]
+                fine_opaque[seen] = opaque[seen]
             self.observed |= mask
             self._rasterize(window)
         return Grid(self.occupied, corner_cutting=self.corner_cutting)
@@ -466,9 +486,10 @@ class Sensor:
         a = self._active
         return self._lo[a], self._hi[a], self._is_box[a], self._moves[a]
 
-    def _still_hits(self, fwin: tuple[int, int, int, int], ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
-        """(n,) bool: whether the ray at samples (ii, jj) of the fine window meets a still body,
-        from the cache, casting the rays it does not hold yet."""
+    def _still_hits(self, fwin: tuple[int, int, int, int], ii: np.ndarray,
+                    jj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) bool each: whether the ray at samples (ii, jj) of the fine window meets an opaque
+        still body, and a transparent one, from the cache, casting the rays it does not hold yet."""
         if self.scene.switches != self._still_switches:
             self._still_known.fill(False)
             self._still_switches = self.scene.switches
@@ -477,8 +498,10 @@ class Sensor:
         if not known.all():
             ui, uj = gi[~known], gj[~known]
             self._still_hit[ui, uj] = self._cast(self._xs[uj], self._ys[ui], STILL_GROUP)
+            if self._zones:
+                self._zone_hit[ui, uj] = self._cast(self._xs[uj], self._ys[ui], ZONE_GROUP)
             self._still_known[ui, uj] = True
-        return self._still_hit[gi, gj]
+        return self._still_hit[gi, gj], self._zone_hit[gi, gj]
 
     def _cast(self, x: np.ndarray, y: np.ndarray, mask: int) -> np.ndarray:
         """(n,) bool: whether the vertical ray at each (x, y) meets a body of collision group ``mask`` above z_min."""
@@ -528,6 +551,9 @@ class Sensor:
         k = self.samples
         r0, r1, c0, c1 = window
         self.raw[r0:r1, c0:c1] = self.fine[r0 * k:r1 * k, c0 * k:c1 * k].reshape(r1 - r0, k, c1 - c0, k).any(axis=(1, 3))
+        if self._zones:
+            self.raw_opaque[r0:r1, c0:c1] = self.fine_opaque[r0 * k:r1 * k, c0 * k:c1 * k].reshape(
+                r1 - r0, k, c1 - c0, k).any(axis=(1, 3))
         if not self._levels:
             self.occupied[r0:r1, c0:c1] = self.raw[r0:r1, c0:c1]
             return

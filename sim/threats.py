@@ -79,6 +79,11 @@ class ThreatKind:
     panel_radius : callable (spec) -> float, or None
         Radius (m) of its circle on the map panel; None: not drawn there
         (buildings show in the sensed occupancy).
+    transparent : bool
+        A detection volume, not an object: the sensor reports it, and sees
+        what is inside it too (:attr:`sim.sensor.Sensor.raw_opaque` leaves it
+        out), so the threat tracker follows a missile across a radar's
+        cylinder. Only a kind that never moves and is no box may be.
     """
 
     name: str
@@ -92,6 +97,7 @@ class ThreatKind:
     sensed_as_box: bool
     colour: tuple[float, float, float, float]
     panel_radius: Callable[[Any], float] | None = None
+    transparent: bool = False
 
 
 #: Every kind, in the order the scene builds (and numbers) its bodies.
@@ -104,11 +110,14 @@ def register(kind: ThreatKind) -> ThreatKind:
     Raises
     ------
     ValueError
-        If the name is taken, or ``kind.field`` is not a WorldSpec field of
-        ``kind.spec`` items.
+        If the name is taken, ``kind.field`` is not a WorldSpec field of
+        ``kind.spec`` items, or a moving or box kind is transparent.
     """
     if kind.name in KINDS:
         raise ValueError(f"threat kind '{kind.name}' is already registered")
+    if kind.transparent and (kind.moves or kind.sensed_as_box):
+        raise ValueError(f"threat kind '{kind.name}': only a still kind that is no box may be transparent "
+                         "(the sensor casts at transparent bodies with the still ones' rays)")
     if kind.field not in WorldSpec.__dataclass_fields__:
         raise ValueError(f"threat kind '{kind.name}': WorldSpec has no field '{kind.field}'; "
                          f"add '{kind.field}: tuple[{kind.spec.__name__}, ...]' to worlds/schema.py")
@@ -186,7 +195,7 @@ register(ThreatKind(
     shape=lambda r, w: Shape("cylinder", (r.radius, w.radar_height)),
     pose=lambda r, w, t: np.array([r.position[0], r.position[1], w.radar_height / 2.0]),
     active=_scheduled, moves=False, solid=False, sensed_as_box=False, colour=(1.0, 0.8, 0.1, 0.45),
-    panel_radius=lambda r: r.radius,
+    panel_radius=lambda r: r.radius, transparent=True,
 ))
 
 register(ThreatKind(

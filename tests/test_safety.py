@@ -302,3 +302,23 @@ def test_a_body_leaving_a_still_volume_moves_the_way_it_goes(col):
     assert found, "the body left the disk: a front south of it must be found"
     v = np.array(found)
     assert np.all(v[:, 1] < -0.5) and np.all(v[:, 1] < -np.abs(v[:, 0])), v  # south, not along the edge
+
+
+def test_the_tracker_follows_a_missile_across_a_radar_cylinder():
+    # The sensor sees through a radar's cylinder (sim/threats.py: transparent),
+    # so inside it the missile is still a front moving south, where the
+    # planner's occupancy holds the whole cylinder; without that it was hidden.
+    from sim.flight import Flight
+
+    spec = load(DATA / "safety_radar_crossing.toml")
+    with Mission(spec, route=[(2.5, 10.5)], seed=5) as m:
+        f = Flight(m)
+        while f.t < 4.5:  # the missile at y = 30.5 - 3 t = 17: the cylinder's middle
+            f.step()
+        truth = np.array([20.5, 30.5 - 3.0 * f.t])
+        at = m.tracker.predicted(f.t)
+        near = np.hypot(*(at - truth).T) < 2.5
+        assert near.any(), "the missile inside the cylinder must be tracked"
+        assert np.all(m.tracker.velocities[near, 1] < -1.0)
+        radar = m.frame.world_to_cell((20.5, 21.0))
+        assert m.sensor.raw[radar] and not m.sensor.raw_opaque[radar]

@@ -303,3 +303,44 @@ def test_inflation_kernel_equals_numpys_level_by_level_rasterization(samples, in
             ur0, uc0 = max(0, window[0] - p), max(0, window[2] - p)
             got = sensor.occupied[ur0:ur0 + want.shape[0], uc0:uc0 + want.shape[1]]
             np.testing.assert_array_equal(got, want)
+
+
+def test_a_missile_inside_a_radar_cylinder_shows_in_the_opaque_view():
+    # A radar's cylinder is a detection volume, not an object: the sensor
+    # reports it in raw (the planner avoids it) and sees the missile inside it
+    # in raw_opaque (the threat tracker's view), where the cylinder is not.
+    spec = loads(_world_text(boxes=[(2.0, 2.0, 6.0, 6.0)], w=40.0, h=20.0, extra="""
+[[missile]]
+name = "m"
+radius = 1.5
+speed = 2.0
+path = [[8.0, 10.0], [32.0, 10.0]]
+[[radar]]
+name = "zone"
+position = [20.0, 10.0]
+radius = 6.0
+"""))
+    with Scene(spec) as scene:
+        s = Sensor(scene, inflation=0.0)
+        scene.update(6.0)  # the missile at x = 20, in the cylinder's middle
+        s.scan_full()
+        radar = s.world_to_cell((20.0, 15.0))
+        missile = s.world_to_cell((20.0, 10.0))
+        building = s.world_to_cell((4.0, 4.0))
+        assert s.raw[radar] and s.raw[missile] and s.raw[building]
+        assert s.raw_opaque[missile] and s.raw_opaque[building] and not s.raw_opaque[radar]
+        assert np.all(s.raw_opaque <= s.raw)
+        scene.update(12.0)  # out of the cylinder at x = 32: the opaque view follows it there
+        s.scan_full()
+        assert s.raw_opaque[s.world_to_cell((32.0, 10.0))] and not s.raw_opaque[missile] and s.raw[missile]
+
+
+def test_without_transparent_bodies_the_opaque_view_is_raw():
+    spec = _missile_world()  # a missile and a radar
+    with Scene(spec) as scene:
+        assert Sensor(scene).raw_opaque is not Sensor(scene).raw
+    spec = loads(_world_text(boxes=[(2.0, 2.0, 6.0, 6.0)], disks_sphere=[(15.0, 15.0, 2.0)]))
+    with Scene(spec) as scene:
+        s = Sensor(scene)
+        s.scan_full()
+        assert s.raw_opaque is s.raw and s.raw.any()

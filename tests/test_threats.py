@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from sim import threats
@@ -103,3 +105,13 @@ disappear = 6.0
     assert not threats.threat_states(w, 7.0)[-1].active
     assert threats.radar_events(w) == [(3.0, "r", True), (6.0, "r", False)]
     np.testing.assert_array_equal(threats.active_radars(w, 3.5), [True])
+
+
+def test_only_a_still_kind_that_is_no_box_may_be_transparent():
+    KINDS, register = threats.KINDS, threats.register
+    assert KINDS["radar"].transparent and not any(k.transparent for n, k in KINDS.items() if n != "radar")
+    for change in ({"moves": True}, {"sensed_as_box": True}):
+        bad = dataclasses.replace(KINDS["radar"], name="bad_zone", **change)
+        with pytest.raises(ValueError, match="transparent"):
+            register(bad)
+        assert "bad_zone" not in KINDS

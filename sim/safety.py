@@ -10,9 +10,9 @@ cylinder is a detection volume, and a missile crossing it stays in sight).
 - :class:`ThreatTracker` takes every full scan and finds the *fronts* of
   moving threats: 8-connected groups of cells occupied now but free at an
   earlier scan at least ``baseline`` seconds old (both observed). Each front's
-  velocity is its advance (its largest distance from the old occupancy of
-  threats, cells once seen free, as in sim/prediction.py, capped) along the
-  mean offset of its cells from their nearest such old cell, unless that
+  velocity is its advance (its largest distance from the old occupancy, as
+  in sim/prediction.py, capped) along the mean offset of its cells from their
+  nearest old occupied cell, unless that
   differs by more than 60 degrees from the way from the cells its old body
   vacated to them (a missile coming out of a volume that stays, seen from
   the nearest old cells, grows sideways along the volume's edge); the cells
@@ -190,9 +190,7 @@ class ThreatTracker:
         vacated = old & ~raw & both
         reach = self.max_speed * dt / self.cell + 1.5  # cells, with rasterization slack
         slow = min(self.max_speed, SLOW_THREAT) * dt / self.cell + 1.5
-        # Where a front came from: old cells of threats only (a building never
-        # lends a passing missile its cells).
-        dist, idx = ndimage.distance_transform_edt(~(old & self._ever_free), return_indices=True)
+        dist, idx = ndimage.distance_transform_edt(~old, return_indices=True)
         old_bodies = None  # the old scan's bodies, labelled when a front needs them
         # A body holds only cells once seen free, so a threat passing a building
         # does not lend the building its velocity.

@@ -72,7 +72,9 @@ def describe_ratios(ratios: Sequence[float], confidence: float = 0.95, seed: int
     ValueError
         For a ratio that is not positive: the intervals rely on it.
     """
-    x = [float(v) for v in ratios if v is not None and math.isfinite(v)]
+    # Sorted: the intervals are a function of the sample, not of the order
+    # its flights happened to finish in.
+    x = sorted(float(v) for v in ratios if v is not None and math.isfinite(v))
     bad = [v for v in x if v <= 0]
     if bad:
         raise ValueError(f"ratios must be positive, got {bad[0]!r}")

@@ -97,3 +97,11 @@ def test_describe_ratios():
     assert describe_ratios([]).n == 0 and math.isnan(describe_ratios([]).median)
     with pytest.raises(ValueError, match="positive"):
         describe_ratios([1.0, -0.5])
+
+
+def test_describe_ratios_does_not_depend_on_the_order_of_the_sample():
+    # The arena's rows come in the order flights finish: the summary of one
+    # set of flights must not change with it.
+    x = list(np.random.default_rng(20261215).lognormal(0.0, 0.1, 60))
+    shuffled = list(np.random.default_rng(7).permutation(x))
+    assert describe_ratios(x) == describe_ratios(shuffled)

@@ -521,8 +521,7 @@ class Mission:
 
         The tracker reads the sensor's opaque view (no radars' cylinders: a missile inside one
         stays in sight); the prediction, the safety layer's static map and the planner, all of it
-        (feeding the prediction the opaque view too grew missiles out of radars for the planner,
-        but led two slow-suite flights into traps: battlefield 1828552942 and 3025)."""
+        (the prediction on the opaque view cost two slow-suite flights: battlefield 1828552942, 3025)."""
         self.sensor.scan(position)
         raw, seen = self.sensor.raw, self.sensor.last_observed
         self._extra = self.inflator.update(raw, seen, t)

@@ -12,18 +12,18 @@ cylinder is a detection volume, and a missile crossing it stays in sight).
   earlier scan at least ``baseline`` seconds old (both observed). Each front's
   velocity is its advance (its largest distance from the old occupancy, as
   in sim/prediction.py, capped) along the mean offset of its cells from their
-  nearest old occupied cell, unless that
-  differs by more than 60 degrees from the way from the cells its old body
-  vacated to them (a missile coming out of a volume that stays, seen from
-  the nearest old cells, grows sideways along the volume's edge); the cells
-  of its body within ``extent`` of it move with it, so two trucks merged into
-  one body, or a missile leaving a volume, keep their own motions. A front
-  farther from every old footprint than a threat can move appeared (a radar
-  popping up) and gets no velocity. A slow threat crosses a cell boundary
-  only every few scans, so fronts are remembered for ``memory`` seconds, each
-  extrapolated from the time it was seen, and up to ``hidden_memory`` seconds
-  while predicted inside a volume that is not moving (a missile crossing an
-  opaque volume is hidden from the sensor until it comes out).
+  nearest old occupied cell, unless that differs by more than 60 degrees
+  from the way from the cells its old body vacated to them (a missile coming
+  out of a volume that stays, seen from the nearest old cells, grows sideways
+  along the volume's edge); the cells of its body within ``extent`` of it
+  move with it, so two trucks merged into one body, or a missile leaving a
+  volume, keep their own motions. A front farther from every old footprint
+  than a threat can move appeared (a radar popping up) and gets no velocity.
+  A slow threat crosses a cell boundary only every few scans, so fronts are
+  remembered for ``memory`` seconds, each extrapolated from the time it was
+  seen, and up to ``hidden_memory`` seconds while predicted inside a volume
+  that is not moving (a missile crossing an opaque volume is hidden from the
+  sensor until it comes out).
 - :class:`SafetyMonitor` runs every control step. It predicts the next
   ``horizon`` seconds of the motion the follower asks for (a double
   integrator reaching the commanded velocity at the acceleration limit)

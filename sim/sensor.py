@@ -407,18 +407,16 @@ class Sensor:
             ii, jj = np.nonzero(want & near_moving)
             if len(ii):
                 hits[ii, jj] = self._cast(self._xs[c0 * k + jj], self._ys[r0 * k + ii], self._moving_mask)
-            opaque = hits.copy() if self._zones else hits
             ii, jj = np.nonzero(want & near_still)
             if len(ii):
                 solid, zone = self._still_hits(fwin, ii, jj)
-                opaque[ii, jj] |= solid
-                if self._zones:
-                    hits[ii, jj] |= solid | zone
+                hits[ii, jj] |= solid
+            if self._zones:  # the opaque view: every hit but the transparent volumes'
+                self.fine_opaque[r0 * k:r1 * k, c0 * k:c1 * k][seen] = hits[seen]
+                if len(ii):
+                    hits[ii, jj] |= zone
             fine = self.fine[r0 * k:r1 * k, c0 * k:c1 * k]
             fine[seen] = hits[seen]
-            if self._zones:
-                fine_opaque = self.fine_opaque[r0 * k:r1 * k, c0 * k:c1 * k]
-                fine_opaque[seen] = opaque[seen]
             self.observed |= mask
             self._rasterize(window)
         return Grid(self.occupied, corner_cutting=self.corner_cutting)

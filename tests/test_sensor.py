@@ -141,21 +141,26 @@ def test_default_inflation_blocks_every_touched_cell_on_the_battlefield():
         assert not occ[s.world_to_cell(spec.start)] and not occ[s.world_to_cell(spec.goal)]
 
 
-def _missile_world(extra_sensor: str = ""):
-    return loads(_world_text(w=40.0, h=20.0, extra="""
+#: A missile flying east along y = 10 at 2 m/s, from x = 8 (t = 0) to 32 (t = 12).
+MISSILE_M = """
 [[missile]]
 name = "m"
 radius = 1.5
 speed = 2.0
 path = [[8.0, 10.0], [32.0, 10.0]]
 mode = "pingpong"
+"""
+
+
+def _missile_world(radar: str = """
 [[radar]]
 name = "pop"
 position = [20.0, 4.0]
 radius = 2.0
 appear = 3.0
 disappear = 6.0
-"""))
+""", boxes=()):
+    return loads(_world_text(boxes=boxes, w=40.0, h=20.0, extra=MISSILE_M + radar))
 
 
 def test_moving_missile_cells_move_and_radar_pops():
@@ -309,17 +314,12 @@ def test_a_missile_inside_a_radar_cylinder_shows_in_the_opaque_view():
     # A radar's cylinder is a detection volume, not an object: the sensor
     # reports it in raw (the planner avoids it) and sees the missile inside it
     # in raw_opaque (the threat tracker's view), where the cylinder is not.
-    spec = loads(_world_text(boxes=[(2.0, 2.0, 6.0, 6.0)], w=40.0, h=20.0, extra="""
-[[missile]]
-name = "m"
-radius = 1.5
-speed = 2.0
-path = [[8.0, 10.0], [32.0, 10.0]]
+    spec = _missile_world(radar="""
 [[radar]]
 name = "zone"
 position = [20.0, 10.0]
 radius = 6.0
-"""))
+""", boxes=[(2.0, 2.0, 6.0, 6.0)])
     with Scene(spec) as scene:
         s = Sensor(scene, inflation=0.0)
         scene.update(6.0)  # the missile at x = 20, in the cylinder's middle

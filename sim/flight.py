@@ -117,7 +117,8 @@ class Flight:
         pos, vel = m.vehicle.read_state()
         m.autopilot.hold(pos)
         reach = m.spec.vehicle.cruise_speed * AMBUSH_REACTION
-        self.monitor = FlightMonitor(m.scene.names, m.scene.active, pos, reach, floor=m.vehicle.radius)
+        self.monitor = FlightMonitor(m.scene.names, m.scene.active, pos, reach, floor=m.vehicle.radius,
+                                     reaction=AMBUSH_REACTION)
         self.writer = LogWriter(m.scene.names, self.n_steps, LOG_CHUNK_SECONDS * m.vehicle.control_hz)
         self.writer.log.ambushes = self.monitor.ambushes  # one list, kept by the monitor
         self._schedule(0.0, pos)
@@ -214,7 +215,7 @@ class Flight:
         if m.scene.switches != self._switches:
             self._switches = m.scene.switches
             self.monitor.switched(t, m.scene.active, clear)
-        self.monitor.observe(pos, clear)
+        self.monitor.observe(t, pos, clear)
         self.writer.append(t, pos, vel, setpoint, clear)
         self.t = t
         if self._clock is not None and self._clock.due(t):

@@ -8,7 +8,9 @@ which acts on what the sensor saw; this one only records the truth.
 A radar that switches on around the vehicle, closer than the vehicle can
 react (``reach`` metres), is an *ambush*: logged, and its clearance does not
 count towards the least clearance (so not as a collision) until the vehicle
-has been clear of it once.
+is clear of it after the ``reaction`` seconds it needs to react (a radar
+switching on 0.6 m ahead of a vehicle at 5 m/s is entered before any
+reaction: popup 3007).
 """
 
 from __future__ import annotations
@@ -32,6 +34,9 @@ class FlightMonitor:
         The vehicle's start, metres.
     reach : float
         Metres: a radar switching on closer than this is an ambush.
+    reaction : float, optional
+        Seconds after an ambush during which entering the radar is part of
+        it (the time the vehicle needs to react; default 0).
     floor : float, optional
         Metres: the vehicle's centre at or below this height touches the
         ground (a collision with "ground"; the scene's ground is visual
@@ -49,9 +54,12 @@ class FlightMonitor:
     """
 
     def __init__(self, names: Sequence[str], active: np.ndarray, position: np.ndarray, reach: float,
-                 floor: float | None = None):
+                 floor: float | None = None, reaction: float = 0.0):
         if not (isinstance(reach, (int, float)) and math.isfinite(reach) and reach >= 0):
             raise ValueError(f"reach must be a non-negative number of metres, got {reach!r}")
+        if not (isinstance(reaction, (int, float)) and math.isfinite(reaction) and reaction >= 0):
+            raise ValueError(f"reaction must be a non-negative number of seconds, got {reaction!r}")
+        self.reaction = float(reaction)
         if floor is not None and not (isinstance(floor, (int, float)) and math.isfinite(floor) and floor >= 0):
             raise ValueError(f"floor must be a non-negative number of metres or None, got {floor!r}")
         self.floor = -math.inf if floor is None else float(floor)
@@ -66,6 +74,7 @@ class FlightMonitor:
         self.ambushes: list[tuple[float, str, float]] = []
         self._was_active = active.copy()
         self._ambushed = np.zeros(len(self.names), dtype=bool)
+        self._react_by = np.zeros(len(self.names))  # s: when the vehicle could have reacted to each ambush
         self._last = np.array(position, dtype=float)
 
     @property
@@ -78,13 +87,15 @@ class FlightMonitor:
         for i in np.flatnonzero(active & ~self._was_active):
             if clearance[i] < self.reach:
                 self._ambushed[i] = True
+                self._react_by[i] = t + self.reaction
                 self.ambushes.append((round(t, 4), self.names[i], round(float(clearance[i]), 3)))
         self._was_active[:] = active
 
-    def observe(self, position: np.ndarray, clearance: np.ndarray) -> None:
-        """One sample: the vehicle at ``position`` (m, (3,)), ``clearance`` (m, (n,), inf far or inactive)."""
+    def observe(self, t: float, position: np.ndarray, clearance: np.ndarray) -> None:
+        """One sample at ``t`` (s): the vehicle at ``position`` (m, (3,)), ``clearance`` (m, (n,), inf far or inactive)."""
         if any_ambush := bool(self._ambushed.any()):
-            self._ambushed &= ~(clearance > 0.0)  # clear of it once: it counts from now on
+            # Clear of it once the vehicle could react: it counts from now on.
+            self._ambushed &= ~((clearance > 0.0) & (t >= self._react_by))
         self.distance += math.dist(position, self._last)
         self._last[:] = position
         if len(clearance):

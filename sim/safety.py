@@ -12,7 +12,9 @@ cylinder is a detection volume, and a missile crossing it stays in sight).
   earlier scan at least ``baseline`` seconds old (both observed). Each front's
   velocity is its advance (its largest distance from the old occupancy, as
   in sim/prediction.py, capped) along the mean offset of its cells from their
-  nearest old occupied cell, unless that differs by more than 60 degrees
+  nearest old occupied cell that was once seen free (a missile filling its
+  street moves away from its own old cells, not from the buildings beside
+  it; the nearest of any kind when none is within reach), unless that differs by more than 60 degrees
   from the way from the cells its old body vacated to them (a missile coming
   out of a volume that stays, seen from the nearest old cells, grows sideways
   along the volume's edge); the cells of its body within ``extent`` of it
@@ -34,11 +36,18 @@ cylinder is a detection volume, and a missile crossing it stays in sight).
   retreat along the way it came) by their least predicted clearance to the fronts and to
   the sensed occupancy (the distance to the nearest occupied cell's square),
   and returns the best one's velocity: the move nearest the command among
-  those that keep a buffer; with none, the one whose predicted contact comes
+  those that keep a buffer (of them, those that do not end where a front is
+  coming in the ``rest`` seconds after the horizon, when any; and while
+  evading, the move it flies as long as it keeps the buffer: choosing afresh
+  every step flipped between opposite moves); with none, the one whose predicted contact comes
   latest, among the moves after which the vehicle can still brake to a stop
   short of the sensed occupancy when any can (flown for ``commit`` seconds,
   then braked: an obstacle is where it was seen, a threat only may be where
-  it is predicted). The mission then overrides the follower, logs an ``evade``
+  it is predicted). With no threat near, it checks only that the command,
+  flown for ``commit`` seconds and then braked, stops short of the sensed
+  occupancy (by half a cell: the cells are coarser than the obstacles): a
+  replanned corner a metre ahead of a vehicle at cruise speed is
+  overshot otherwise. The mission then overrides the follower, logs an ``evade``
   event, replans every sensing period once the evasion has lasted
   ``sim.flight.EVADE_PATIENCE`` (the command the layer filters is then the
   latest plan's) and hands the plan back at the vehicle's speed when the
@@ -218,10 +227,22 @@ class ThreatTracker:
                 # leaving a volume that stays occupied (a missile out of a
                 # radar's cylinder) vacates nothing either, hence the bound.
                 continue
-            off = np.stack([r - idx[0][r, c], c - idx[1][r, c]], axis=1).astype(float).mean(axis=0)
             if old_bodies is None:
-                old_bodies, _ = ndimage.label(old & self._ever_free, structure=_EIGHT)
-            mine = np.unique(old_bodies[idx[0][r, c], idx[1][r, c]])
+                movable = old & self._ever_free
+                old_bodies, _ = ndimage.label(movable, structure=_EIGHT)
+                # The nearest old cell that can have moved (once seen free): a
+                # missile filling a street moves away from its own old cells,
+                # not from the buildings beside it (battlefield 5033 read east).
+                if movable.any():
+                    m_dist, m_idx = ndimage.distance_transform_edt(~movable, return_indices=True)
+                else:  # (its transform would measure from outside the grid)
+                    m_dist, m_idx = np.full(old.shape, np.inf), idx
+            # Within reach of it; else the nearest old cell (a truck first seen
+            # where it stood never was seen free there).
+            own = m_dist[r, c] <= reach
+            nr, nc = np.where(own, m_idx[0][r, c], idx[0][r, c]), np.where(own, m_idx[1][r, c], idx[1][r, c])
+            off = np.stack([r - nr, c - nc], axis=1).astype(float).mean(axis=0)
+            mine = np.unique(old_bodies[nr, nc])
             vr, vc = np.nonzero(vacated[win] & np.isin(old_bodies[win], mine[mine > 0]))
             if len(vr):
                 # A body moved from where it left to where it came: the
@@ -308,6 +329,10 @@ class SafetyMonitor:
         self.reach = speed * horizon + 2.0 * clearance
         #: metres an evasive move keeps beyond ``clearance`` when it can
         self.buffer = 0.5
+        #: seconds past the horizon that the place a move ends (braked to a stop) is checked
+        #: for a front coming there, when several moves keep the buffer
+        self.rest = 2.5
+        self._rest_taus = self.horizon + np.linspace(self.rest / 5, self.rest, 5)
         # The candidate moves (row 0: the command, set per check) and the
         # check's buffers: it runs every control step.
         self._targets = np.vstack([np.zeros((2, 2)), self.speed * self._dirs, 0.5 * self.speed * self._dirs])
@@ -315,9 +340,13 @@ class SafetyMonitor:
         self._brake_traj = np.empty((len(self._targets), len(self._brake_taus), 2))
         self._clear = np.empty((len(self._targets), samples))
         self._cmd, self._cmd_traj, self._cmd_clear = self._targets[:1], self._traj[:1], self._clear[:1]
+        self._stop_clear = np.empty((len(self._targets), len(self._brake_taus)))
+        self._here = np.empty((1, 1, 2))
+        self._here_clear = np.empty((1, 1))
         self._near = np.zeros(0, dtype=bool)
         self._p = np.zeros(2)
         self._v = np.zeros(2)
+        self._kept = 0  # the fixed move (row >= 1 of the targets) the last evading step flew, 0 if none
 
     def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float, blind: float = 0.0) -> None:
         """Take the sensed occupancy (rows, cols) bool, once per scan (copied: the sensor reuses
@@ -368,17 +397,20 @@ class SafetyMonitor:
         """(k,) least distance (m) minus ``clearance`` from each trajectory to the predicted fronts."""
         return self._threat_clearances(traj, tracker, t).min(axis=1)
 
-    def _static_clearances(self, traj: np.ndarray, skip: bool = True) -> np.ndarray:
+    def _static_clearances(self, traj: np.ndarray, skip: bool = True, out: np.ndarray | None = None) -> np.ndarray:
         """(k, n) signed clearance (m) of the samples of ``traj`` (k, n, 2) to the sensed occupancy:
         the distance from the vehicle's centre to the nearest occupied cell's square, less its
         radius and the sensor's blind band (inside a cell, less how deep too); -1 less those off
         the grid. With ``skip`` the first two samples count as clear (the vehicle cannot be
-        elsewhere by then)."""
+        elsewhere by then). Written into ``out`` (k, n) when given."""
+        if out is None:
+            out = np.empty(traj.shape[:2])
         maps = self._static_maps()
         if maps is None:
-            return np.full(traj.shape[:2], np.inf)
+            out[:] = np.inf
+            return out
         x0, y0, cell = self._frame
-        val = K.static_clearances(traj, *maps, x0, y0, cell, self.radius + self._blind, np.empty(traj.shape[:2]))
+        val = K.static_clearances(traj, *maps, x0, y0, cell, self.radius + self._blind, out)
         if skip and val.shape[1] > 2:
             val[:, :2] = np.inf
         return val
@@ -406,8 +438,6 @@ class SafetyMonitor:
             The horizontal velocity (m/s) to fly instead.
         """
         m = len(tracker.times)
-        if m == 0:
-            return None
         if len(self._near) < m:
             self._near = np.zeros(2 * m, dtype=bool)
         near = self._near[:m]
@@ -415,18 +445,24 @@ class SafetyMonitor:
         p[0], p[1] = position[0], position[1]
         v[0], v[1] = velocity[0], velocity[1]
         targets[0, 0], targets[0, 1] = command[0], command[1]
-        any_near, least = K.command_clearance(
-            p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, float(t),
-            self.reach, self.horizon, self.spread, self.clearance, near, self._cmd_traj, self._cmd_clear)
+        any_near = False
+        if m:
+            any_near, least = K.command_clearance(
+                p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, float(t),
+                self.reach, self.horizon, self.spread, self.clearance, near, self._cmd_traj, self._cmd_clear)
         if not any_near or least >= (0.5 * self.buffer if evading else 0.0):
-            return None
+            return self._stop_short(p, v, evading)
         traj = K.trajectories(p, v, targets, self.taus, self.accel, self._traj)
         threat = self._threat_clearances(traj, tracker, t, near, self._clear)  # (k, n)
         score = np.minimum(threat, self._static_clearances(traj)).min(axis=1)
         # Of the moves that keep a buffer, the one nearest the commanded
-        # velocity.
+        # velocity; of those, the ones that do not stop where a front is
+        # coming when any do.
         good = np.flatnonzero(score >= self.buffer)
-        cmd = targets[:1]
+        if len(good) > 1:
+            out_of_way = good[self._rest_clearances(traj[good], tracker, t, near) >= 0.0]
+            if len(out_of_way):
+                good = out_of_way
         if len(good) == 0:
             # None: the one whose first predicted contact with a threat comes
             # latest, then the one that keeps the most from threats (every
@@ -444,5 +480,65 @@ class SafetyMonitor:
             hit = threat[pool] < 0.0
             first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
             pool = pool[first == first.max()]
-            return targets[pool[int(np.argmax(threat[pool].min(axis=1)))]].copy()
-        return targets[good[int(np.argmin(np.hypot(*(targets[good] - cmd).T)))]].copy()
+            if evading and self._kept and self._kept in pool:
+                return self._fly(self._kept)  # its contact still comes latest: go on with it
+            return self._fly(int(pool[int(np.argmax(threat[pool].min(axis=1)))]))
+        return self._fly(self._nearest_command(good, evading))
+
+    def _stop_short(self, p: np.ndarray, v: np.ndarray, evading: bool) -> np.ndarray | None:
+        """None when the command (``self._targets[0]``) flown for ``commit`` seconds still lets the
+        vehicle at ``p``, ``v`` (2,) brake to a stop short of the sensed occupancy, else the velocity
+        (m/s, (2,)) of the move nearest the command that does (with the buffer when any can), or
+        of the one that keeps the most. An obstacle is where it was seen: this needs no threat (a
+        replanned corner a metre ahead of a vehicle at cruise speed, battlefield 9022)."""
+        if self._occupied is None:
+            return None
+        self._here[0, 0] = p
+        # Already inside a sensed cell (they are coarser than the obstacle): then only going deeper counts.
+        here = float(self._static_clearances(self._here, skip=False, out=self._here_clear)[0, 0])
+        targets, stop = self._targets, self._brake_traj
+        K.brake_after(p, v, targets[:1], self.commit, self._brake_taus, self.accel, stop[:1])
+        # Half a cell into the sensed cells is no contact: they are coarser than the
+        # obstacles (the static world's paths pass a cell's corner).
+        need = min(0.5 * self.buffer if evading else 0.0, here) - 0.5 * self._frame[2]
+        if float(self._static_clearances(stop[:1], skip=False, out=self._stop_clear[:1]).min()) >= need:
+            return None
+        # The moves flown over the horizon (a side-step round a corner must be
+        # held to clear it), the nearest the command among those that keep clear;
+        # with none, the one that can stop the farthest from the occupancy.
+        traj = K.trajectories(p, v, targets, self.taus, self.accel, self._traj)
+        keep = self._static_clearances(traj, skip=False, out=self._clear).min(axis=1)
+        good = np.flatnonzero(keep >= min(self.buffer, max(here, 0.0)))
+        if len(good) == 0:
+            K.brake_after(p, v, targets, self.commit, self._brake_taus, self.accel, stop)
+            keep = self._static_clearances(stop, skip=False, out=self._stop_clear).min(axis=1)
+            return self._fly(int(np.argmax(keep)))
+        return self._fly(self._nearest_command(good, evading))
+
+    def _rest_clearances(self, traj: np.ndarray, tracker: ThreatTracker, t: float, near: np.ndarray) -> np.ndarray:
+        """(k,) least clearance (m, less ``clearance``) to the fronts with ``near`` set, over the ``rest``
+        seconds after the horizon, of where each move of ``traj`` (k, n, 2) ends braked to a stop
+        (its last velocity braked at ``accel``). A move that keeps clear for the horizon may end in
+        a pocket of the street a missile is coming down (battlefield 7081: a side street was open)."""
+        dt = self.taus[-1] - self.taus[-2]
+        v_end = (traj[:, -1] - traj[:, -2]) / dt
+        stop = traj[:, -1] + v_end * (np.hypot(v_end[:, 0], v_end[:, 1]) / (2.0 * self.accel))[:, None]
+        rest = np.repeat(stop[:, None, :], len(self._rest_taus), axis=1)
+        out = np.empty(rest.shape[:2])
+        return K.front_clearances(rest, tracker.points, tracker.velocities, tracker.times, near, float(t),
+                                  self._rest_taus, self.spread, self.clearance, out).min(axis=1)
+
+    def _nearest_command(self, good: np.ndarray, evading: bool) -> int:
+        """The row of the targets, among ``good`` (rows that keep a buffer), to fly: the move the last
+        evading step flew while it still keeps one, else the one nearest the command. Picking
+        the nearest afresh every step flipped between a side-step and the retreat opposite it
+        as the command turned, and the vehicle hovered in a missile's street (battlefield 5003)."""
+        if evading and self._kept and self._kept in good:
+            return self._kept
+        targets = self._targets
+        return int(good[int(np.argmin(np.hypot(*(targets[good] - targets[0]).T)))])
+
+    def _fly(self, row: int) -> np.ndarray:
+        """The velocity (m/s, (2,)) of the targets' ``row``, remembered as the move being flown."""
+        self._kept = row
+        return self._targets[row].copy()

@@ -99,34 +99,54 @@ def test_flight_velocity_command_flies_that_velocity():
 def test_monitor_excuses_an_ambush_until_the_vehicle_is_clear_then_counts_it():
     names = ("box", "radar")
     mon = FlightMonitor(names, np.array([True, False]), np.zeros(3), reach=3.0)
-    mon.observe(np.array([1.0, 0.0, 0.0]), np.array([2.0, np.inf]))
+    mon.observe(0.0, np.array([1.0, 0.0, 0.0]), np.array([2.0, np.inf]))
     assert mon.distance == 1.0 and mon.min_clearance == 2.0 and not mon.contact
     mon.switched(0.5, np.array([True, True]), np.array([2.0, -0.2]))  # on around the vehicle
     assert mon.ambushes == [(0.5, "radar", -0.2)]
-    mon.observe(np.array([1.0, 0.0, 0.0]), np.array([2.0, -0.2]))
+    mon.observe(0.5, np.array([1.0, 0.0, 0.0]), np.array([2.0, -0.2]))
     assert not mon.contact and mon.min_clearance == 2.0  # excused while inside
-    mon.observe(np.array([1.0, 0.0, 0.0]), np.array([2.0, 0.5]))  # clear of it once
-    mon.observe(np.array([1.0, 0.0, 0.0]), np.array([2.0, -0.1]))  # back in: a collision
+    mon.observe(0.6, np.array([1.0, 0.0, 0.0]), np.array([2.0, 0.5]))  # clear of it once
+    mon.observe(0.7, np.array([1.0, 0.0, 0.0]), np.array([2.0, -0.1]))  # back in: a collision
     assert mon.contact and mon.min_clearance_to == "radar" and mon.min_clearance == pytest.approx(-0.1)
 
 
+def test_monitor_excuses_entering_an_ambush_just_outside_within_the_reaction_time_only():
+    """A radar on 0.6 m ahead is entered before the vehicle can react (popup 3007): still the
+    ambush; entering it after the reaction time, or again after leaving it, is a collision."""
+    for late, contact in ((0.3, False), (0.9, True)):
+        mon = FlightMonitor(("radar",), np.array([False]), np.zeros(3), reach=3.0, reaction=0.6)
+        mon.switched(1.0, np.array([True]), np.array([0.6]))
+        for t in np.arange(1.0, 1.0 + late - 1e-9, 0.1):  # outside, closing in
+            mon.observe(float(t), np.zeros(3), np.array([0.6]))
+        mon.observe(1.0 + late, np.zeros(3), np.array([-0.2]))
+        assert mon.contact is contact and len(mon.ambushes) == 1
+    mon = FlightMonitor(("radar",), np.array([False]), np.zeros(3), reach=3.0, reaction=0.6)
+    mon.switched(1.0, np.array([True]), np.array([0.6]))
+    mon.observe(1.3, np.zeros(3), np.array([-0.2]))  # in within the reaction time: the ambush
+    mon.observe(2.0, np.zeros(3), np.array([0.1]))  # out after it
+    assert not mon.contact
+    mon.observe(2.1, np.zeros(3), np.array([-0.1]))  # back in: a collision
+    assert mon.contact and mon.min_clearance == pytest.approx(-0.1)
+
+
 def test_monitor_radar_switching_on_beyond_reach_is_no_ambush_and_counts_at_once():
-    mon = FlightMonitor(("radar",), np.array([False]), np.zeros(3), reach=1.0)
+    mon = FlightMonitor(("radar",), np.array([False]), np.zeros(3), reach=1.0, reaction=0.6)
     mon.switched(2.0, np.array([True]), np.array([1.5]))
-    mon.observe(np.zeros(3), np.array([-0.01]))
+    mon.observe(2.0, np.zeros(3), np.array([-0.01]))
     assert mon.ambushes == [] and mon.contact
 
 
 def test_monitor_counts_reaching_the_floor_as_a_collision_with_the_ground():
     mon = FlightMonitor(("box",), np.array([True]), np.array([0.0, 0.0, 2.0]), reach=1.0, floor=0.25)
-    mon.observe(np.array([0.0, 0.0, 0.3]), np.array([5.0]))
+    mon.observe(0.0, np.array([0.0, 0.0, 0.3]), np.array([5.0]))
     assert not mon.contact and mon.min_clearance == 5.0  # near the ground is no clearance to it
-    mon.observe(np.array([0.0, 0.0, 0.2]), np.array([5.0]))
+    mon.observe(0.1, np.array([0.0, 0.0, 0.2]), np.array([5.0]))
     assert mon.contact and mon.min_clearance_to == "ground" and mon.min_clearance == pytest.approx(-0.05)
 
 
 @pytest.mark.parametrize("kw, what", [({"reach": -1.0}, "reach"), ({"active": np.ones(3, bool)}, "active"),
-                                      ({"floor": float("nan")}, "floor"), ({"floor": -1.0}, "floor")])
+                                      ({"floor": float("nan")}, "floor"), ({"floor": -1.0}, "floor"),
+                                      ({"reaction": -0.1}, "reaction"), ({"reaction": float("inf")}, "reaction")])
 def test_monitor_refuses_bad_arguments(kw, what):
     args = {"names": ("a", "b"), "active": np.ones(2, bool), "position": np.zeros(3), "reach": 1.0} | kw
     with pytest.raises(ValueError, match=what):

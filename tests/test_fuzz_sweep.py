@@ -15,6 +15,7 @@ import json
 import math
 import os
 import stat
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -353,7 +354,16 @@ def sweep_files(draw):
 @FUZZ
 @given(sweep_files())
 def test_fuzzed_sweep_files_run_correctly_or_exit_2(playground, capsys, body):
-    for p in ("r.csv", "r_summary.md", "results"):
+    # What the sweep may write: the outputs the file names (a drawn odd name is a
+    # name the user gave) and their summaries.
+    try:
+        named = tomllib.loads(body).get("out")
+    except tomllib.TOMLDecodeError:
+        named = None
+    allowed = ("r.csv", "r_summary.md", "results")
+    if isinstance(named, str) and named and "/" not in named:
+        allowed += (named, Path(named).stem + "_summary.md")
+    for p in allowed:
         path = playground / p
         if path.is_file():
             path.unlink()
@@ -368,4 +378,4 @@ def test_fuzzed_sweep_files_run_correctly_or_exit_2(playground, capsys, body):
     assert rc == 0, out.err
     after = _snapshot(playground)
     changed = {k for k in set(after) | set(before) if after.get(k) != before.get(k)}
-    assert all(k.startswith(("r.csv", "r_summary.md", "results")) for k in changed), changed
+    assert all(k.startswith(allowed) for k in changed), changed

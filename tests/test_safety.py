@@ -163,6 +163,85 @@ def test_a_move_that_cannot_stop_short_of_a_sensed_building_is_the_last_resort()
     assert ahead[1] > ahead[0]  # and running ahead was the threat's best answer
 
 
+def _no_threats() -> ThreatTracker:
+    return ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0)
+
+
+def _front(point, velocity) -> ThreatTracker:
+    tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0)
+    tr.points, tr.velocities, tr.times = np.array([point], float), np.array([velocity], float), np.zeros(1)
+    return tr
+
+
+def test_an_evasion_keeps_its_move_while_it_keeps_the_buffer():
+    # A threat coming west at a hovering vehicle: the first step side-steps one way.
+    # A command turned to the other side would pick the opposite side-step afresh;
+    # while evading the layer keeps the move it flies (flipping between the two
+    # kept the vehicle hovering in a missile's street: battlefield 5003).
+    tr = _front((4.0, 0.0), (-3.0, 0.0))
+    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    here, still = np.zeros(2), np.zeros(2)
+    first = mon.check(0.0, here, still, still, tr)
+    assert first is not None and abs(first[1]) > abs(first[0])
+    other = np.array([2.0, -0.5 * np.sign(first[1])])  # still at the threat, a little to the other side
+    fresh = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    afresh = fresh.check(0.0, here, still, other, tr)
+    assert afresh is not None and np.sign(afresh[1]) == np.sign(other[1])  # the test means something
+    np.testing.assert_array_equal(mon.check(0.0, here, still, other, tr, evading=True), first)
+
+
+def test_of_the_moves_that_keep_clear_one_that_stops_in_the_threats_way_is_not_taken():
+    # A missile coming north up a street at 3 m/s, 4.5 m behind a hovering vehicle
+    # whose plan goes north: running ahead keeps clear for the 1.5 s horizon but
+    # stops where the missile comes 2 s later (the pocket of battlefield 7064);
+    # a move out of its line does not.
+    tr = _front((0.0, -4.5), (0.0, 3.0))
+    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    here, still, north = np.zeros(2), np.zeros(2), np.array([0.0, 1.0])
+    v = mon.check(0.0, here, still, north, tr)
+    assert v is not None and abs(v[0]) > 1.0, v
+    mon._rest_taus = np.full(5, mon.horizon)  # without the check: running ahead, nearest the plan
+    v = mon.check(0.0, here, still, north, tr)
+    assert v is not None and abs(v[0]) < 1e-9 and v[1] > 0.0, v
+
+
+@pytest.mark.parametrize("ahead, fires", [(3.0, True), (4.0, True), (9.0, False)])
+def test_a_command_that_cannot_stop_short_of_a_building_is_overridden_without_any_threat(ahead, fires):
+    # A replanned corner a metre ahead of a vehicle at cruise speed (battlefield
+    # 9022): the follower asks to go on toward a building ahead at 5 m/s, and
+    # flying that 0.25 s before braking takes 0.25 s * 5 m/s + (5 m/s)^2 / (2 * 4 m/s^2)
+    # = 4.4 m; braking at once, 3.1 m.
+    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=8.0, vehicle_radius=0.25)
+    occ = np.zeros((40, 40), dtype=bool)
+    occ[:, 20 + int(ahead):] = True  # a building from x = ahead m (origin -20 m)
+    mon.set_static(occ, (-20.0, -20.0), 1.0)
+    here, vel = np.array([0.0, 0.5]), np.array([5.0, 0.0])
+    v = mon.check(0.0, here, vel, vel, _no_threats())
+    if not fires:
+        assert v is None
+        return
+    assert v is not None
+    stop = K.brake_after(here, vel, np.vstack([v, vel]), mon.commit, mon._brake_taus, mon.accel,
+                         np.empty((2, len(mon._brake_taus), 2)))
+    static = mon._static_clearances(stop, skip=False).min(axis=1)
+    assert static[1] < 0.0  # the command would not stop short
+    assert static[0] >= 0.0 if ahead == 4.0 else static[0] > static[1]  # the override does, or goes less deep
+
+
+@pytest.mark.parametrize("seed", [11, 3_407, 90_210, 1_234_567, 2_000_000_011])
+def test_flying_along_a_street_or_hovering_by_a_wall_is_not_overridden(seed):
+    rng = np.random.default_rng(seed)
+    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=8.0, vehicle_radius=0.25)
+    occ = np.zeros((40, 40), dtype=bool)
+    occ[:17, :] = occ[23:, :] = True  # a 6 m street along x, its walls at y = -3 and 3 m
+    mon.set_static(occ, (-20.0, -20.0), 1.0)
+    for _ in range(20):
+        y = rng.uniform(-2.0, 2.0)
+        here, vel = np.array([rng.uniform(-10.0, 10.0), y]), np.array([rng.uniform(0.0, 6.0), 0.0])
+        assert mon.check(0.0, here, vel, vel, _no_threats()) is None
+        assert mon.check(0.0, here, np.zeros(2), np.zeros(2), _no_threats()) is None
+
+
 @pytest.mark.parametrize("seed", [7, 2_024, 51_337, 880_001, 4_000_000_007])
 def test_static_clearance_is_the_distance_to_the_nearest_sensed_square(seed):
     # Against brute force over every occupied (and, inside one, free) cell's
@@ -279,6 +358,40 @@ def test_a_missile_coming_out_of_a_radar_cylinder_moves_the_way_it_goes():
     vx, vy = tr.velocities[front][0]
     # From the nearest old cells alone (the notch's sides) it read (1, 0) m/s, east.
     assert vy < -abs(vx), (vx, vy)
+
+
+#: Two scans a second apart of the hunter missile filling its street as it goes
+#: south (battlefield 5033, t = 13.4 and 14.4 s; rows north first): ``B`` the
+#: buildings either side (never seen free), the rest as in HUNTER_SCANS.
+STREET_SCANS = """
+....---......
+...-----.....
+...-##-#.....
+BBB####-.....
+BBB#####BBBBB
+BBB#####BBBBB
+BBB+++++BBBBB
+BBB+++++BBBBB
+BBB.+++.BBBBB
+BBB.....BBBBB
+BBB.....BBBBB
+"""
+
+
+def test_a_missile_filling_its_street_moves_along_it_not_away_from_the_buildings():
+    lines = STREET_SCANS.strip().splitlines()
+    art = np.array([list(r) for r in lines[::-1]])  # row 0 south
+    building = art == "B"
+    seen = np.ones(art.shape, dtype=bool)
+    tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0)
+    tr.update(building, seen, 0.0)  # the street seen free first
+    tr.update(np.isin(art, ["#", "-", "B"]), seen, 1.0)
+    tr.update(np.isin(art, ["#", "+", "B"]), seen, 2.0)
+    fresh = tr.times == 2.0
+    assert fresh.any()
+    vx, vy = tr.velocities[fresh].mean(axis=0)
+    # From the nearest old cells of any kind (the buildings, for half the front) it read (1.8, -2.4) m/s.
+    assert vy < -4.0 * abs(vx), (vx, vy)
 
 
 @pytest.mark.parametrize("col", [9, 12, 15, 18])

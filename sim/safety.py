@@ -37,9 +37,7 @@ cylinder is a detection volume, and a missile crossing it stays in sight).
   the sensed occupancy (the distance to the nearest occupied cell's square),
   and returns the best one's velocity: the move nearest the command among
   those that keep a buffer (of them, those that do not end where a front is
-  coming in the ``rest`` seconds after the horizon, when any; and while
-  evading, the move it flies as long as it keeps the buffer: choosing afresh
-  every step flipped between opposite moves); with none, the one whose predicted contact comes
+  coming in the ``rest`` seconds after the horizon, when any); with none, the one whose predicted contact comes
   latest, among the moves after which the vehicle can still brake to a stop
   short of the sensed occupancy when any can (flown for ``commit`` seconds,
   then braked: an obstacle is where it was seen, a threat only may be where
@@ -346,7 +344,6 @@ class SafetyMonitor:
         self._near = np.zeros(0, dtype=bool)
         self._p = np.zeros(2)
         self._v = np.zeros(2)
-        self._kept = 0  # the fixed move (row >= 1 of the targets) the last evading step flew, 0 if none
 
     def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float, blind: float = 0.0) -> None:
         """Take the sensed occupancy (rows, cols) bool, once per scan (copied: the sensor reuses
@@ -480,10 +477,8 @@ class SafetyMonitor:
             hit = threat[pool] < 0.0
             first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
             pool = pool[first == first.max()]
-            if evading and self._kept and self._kept in pool:
-                return self._fly(self._kept)  # its contact still comes latest: go on with it
-            return self._fly(int(pool[int(np.argmax(threat[pool].min(axis=1)))]))
-        return self._fly(self._nearest_command(good, evading))
+            return targets[pool[int(np.argmax(threat[pool].min(axis=1)))]].copy()
+        return targets[good[int(np.argmin(np.hypot(*(targets[good] - targets[0]).T)))]].copy()
 
     def _stop_short(self, p: np.ndarray, v: np.ndarray, evading: bool) -> np.ndarray | None:
         """None when the command (``self._targets[0]``) flown for ``commit`` seconds still lets the
@@ -512,8 +507,8 @@ class SafetyMonitor:
         if len(good) == 0:
             K.brake_after(p, v, targets, self.commit, self._brake_taus, self.accel, stop)
             keep = self._static_clearances(stop, skip=False, out=self._stop_clear).min(axis=1)
-            return self._fly(int(np.argmax(keep)))
-        return self._fly(self._nearest_command(good, evading))
+            return targets[int(np.argmax(keep))].copy()
+        return targets[good[int(np.argmin(np.hypot(*(targets[good] - targets[0]).T)))]].copy()
 
     def _rest_clearances(self, traj: np.ndarray, tracker: ThreatTracker, t: float, near: np.ndarray) -> np.ndarray:
         """(k,) least clearance (m, less ``clearance``) to the fronts with ``near`` set, over the ``rest``
@@ -527,18 +522,3 @@ class SafetyMonitor:
         out = np.empty(rest.shape[:2])
         return K.front_clearances(rest, tracker.points, tracker.velocities, tracker.times, near, float(t),
                                   self._rest_taus, self.spread, self.clearance, out).min(axis=1)
-
-    def _nearest_command(self, good: np.ndarray, evading: bool) -> int:
-        """The row of the targets, among ``good`` (rows that keep a buffer), to fly: the move the last
-        evading step flew while it still keeps one, else the one nearest the command. Picking
-        the nearest afresh every step flipped between a side-step and the retreat opposite it
-        as the command turned, and the vehicle hovered in a missile's street (battlefield 5003)."""
-        if evading and self._kept and self._kept in good:
-            return self._kept
-        targets = self._targets
-        return int(good[int(np.argmin(np.hypot(*(targets[good] - targets[0]).T)))])
-
-    def _fly(self, row: int) -> np.ndarray:
-        """The velocity (m/s, (2,)) of the targets' ``row``, remembered as the move being flown."""
-        self._kept = row
-        return self._targets[row].copy()

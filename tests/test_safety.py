@@ -173,23 +173,6 @@ def _front(point, velocity) -> ThreatTracker:
     return tr
 
 
-def test_an_evasion_keeps_its_move_while_it_keeps_the_buffer():
-    # A threat coming west at a hovering vehicle: the first step side-steps one way.
-    # A command turned to the other side would pick the opposite side-step afresh;
-    # while evading the layer keeps the move it flies (flipping between the two
-    # kept the vehicle hovering in a missile's street: battlefield 5003).
-    tr = _front((4.0, 0.0), (-3.0, 0.0))
-    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
-    here, still = np.zeros(2), np.zeros(2)
-    first = mon.check(0.0, here, still, still, tr)
-    assert first is not None and abs(first[1]) > abs(first[0])
-    other = np.array([2.0, -0.5 * np.sign(first[1])])  # still at the threat, a little to the other side
-    fresh = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
-    afresh = fresh.check(0.0, here, still, other, tr)
-    assert afresh is not None and np.sign(afresh[1]) == np.sign(other[1])  # the test means something
-    np.testing.assert_array_equal(mon.check(0.0, here, still, other, tr, evading=True), first)
-
-
 def test_of_the_moves_that_keep_clear_one_that_stops_in_the_threats_way_is_not_taken():
     # A missile coming north up a street at 3 m/s, 4.5 m behind a hovering vehicle
     # whose plan goes north: running ahead keeps clear for the 1.5 s horizon but

@@ -40,7 +40,12 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
 #: because every fast move "hit" a building within 1.5 s (battlefield 3025).
 #: Then the tracker: the hunter missile coming out of radar_west's cylinder was
 #: read as moving east along the cylinder's edge, not south down its street,
-#: and ran into both planners' vehicles (battlefield 5023).
+#: and ran into both planners' vehicles (battlefield 5023). Then, at 0fc709c:
+#: a replan's corner 2 m ahead at 5 m/s overshot into a building with no
+#: threat near (battlefield A* 9022); the hunter filling its street read as
+#: moving east, away from the buildings beside it (battlefield 5033); evading
+#: into the pocket of the hunter's street below radar_west (battlefield A*
+#: 5003 and 7064).
 @pytest.mark.slow
 @pytest.mark.parametrize("world, planner, seed", [
     ("battlefield", "pdaco", 1010),
@@ -50,6 +55,10 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
     ("battlefield", "pdaco", 3025),
     ("battlefield", "pdaco", 5023),
     ("battlefield", "astar", 5023),
+    ("battlefield", "astar", 9022),
+    ("battlefield", "pdaco", 5033),
+    ("battlefield", "astar", 5003),
+    ("battlefield", "astar", 7064),
 ])
 def test_drawn_scenario_the_old_safety_layer_failed_now_arrives_without_contact(world, planner, seed):
     with Mission(load(world), planner=planner, seed=seed, dropout=0.1) as m:

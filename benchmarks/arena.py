@@ -708,7 +708,7 @@ def write_summary(rows: Sequence[Mapping[str, str]], path: str | Path, command: 
         "Scenarios: some rows drawn from the seed, some nominal (different mission versions).",
         "Counts with the share of the flights flown (errors left out) and its Wilson 95 % interval. "
         "Ambushed: flights where a radar switched on closer than the vehicle can react (its contact counts "
-        "as a collision only when it came on outside the vehicle: sim/monitor.py).",
+        "as a collision only once the vehicle has been clear of it after the reaction time: sim/monitor.py).",
         f"Ratios: the flight's time (distance) over the {REFERENCE} flight of the same world, world file "
         "and scenario seed, over the pairs where both arrived; median, percentile bootstrap 95 % interval of "
         f"the median (9999 resamples, seed {BOOTSTRAP_SEED}), interquartile range and number of pairs.",

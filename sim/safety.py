@@ -14,8 +14,8 @@ cylinder is a detection volume, and a missile crossing it stays in sight).
   in sim/prediction.py, capped) along the mean offset of its cells from their
   nearest old occupied cell that was once seen free (a missile filling its
   street moves away from its own old cells, not from the buildings beside
-  it; the nearest of any kind when none is within reach), unless that differs by more than 60 degrees
-  from the way from the cells its old body vacated to them (a missile coming
+  it; the nearest of any kind when none is within reach), unless that
+  differs by more than 60 degrees from the way from the cells its old body vacated to them (a missile coming
   out of a volume that stays, seen from the nearest old cells, grows sideways
   along the volume's edge); the cells of its body within ``extent`` of it
   move with it, so two trucks merged into one body, or a missile leaving a
@@ -37,8 +37,8 @@ cylinder is a detection volume, and a missile crossing it stays in sight).
   the sensed occupancy (the distance to the nearest occupied cell's square),
   and returns the best one's velocity: the move nearest the command among
   those that keep a buffer (of them, those that do not end where a front is
-  coming in the ``rest`` seconds after the horizon, when any); with none, the one whose predicted contact comes
-  latest, among the moves after which the vehicle can still brake to a stop
+  coming in the ``rest`` seconds after the horizon, when any); with none,
+  the one whose predicted contact comes latest, among the moves after which the vehicle can still brake to a stop
   short of the sensed occupancy when any can (flown for ``commit`` seconds,
   then braked: an obstacle is where it was seen, a threat only may be where
   it is predicted). With no threat near, it checks only that the command,
@@ -478,6 +478,11 @@ class SafetyMonitor:
             first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
             pool = pool[first == first.max()]
             return targets[pool[int(np.argmax(threat[pool].min(axis=1)))]].copy()
+        return self._nearest_command(good)
+
+    def _nearest_command(self, good: np.ndarray) -> np.ndarray:
+        """The velocity (m/s, (2,)) of the move, among the targets' rows ``good``, nearest the command (row 0)."""
+        targets = self._targets
         return targets[good[int(np.argmin(np.hypot(*(targets[good] - targets[0]).T)))]].copy()
 
     def _stop_short(self, p: np.ndarray, v: np.ndarray, evading: bool) -> np.ndarray | None:
@@ -488,15 +493,18 @@ class SafetyMonitor:
         replanned corner a metre ahead of a vehicle at cruise speed, battlefield 9022)."""
         if self._occupied is None:
             return None
+        targets, stop = self._targets, self._brake_traj
+        K.brake_after(p, v, targets[:1], self.commit, self._brake_taus, self.accel, stop[:1])
+        least = float(self._static_clearances(stop[:1], skip=False, out=self._stop_clear[:1]).min())
+        # Half a cell into the sensed cells is no contact: they are coarser than the
+        # obstacles (the static world's paths pass a cell's corner).
+        slack = 0.5 * self._frame[2]
+        if least >= 0.5 * self.buffer - slack:
+            return None  # clear whatever the vehicle's own clearance (most steps: no second lookup)
         self._here[0, 0] = p
         # Already inside a sensed cell (they are coarser than the obstacle): then only going deeper counts.
         here = float(self._static_clearances(self._here, skip=False, out=self._here_clear)[0, 0])
-        targets, stop = self._targets, self._brake_traj
-        K.brake_after(p, v, targets[:1], self.commit, self._brake_taus, self.accel, stop[:1])
-        # Half a cell into the sensed cells is no contact: they are coarser than the
-        # obstacles (the static world's paths pass a cell's corner).
-        need = min(0.5 * self.buffer if evading else 0.0, here) - 0.5 * self._frame[2]
-        if float(self._static_clearances(stop[:1], skip=False, out=self._stop_clear[:1]).min()) >= need:
+        if least >= min(0.5 * self.buffer if evading else 0.0, here) - slack:
             return None
         # The moves flown over the horizon (a side-step round a corner must be
         # held to clear it), the nearest the command among those that keep clear;
@@ -508,13 +516,13 @@ class SafetyMonitor:
             K.brake_after(p, v, targets, self.commit, self._brake_taus, self.accel, stop)
             keep = self._static_clearances(stop, skip=False, out=self._stop_clear).min(axis=1)
             return targets[int(np.argmax(keep))].copy()
-        return targets[good[int(np.argmin(np.hypot(*(targets[good] - targets[0]).T)))]].copy()
+        return self._nearest_command(good)
 
     def _rest_clearances(self, traj: np.ndarray, tracker: ThreatTracker, t: float, near: np.ndarray) -> np.ndarray:
         """(k,) least clearance (m, less ``clearance``) to the fronts with ``near`` set, over the ``rest``
         seconds after the horizon, of where each move of ``traj`` (k, n, 2) ends braked to a stop
         (its last velocity braked at ``accel``). A move that keeps clear for the horizon may end in
-        a pocket of the street a missile is coming down (battlefield 7081: a side street was open)."""
+        a pocket of the street a missile is coming down (battlefield 7064: a side street was open)."""
         dt = self.taus[-1] - self.taus[-2]
         v_end = (traj[:, -1] - traj[:, -2]) / dt
         stop = traj[:, -1] + v_end * (np.hypot(v_end[:, 0], v_end[:, 1]) / (2.0 * self.accel))[:, None]

@@ -36,8 +36,9 @@ cylinder is a detection volume, and a missile crossing it stays in sight).
   retreat along the way it came) by their least predicted clearance to the fronts and to
   the sensed occupancy (the distance to the nearest occupied cell's square),
   and returns the best one's velocity: the move nearest the command among
-  those that keep a buffer (of them, those that do not end where a front is
-  coming in the ``rest`` seconds after the horizon, when any); with none,
+  those that keep a buffer (of them, those that do not end where a front
+  fast enough to trap a vehicle at rest, ``trap_speed``, is coming in the
+  ``rest`` seconds after the horizon, when any); with none,
   the one whose predicted contact comes latest, among the moves after which the vehicle can still brake to a stop
   short of the sensed occupancy when any can (flown for ``commit`` seconds,
   then braked: an obstacle is where it was seen, a threat only may be where
@@ -331,6 +332,9 @@ class SafetyMonitor:
         #: for a front coming there, when several moves keep the buffer
         self.rest = 2.5
         self._rest_taus = self.horizon + np.linspace(self.rest / 5, self.rest, 5)
+        #: m/s a front must move at for the rest check: sqrt(2 accel buffer), the speed
+        #: at which it gains ``buffer`` on a vehicle that starts running from rest
+        self.trap_speed = math.sqrt(2.0 * self.accel * self.buffer)
         # The candidate moves (row 0: the command, set per check) and the
         # check's buffers: it runs every control step.
         self._targets = np.vstack([np.zeros((2, 2)), self.speed * self._dirs, 0.5 * self.speed * self._dirs])
@@ -342,6 +346,7 @@ class SafetyMonitor:
         self._here = np.empty((1, 1, 2))
         self._here_clear = np.empty((1, 1))
         self._near = np.zeros(0, dtype=bool)
+        self._trap = np.zeros(0, dtype=bool)
         self._p = np.zeros(2)
         self._v = np.zeros(2)
 
@@ -437,6 +442,7 @@ class SafetyMonitor:
         m = len(tracker.times)
         if len(self._near) < m:
             self._near = np.zeros(2 * m, dtype=bool)
+            self._trap = np.zeros(2 * m, dtype=bool)
         near = self._near[:m]
         p, v, targets = self._p, self._v, self._targets
         p[0], p[1] = position[0], position[1]
@@ -457,9 +463,16 @@ class SafetyMonitor:
         # coming when any do.
         good = np.flatnonzero(score >= self.buffer)
         if len(good) > 1:
-            out_of_way = good[self._rest_clearances(traj[good], tracker, t, near) >= 0.0]
-            if len(out_of_way):
-                good = out_of_way
+            # Only a front fast enough to trap a vehicle that stops: one slower
+            # than sqrt(2 accel buffer) gains less than the buffer on it running
+            # from rest (a convoy's trucks; checking them too held PDACO convoy
+            # 1003 and 1065 and A* 1034 back from their lanes until time ran out).
+            vel = tracker.velocities
+            trap = np.logical_and(near, vel[:, 0] ** 2 + vel[:, 1] ** 2 >= self.trap_speed ** 2, out=self._trap[:m])
+            if trap.any():
+                out_of_way = good[self._rest_clearances(traj[good], tracker, t, trap) >= 0.0]
+                if len(out_of_way):
+                    good = out_of_way
         if len(good) == 0:
             # None: the one whose first predicted contact with a threat comes
             # latest, then the one that keeps the most from threats (every

@@ -188,6 +188,24 @@ def test_of_the_moves_that_keep_clear_one_that_stops_in_the_threats_way_is_not_t
     assert v is not None and abs(v[0]) < 1e-9 and v[1] > 0.0, v
 
 
+@pytest.mark.parametrize("speed", [1.6, 1.9])
+def test_a_front_too_slow_to_trap_a_vehicle_does_not_move_it_out_of_its_line(speed):
+    # The same street with a truck at convoy speeds coming up behind a vehicle
+    # creeping north: the truck gains less than the buffer on a vehicle that
+    # starts running from rest (sqrt(2 * 4 m/s^2 * 0.5 m) = 2 m/s), so the
+    # layer runs ahead, nearest the plan (checking it too held PDACO convoy
+    # 1003 back from its lanes until time ran out).
+    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    assert mon.trap_speed == pytest.approx(2.0)
+    creep = np.array([0.0, 0.2])
+    tr = _front((0.0, -(1.3 + 0.7 * 1.5 * (speed - 0.2))), (0.0, speed))  # contact within the horizon
+    v = mon.check(0.0, np.zeros(2), creep, creep, tr)
+    assert v is not None and abs(v[0]) < 1e-9 and v[1] > 0.0, v
+    mon.trap_speed = 0.0  # every front checked: it would leave the street's line
+    v = mon.check(0.0, np.zeros(2), creep, creep, tr)
+    assert v is not None and abs(v[0]) > 1.0, v
+
+
 @pytest.mark.parametrize("ahead, fires", [(3.0, True), (4.0, True), (9.0, False)])
 def test_a_command_that_cannot_stop_short_of_a_building_is_overridden_without_any_threat(ahead, fires):
     # A replanned corner a metre ahead of a vehicle at cruise speed (battlefield

@@ -45,7 +45,9 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
 #: threat near (battlefield A* 9022); the hunter filling its street read as
 #: moving east, away from the buildings beside it (battlefield 5033); evading
 #: into the pocket of the hunter's street below radar_west (battlefield A*
-#: 5003 and 7064).
+#: 5003 and 7064). At 7a02321: that rest check, applied to trucks too, held
+#: the vehicle back from the convoy's lanes until time ran out (convoy PDACO
+#: 1003, A* 1034).
 @pytest.mark.slow
 @pytest.mark.parametrize("world, planner, seed", [
     ("battlefield", "pdaco", 1010),
@@ -59,6 +61,8 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
     ("battlefield", "pdaco", 5033),
     ("battlefield", "astar", 5003),
     ("battlefield", "astar", 7064),
+    ("convoy", "pdaco", 1003),
+    ("convoy", "astar", 1034),
 ])
 def test_drawn_scenario_the_old_safety_layer_failed_now_arrives_without_contact(world, planner, seed):
     with Mission(load(world), planner=planner, seed=seed, dropout=0.1) as m:

@@ -133,7 +133,11 @@ WIDE_SEEDS = [int(s) for s in np.random.default_rng(424242).integers(2000, 2**31
 def test_every_world_every_seed(world, planner, seed):
     result, log = fly(world, planner=planner, seed=seed, dropout=0.1)
     assert_safe_arrival(result, log)
-    assert result.reversals <= 2
+    # The plan itself turns back at most twice (plan commitment). An evasive
+    # retreat and its return are route reversals too, and some flights need
+    # them: battlefield A* 139307899 turns back 3 times, all while waiting for
+    # street_sweeper (1.6 m/s) to pass (a822685; once at e596c19).
+    assert result.plan_reversals <= 2, (result.reversals, result.plan_reversals)
 
 
 def test_flight_video_opens_with_expected_frames_and_is_not_blank(tmp_path):

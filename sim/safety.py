@@ -10,44 +10,44 @@ cylinder is a detection volume, and a missile crossing it stays in sight).
 - :class:`ThreatTracker` takes every full scan and finds the *fronts* of
   moving threats: 8-connected groups of cells occupied now but free at an
   earlier scan at least ``baseline`` seconds old (both observed). Each front's
-  velocity is its advance (its largest distance from the old occupancy, as
-  in sim/prediction.py, capped) along the mean offset of its cells from their
+  velocity is its advance (its largest distance from the old occupancy, as in
+  sim/prediction.py, capped) along the mean offset of its cells from their
   nearest old occupied cell that was once seen free (a missile filling its
-  street moves away from its own old cells, not from the buildings beside
-  it; the nearest of any kind when none is within reach), unless that
-  differs by more than 60 degrees from the way from the cells its old body vacated to them (a missile coming
-  out of a volume that stays, seen from the nearest old cells, grows sideways
-  along the volume's edge); the cells of its body within ``extent`` of it
-  move with it, so two trucks merged into one body, or a missile leaving a
-  volume, keep their own motions. A front farther from every old footprint
-  than a threat can move appeared (a radar popping up) and gets no velocity.
-  A slow threat crosses a cell boundary only every few scans, so fronts are
-  remembered for ``memory`` seconds, each extrapolated from the time it was
-  seen, and up to ``hidden_memory`` seconds while predicted inside a volume
-  that is not moving (a missile crossing an opaque volume is hidden from the
-  sensor until it comes out).
+  street moves away from its own old cells, not from the buildings beside it;
+  the nearest of any kind when none is within reach), unless that differs by
+  more than 60 degrees from the way from the cells its old body vacated to
+  them (a missile coming out of a volume that stays, seen from the nearest old
+  cells, grows sideways along the volume's edge); the cells of its body within
+  ``extent`` of it move with it, so two trucks merged into one body, or a
+  missile leaving a volume, keep their own motions. A front farther from every
+  old footprint than a threat can move appeared (a radar popping up) and gets
+  no velocity. A slow threat crosses a cell boundary only every few scans, so
+  fronts are remembered for ``memory`` seconds, each extrapolated from the
+  time it was seen, and up to ``hidden_memory`` seconds while predicted inside
+  a volume that is not moving (a missile crossing an opaque volume is hidden
+  from the sensor until it comes out).
 - :class:`SafetyMonitor` runs every control step. It predicts the next
-  ``horizon`` seconds of the motion the follower asks for (a double
-  integrator reaching the commanded velocity at the acceleration limit)
-  and, when that motion comes within ``clearance`` of a predicted front
-  (widened by ``spread`` m/s for the time it is extrapolated: a threat may
-  turn), it scores candidate manoeuvres (brake, and a move at full and half
-  speed in each of 16 directions: side-steps away from the threat's motion,
-  retreat along the way it came) by their least predicted clearance to the fronts and to
-  the sensed occupancy (the distance to the nearest occupied cell's square),
-  and returns the best one's velocity: the move nearest the command among
-  those that keep a buffer (of them, those that do not end where a front
+  ``horizon`` seconds of the motion the follower asks for (a double integrator
+  reaching the commanded velocity at the acceleration limit) and, when that
+  motion comes within ``clearance`` of a predicted front (widened by
+  ``spread`` m/s for the time it is extrapolated: a threat may turn), it
+  scores candidate manoeuvres (brake, and a move at full and half speed in
+  each of 16 directions: side-steps away from the threat's motion, retreat
+  along the way it came) by their least predicted clearance to the fronts and
+  to the sensed occupancy (the distance to the nearest occupied cell's
+  square), and returns the best one's velocity: the move nearest the command
+  among those that keep a buffer (of them, those that do not end where a front
   fast enough to trap a vehicle at rest, ``trap_speed``, is coming in the
-  ``rest`` seconds after the horizon, when any); with none,
-  the one whose predicted contact comes latest, among the moves after which the vehicle can still brake to a stop
-  short of the sensed occupancy when any can (flown for ``commit`` seconds,
-  then braked: an obstacle is where it was seen, a threat only may be where
-  it is predicted). With no threat near, it checks only that the command,
-  flown for ``commit`` seconds and then braked, stops short of the sensed
-  occupancy (by half a cell: the cells are coarser than the obstacles): a
-  replanned corner a metre ahead of a vehicle at cruise speed is
-  overshot otherwise. The mission then overrides the follower, logs an ``evade``
-  event, replans every sensing period once the evasion has lasted
+  ``rest`` seconds after the horizon, when any); with none, the one whose
+  predicted contact comes latest, among the moves after which the vehicle can
+  still brake to a stop short of the sensed occupancy when any can (flown for
+  ``commit`` seconds, then braked: an obstacle is where it was seen, a threat
+  only may be where it is predicted). With no threat near, it checks only that
+  the command, flown for ``commit`` seconds and then braked, stops short of
+  the sensed occupancy (by half a cell: the cells are coarser than the
+  obstacles): a replanned corner a metre ahead of a vehicle at cruise speed is
+  overshot otherwise. The mission then overrides the follower, logs an
+  ``evade`` event, replans every sensing period once the evasion has lasted
   ``sim.flight.EVADE_PATIENCE`` (the command the layer filters is then the
   latest plan's) and hands the plan back at the vehicle's speed when the
   danger is over.
@@ -346,7 +346,6 @@ class SafetyMonitor:
         self._here = np.empty((1, 1, 2))
         self._here_clear = np.empty((1, 1))
         self._near = np.zeros(0, dtype=bool)
-        self._trap = np.zeros(0, dtype=bool)
         self._p = np.zeros(2)
         self._v = np.zeros(2)
 
@@ -442,7 +441,6 @@ class SafetyMonitor:
         m = len(tracker.times)
         if len(self._near) < m:
             self._near = np.zeros(2 * m, dtype=bool)
-            self._trap = np.zeros(2 * m, dtype=bool)
         near = self._near[:m]
         p, v, targets = self._p, self._v, self._targets
         p[0], p[1] = position[0], position[1]
@@ -468,7 +466,7 @@ class SafetyMonitor:
             # from rest (a convoy's trucks; checking them too held PDACO convoy
             # 1003 and 1065 and A* 1034 back from their lanes until time ran out).
             vel = tracker.velocities
-            trap = np.logical_and(near, vel[:, 0] ** 2 + vel[:, 1] ** 2 >= self.trap_speed ** 2, out=self._trap[:m])
+            trap = near & (vel[:, 0] ** 2 + vel[:, 1] ** 2 >= self.trap_speed ** 2)
             if trap.any():
                 out_of_way = good[self._rest_clearances(traj[good], tracker, t, trap) >= 0.0]
                 if len(out_of_way):

@@ -180,7 +180,8 @@ class Flight:
             self._replan(t, pos, "watch")
 
     def _replan(self, t: float, pos: np.ndarray, trigger: str = "") -> None:
-        self.log.replans.append(self.mission._sense_and_plan(t, pos.copy(), trigger))
+        vel = self.mission.vehicle.read_state()[1].copy()  # the state ``pos`` was read with
+        self.log.replans.append(self.mission._sense_and_plan(t, pos.copy(), trigger, vel))
         self._next_scan = self.k + self._steps_per_scan
 
     def _control(self, t: float, pos: np.ndarray, vel: np.ndarray, velocity: np.ndarray | None):

@@ -2,7 +2,9 @@
 
 Every sensing period the ray-cast sensor scans the world around the vehicle;
 cells that moved in since the last scan are grown by how far their threat
-can travel before the next look (sim/prediction.py); the planner is handed
+can travel before the next look (sim/prediction.py), and the cells a
+tracked threat will pass while the vehicle could be there are blocked too
+(sim/crossing.py: a junction a missile is about to cross); the planner is handed
 the new grid and the vehicle's cell as start (``iterate(grid, start)``, so
 PDACO keeps its pheromone) and runs its iterations for the period; the best
 cell path is pruned by line of sight into waypoints, which the follower
@@ -18,7 +20,11 @@ Plan commitment: at every replan the remaining part of the current plan is
 checked against the new grid. It stays the plan ("kept") unless it is
 blocked ("blocked") or the planner's new path is shorter by more than the
 world's ``switch_margin`` ("switched"); a flight does not flip between two
-nearly equal routes because one period's iterations found the other.
+nearly equal routes because one period's iterations found the other. A
+plan blocked only by a predicted crossing, when the way round is much
+longer, is waited on (reason "yield", decision "kept"): the vehicle stops
+where its braking brings it, if no threat is or passes near there, and
+flies on once the crossing is clear (see ``YIELD_RATIO``).
 
 Under the planner, the reactive safety layer (sim/safety.py) checks the
 motion the follower asks for against the moving fronts the sensor saw,
@@ -70,6 +76,7 @@ from planning.search import astar, cost_to_go
 from planning.smoothing import prune
 from planning.warmup import warm_up
 from sim.autopilot import Autopilot, VelocityHold
+from sim.crossing import CrossingMap
 from sim.camera import attach_egl
 from sim.files import atomic_write_text, check_output_path
 from sim.flight import Flight
@@ -100,6 +107,11 @@ WATCH_RANGE = 12.0
 SAFETY_HORIZON, SAFETY_MARGIN = 1.5, 0.3
 #: Gain (1/s) of the evasive velocity command.
 EVADE_GAIN = 4.0
+#: A plan blocked only by a predicted crossing (sim/crossing.py) is waited on
+#: rather than left for a way more than this times its length, for at most
+#: YIELD_TIME s, where its braking brings it to rest and no front is or
+#: passes within YIELD_KEEP m.
+YIELD_RATIO, YIELD_TIME, YIELD_KEEP = 1.2, 5.0, 4.0
 
 
 @dataclass
@@ -113,7 +125,8 @@ class Replan:
     seconds: float
     length: float
     waypoints: int
-    #: "kept" (the current plan stays), "switched" (a shorter one replaced it),
+    #: "kept" (the current plan stays; with reason "yield", the vehicle waits
+    #: for a predicted crossing of it), "switched" (a shorter one replaced it),
     #: "blocked" (the current plan was blocked), "new" (no plan before), "none"
     decision: str = "new"
     #: Whether the replan budget stopped the period's iterations early.
@@ -309,6 +322,9 @@ class Mission:
         self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
         self.grid: Grid | None = None
         self._extra = np.zeros(self.frame.shape, dtype=bool)
+        self._crossing = np.zeros(self.frame.shape, dtype=bool)
+        self._yield_since: float | None = None  # when the vehicle began to wait for a crossing
+        self._yield_at = np.zeros(3)  # where, m
         self._panel_maps: tuple[np.ndarray, np.ndarray | None] | None = None
         self.path_cells: np.ndarray | None = None
         self._wp_cells: np.ndarray | None = None
@@ -376,6 +392,8 @@ class Mission:
         period = spec.sensor.period
         self.inflator = MotionInflator(spec.cell_size, horizon=2.0 * period, max_speed=v.max_speed)
         self.tracker = ThreatTracker(self.frame.origin, spec.cell_size, max_speed=v.max_speed)
+        self.crossing = CrossingMap(self.frame.origin, spec.cell_size, speed=v.cruise_speed,
+                                    radius=self.sensor.inflation + 0.5 * math.sqrt(2.0) * spec.cell_size)
         self.accel_limit = min(ACCEL_LIMIT, v.max_accel * 1.5)
         self.safety = None
         # A sliver of an obstacle narrower than half a sample pitch may hide past its cells (m).
@@ -462,7 +480,10 @@ class Mission:
         """A short look around between full scans: True when a cell of the
         remaining path is newly occupied (then replan at once)."""
         self.sensor.scan(position, radius=min(WATCH_RANGE, self.sensor.range))
-        return self._remaining_blocked(self.sensor.occupied | self._extra, position)
+        occ = self.sensor.occupied | self._extra
+        if self._yield_since is None:  # (waiting, the plan is blocked by the crossing it waits for)
+            occ |= self._crossing  # the last scan's: a way that turns into a predicted crossing replans
+        return self._remaining_blocked(occ, position)
 
     def _incumbent(self, occ: np.ndarray, start: tuple[int, int], position: np.ndarray) -> tuple[np.ndarray, float] | None:
         """The rest of the current plan as flown: waypoint cells from ``start`` on, (m, 2), and
@@ -525,12 +546,50 @@ class Mission:
         self.sensor.scan(position)
         raw, seen = self.sensor.raw, self.sensor.last_observed
         self._extra = self.inflator.update(raw, seen, t)
-        self.tracker.update(self.sensor.raw_opaque, seen, t)
+        tracker = self.tracker
+        tracker.update(self.sensor.raw_opaque, seen, t)
         if self.safety is not None:
             self.safety.set_static(raw, self.frame.origin, self.frame.cell, self._blind)
-        return self.sensor.occupied | self._extra
+        occ = self.sensor.occupied | self._extra
+        self._crossing[:] = False
+        if len(tracker.points):
+            here = tuple(int(x) for x in self.frame.world_to_cell(position[:2], clip=True))
+            self._crossing = self.crossing.blocked(occ, here, tracker.points, tracker.velocities, t - tracker.times)
+        return occ | self._crossing
 
-    def _sense_and_plan(self, t: float, position: np.ndarray, trigger: str = "") -> Replan:
+    def _can_yield(self, t: float, occ: np.ndarray, start: tuple[int, int], position: np.ndarray,
+                   velocity: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """(where to wait (3,) m, the current plan's length in cells) if only a predicted crossing
+        blocks the plan and the vehicle may wait for it where its braking brings it; else None."""
+        if not self._crossing.any() or (self._yield_since is not None and t - self._yield_since > YIELD_TIME):
+            return None
+        base = occ & ~self._crossing
+        held = self._incumbent(base, start, position)
+        if held is None:
+            return None
+        if self._yield_since is not None:
+            stop = self._yield_at
+        else:  # where the follower's braking brings it to rest
+            speed = float(np.hypot(velocity[0], velocity[1]))
+            stop = position.copy()
+            stop[:2] += velocity[:2] * (speed / (2.0 * self.follower.accel))
+            stop[2] = self.altitude
+        cell = tuple(int(x) for x in self.frame.world_to_cell(stop[:2], clip=True))
+        if base[cell]:
+            return None
+        rows, cols = np.nonzero(self._crossing)
+        xy = self.frame.cell_to_world(np.column_stack([rows, cols]))
+        if np.min(np.hypot(xy[:, 0] - stop[0], xy[:, 1] - stop[1])) <= YIELD_KEEP:
+            return None  # a front passes near where it would wait
+        tr = self.tracker
+        if len(tr.points):
+            now = tr.points + tr.velocities * (t - tr.times)[:, None]
+            if np.min(np.hypot(now[:, 0] - stop[0], now[:, 1] - stop[1])) <= YIELD_KEEP:
+                return None
+        return stop, held[1]
+
+    def _sense_and_plan(self, t: float, position: np.ndarray, trigger: str = "",
+                        velocity: np.ndarray | None = None) -> Replan:
         occ = self._sense(t, position)
         blocked = self._remaining_blocked(occ, position)
         start = self._start_cell(occ, position[:2])
@@ -566,15 +625,28 @@ class Mission:
         kept_length = incumbent[1] if incumbent is not None else float("inf")
         pruned = prune(self.grid, self.planner.best) if math.isfinite(length) else None
         new_length = _polyline_length(pruned) if pruned is not None else length
+        held = None
+        if incumbent is None and had_plan and velocity is not None:
+            held = self._can_yield(t, occ, start, position, velocity)
+            if held is not None and not new_length > YIELD_RATIO * held[1]:
+                held = None  # the way round is about as short: take it
         if incumbent is not None and not new_length < (1.0 - self.switch_margin) * kept_length:
             decision = "kept"  # still valid, and the new one is not clearly shorter
-            if trigger in ("evade", "evading"):  # the vehicle left the plan: fly it on from here
-                self._fly_waypoints(incumbent[0], position)
+            if trigger in ("evade", "evading") or self._yield_since is not None:
+                self._fly_waypoints(incumbent[0], position)  # the vehicle left the plan, or waited: on from here
+            self._yield_since = None
+        elif held is not None:
+            decision, reason = "kept", "yield"
+            if self._yield_since is None:
+                self._yield_since, self._yield_at = t, held[0]
+                self.follower.hold(held[0])
         elif math.isfinite(length):
             decision = "switched" if incumbent is not None else ("blocked" if had_plan else "new")
             self._fly(self.planner.best, position, to_goal=True, pruned=pruned)
+            self._yield_since = None
         else:
             decision, reason = ("blocked" if had_plan else "none"), "no path"
+            self._yield_since = None
             cells = self._evasion(start)
             if cells is None:
                 self.path_cells, self._path_to_goal, self.waypoints = None, False, None

@@ -24,7 +24,10 @@ nearly equal routes because one period's iterations found the other. A
 plan blocked only by a predicted crossing, when the way round is much
 longer, is waited on (reason "yield", decision "kept"): the vehicle stops
 where its braking brings it, if no threat is or passes near there, and
-flies on once the crossing is clear (see ``YIELD_RATIO``).
+flies on once the crossing is clear (see ``YIELD_RATIO``). A blocked plan's
+replacement that turns sharply from the heading of a fast vehicle is taken
+only once it has braked (reason "brake", see ``BRAKE_TURN``): turning where
+it is at 5 m/s overshoots the corner.
 
 Under the planner, the reactive safety layer (sim/safety.py) checks the
 motion the follower asks for against the moving fronts the sensor saw,
@@ -112,6 +115,11 @@ EVADE_GAIN = 4.0
 #: YIELD_TIME s, where its braking brings it to rest and no front is or
 #: passes within YIELD_KEEP m.
 YIELD_RATIO, YIELD_TIME, YIELD_KEEP = 1.2, 5.0, 4.0
+#: A blocked plan's replacement that turns more than BRAKE_TURN degrees from
+#: the vehicle's heading while it flies faster than BRAKE_SPEED m/s is taken
+#: only once it has braked (reason "brake"): turning at speed overshoots the
+#: corner (battlefield A* 13025 into b22).
+BRAKE_TURN, BRAKE_SPEED = 60.0, 2.5
 
 
 @dataclass
@@ -127,7 +135,8 @@ class Replan:
     waypoints: int
     #: "kept" (the current plan stays; with reason "yield", the vehicle waits
     #: for a predicted crossing of it), "switched" (a shorter one replaced it),
-    #: "blocked" (the current plan was blocked), "new" (no plan before), "none"
+    #: "blocked" (the current plan was blocked; with reason "brake", the
+    #: vehicle brakes before it takes the replacement), "new" (no plan before), "none"
     decision: str = "new"
     #: Whether the replan budget stopped the period's iterations early.
     cut: bool = False
@@ -557,36 +566,62 @@ class Mission:
             self._crossing = self.crossing.blocked(occ, here, tracker.points, tracker.velocities, t - tracker.times)
         return occ | self._crossing
 
+    def _stop_point(self, t: float, occ: np.ndarray, position: np.ndarray, velocity: np.ndarray) -> np.ndarray | None:
+        """Where the follower's braking brings the vehicle to rest (3,) m (the point it already
+        waits at, if waiting), if it can wait there: in sight through ``occ`` and no front is
+        or passes (the crossing map) within YIELD_KEEP m of it; else None."""
+        if self._yield_since is not None:
+            return self._yield_at
+        speed = float(np.hypot(velocity[0], velocity[1]))
+        stop = position.copy()
+        stop[:2] += velocity[:2] * (speed / (2.0 * self.follower.accel))
+        stop[2] = self.altitude
+        here = tuple(int(x) for x in self.frame.world_to_cell(position[:2], clip=True))
+        cell = tuple(int(x) for x in self.frame.world_to_cell(stop[:2], clip=True))
+        was = occ[here]
+        occ[here] = False
+        try:
+            if occ[cell] or not LOS.line_of_sight(occ, here[0], here[1], cell[0], cell[1]):
+                return None
+        finally:
+            occ[here] = was
+        if self._crossing.any():
+            rows, cols = np.nonzero(self._crossing)
+            xy = self.frame.cell_to_world(np.column_stack([rows, cols]))
+            if np.min(np.hypot(xy[:, 0] - stop[0], xy[:, 1] - stop[1])) <= YIELD_KEEP:
+                return None  # a front passes near where it would wait
+        tr = self.tracker
+        if len(tr.points):
+            now = tr.points + tr.velocities * (t - tr.times)[:, None]
+            if np.min(np.hypot(now[:, 0] - stop[0], now[:, 1] - stop[1])) <= YIELD_KEEP:
+                return None
+        return stop
+
     def _can_yield(self, t: float, occ: np.ndarray, start: tuple[int, int], position: np.ndarray,
                    velocity: np.ndarray) -> tuple[np.ndarray, float] | None:
         """(where to wait (3,) m, the current plan's length in cells) if only a predicted crossing
         blocks the plan and the vehicle may wait for it where its braking brings it; else None."""
         if not self._crossing.any() or (self._yield_since is not None and t - self._yield_since > YIELD_TIME):
             return None
-        base = occ & ~self._crossing
-        held = self._incumbent(base, start, position)
+        held = self._incumbent(occ & ~self._crossing, start, position)
         if held is None:
             return None
-        if self._yield_since is not None:
-            stop = self._yield_at
-        else:  # where the follower's braking brings it to rest
-            speed = float(np.hypot(velocity[0], velocity[1]))
-            stop = position.copy()
-            stop[:2] += velocity[:2] * (speed / (2.0 * self.follower.accel))
-            stop[2] = self.altitude
-        cell = tuple(int(x) for x in self.frame.world_to_cell(stop[:2], clip=True))
-        if base[cell]:
-            return None
-        rows, cols = np.nonzero(self._crossing)
-        xy = self.frame.cell_to_world(np.column_stack([rows, cols]))
-        if np.min(np.hypot(xy[:, 0] - stop[0], xy[:, 1] - stop[1])) <= YIELD_KEEP:
-            return None  # a front passes near where it would wait
-        tr = self.tracker
-        if len(tr.points):
-            now = tr.points + tr.velocities * (t - tr.times)[:, None]
-            if np.min(np.hypot(now[:, 0] - stop[0], now[:, 1] - stop[1])) <= YIELD_KEEP:
-                return None
-        return stop, held[1]
+        stop = self._stop_point(t, occ & ~self._crossing, position, velocity)
+        return None if stop is None else (stop, held[1])
+
+    def _sharp(self, waypoints: np.ndarray, position: np.ndarray, velocity: np.ndarray) -> bool:
+        """Whether the path through waypoint cells (m, 2) turns more than BRAKE_TURN from the
+        heading of a vehicle at ``position`` (m) faster than BRAKE_SPEED (``velocity``, m/s)."""
+        speed = float(np.hypot(velocity[0], velocity[1]))
+        if speed <= BRAKE_SPEED:
+            return False
+        d = self.frame.cell_to_world(waypoints) - position[:2]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        ahead = np.flatnonzero(dist >= 1.5 * self.spec.cell_size)
+        if len(ahead) == 0:
+            return False
+        k = ahead[0]
+        return float(d[k] @ velocity[:2]) < math.cos(math.radians(BRAKE_TURN)) * dist[k] * speed
 
     def _sense_and_plan(self, t: float, position: np.ndarray, trigger: str = "",
                         velocity: np.ndarray | None = None) -> Replan:
@@ -642,8 +677,18 @@ class Mission:
                 self.follower.hold(held[0])
         elif math.isfinite(length):
             decision = "switched" if incumbent is not None else ("blocked" if had_plan else "new")
-            self._fly(self.planner.best, position, to_goal=True, pruned=pruned)
-            self._yield_since = None
+            stop = None
+            if decision == "blocked" and velocity is not None and self._sharp(pruned, position, velocity):
+                if self._yield_since is None or t - self._yield_since <= YIELD_TIME:
+                    stop = self._stop_point(t, occ, position, velocity)
+            if stop is not None:
+                reason = "brake"
+                if self._yield_since is None:
+                    self._yield_since, self._yield_at = t, stop
+                    self.follower.hold(stop)
+            else:
+                self._fly(self.planner.best, position, to_goal=True, pruned=pruned)
+                self._yield_since = None
         else:
             decision, reason = ("blocked" if had_plan else "none"), "no path"
             self._yield_since = None

@@ -186,3 +186,50 @@ def test_with_no_short_way_past_a_crossing_the_vehicle_waits_for_it(seed):
     assert log.position[at, 1] < 17.0
     assert log.position[:, 0].max() < 25.0
     assert result.evades == 0 and result.reversals == 0
+
+
+# -- braking before a sharp turn, and where the vehicle may wait ------------------
+
+@pytest.fixture(scope="module")
+def corridors():
+    from pathlib import Path
+
+    from sim.mission import Mission
+    from worlds import load
+
+    with Mission(load(Path(__file__).parent / "data" / "worlds" / "corridors.toml"), planner="astar", seed=5501) as m:
+        m._sense(0.0, np.array([2.5, 12.5, 2.5]))
+        yield m
+
+
+def test_a_replacement_turning_sharply_at_speed_is_sharp_and_one_ahead_is_not(corridors):
+    m = corridors
+    here = np.array([2.5, 2.5, 2.5])  # cell (2, 2), flying east at 5 m/s
+    east = np.array([5.0, 0.0, 0.0])
+    ahead = np.array([[2, 2], [2, 12], [10, 20]])
+    north = np.array([[2, 2], [12, 2], [20, 10]])
+    assert not m._sharp(ahead, here, east)
+    assert m._sharp(north, here, east)
+    # Slowly, any turn is flown.
+    assert not m._sharp(north, here, np.array([2.0, 0.0, 0.0]))
+    # Waypoints within 1.5 cells of the vehicle do not set its direction.
+    assert m._sharp(np.array([[3, 3], [12, 2]]), here, east)
+
+
+def test_the_vehicle_waits_only_where_its_braking_brings_it_in_sight_and_clear(corridors):
+    m = corridors
+    m._crossing[:] = False
+    occ = np.zeros(m.frame.shape, dtype=bool)
+    here, east = np.array([2.5, 2.5, 2.5]), np.array([4.0, 0.0, 0.0])
+    stop = m._stop_point(0.0, occ, here, east)
+    # 4 m/s braking at the follower's 2.5 m/s^2: 3.2 m on, at the cruise altitude.
+    np.testing.assert_allclose(stop[:2], [2.5 + 16.0 / 5.0, 2.5])
+    assert stop[2] == m.altitude
+    wall = occ.copy()
+    wall[:, 4] = True  # across the way, between it and the stop
+    assert m._stop_point(0.0, wall, here, east) is None
+    m._crossing[2, 8] = True  # a front passes 2.8 m from the stop
+    try:
+        assert m._stop_point(0.0, occ, here, east) is None
+    finally:
+        m._crossing[:] = False

@@ -47,7 +47,11 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
 #: into the pocket of the hunter's street below radar_west (battlefield A*
 #: 5003 and 7064). At 7a02321: that rest check, applied to trucks too, held
 #: the vehicle back from the convoy's lanes until time ran out (convoy PDACO
-#: 1003, A* 1034).
+#: 1003, A* 1034). With the crossing map (sim/crossing.py): PDACO 3006 took
+#: the long way round each predicted crossing of the hunter's line until time
+#: ran out, and A* 13025, its plan blocked at 5 m/s, took a replacement
+#: turning 90 degrees where it was, overshot the corner and touched b22; both
+#: arrive once a sharp replacement waits until the vehicle has braked ("brake").
 @pytest.mark.slow
 @pytest.mark.parametrize("world, planner, seed", [
     ("battlefield", "pdaco", 1010),
@@ -63,6 +67,8 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
     ("battlefield", "astar", 7064),
     ("convoy", "pdaco", 1003),
     ("convoy", "astar", 1034),
+    ("battlefield", "pdaco", 3006),
+    ("battlefield", "astar", 13025),
 ])
 def test_drawn_scenario_the_old_safety_layer_failed_now_arrives_without_contact(world, planner, seed):
     with Mission(load(world), planner=planner, seed=seed, dropout=0.1) as m:

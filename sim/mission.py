@@ -110,10 +110,10 @@ WATCH_RANGE = 12.0
 SAFETY_HORIZON, SAFETY_MARGIN = 1.5, 0.3
 #: Gain (1/s) of the evasive velocity command.
 EVADE_GAIN = 4.0
-#: A plan blocked only by a predicted crossing (sim/crossing.py) is waited on
-#: rather than left for a way more than this times its length, for at most
-#: YIELD_TIME s, where its braking brings it to rest and no front is or
-#: passes within YIELD_KEEP m.
+#: A plan blocked only by a predicted crossing (sim/crossing.py) is not left
+#: for a way more than YIELD_RATIO times its length: it is waited on, for at
+#: most YIELD_TIME s, where the vehicle's braking brings it to rest if no front
+#: is or passes within YIELD_KEEP m of there ("yield"), else flown on ("crossing").
 YIELD_RATIO, YIELD_TIME, YIELD_KEEP = 1.2, 5.0, 4.0
 #: A blocked plan's replacement that turns more than BRAKE_TURN degrees from
 #: the vehicle's heading while it flies faster than BRAKE_SPEED m/s is taken
@@ -334,6 +334,7 @@ class Mission:
         self._crossing = np.zeros(self.frame.shape, dtype=bool)
         self._yield_since: float | None = None  # when the vehicle began to wait for a crossing
         self._yield_at = np.zeros(3)  # where, m
+        self._through_crossing = False  # the plan was kept through a predicted crossing
         self._panel_maps: tuple[np.ndarray, np.ndarray | None] | None = None
         self.path_cells: np.ndarray | None = None
         self._wp_cells: np.ndarray | None = None
@@ -490,7 +491,7 @@ class Mission:
         remaining path is newly occupied (then replan at once)."""
         self.sensor.scan(position, radius=min(WATCH_RANGE, self.sensor.range))
         occ = self.sensor.occupied | self._extra
-        if self._yield_since is None:  # (waiting, the plan is blocked by the crossing it waits for)
+        if self._yield_since is None and not self._through_crossing:  # (else the plan knowingly meets it)
             occ |= self._crossing  # the last scan's: a way that turns into a predicted crossing replans
         return self._remaining_blocked(occ, position)
 
@@ -597,17 +598,18 @@ class Mission:
                 return None
         return stop
 
-    def _can_yield(self, t: float, occ: np.ndarray, start: tuple[int, int], position: np.ndarray,
-                   velocity: np.ndarray) -> tuple[np.ndarray, float] | None:
-        """(where to wait (3,) m, the current plan's length in cells) if only a predicted crossing
-        blocks the plan and the vehicle may wait for it where its braking brings it; else None."""
+    def _crossing_only(self, t: float, occ: np.ndarray, start: tuple[int, int], position: np.ndarray,
+                       velocity: np.ndarray) -> tuple[np.ndarray, float, np.ndarray | None] | None:
+        """If only a predicted crossing blocks the current plan (for at most YIELD_TIME s of
+        waiting): its waypoint cells (m, 2), its length (cells) and where the vehicle may
+        wait for the crossing (3,) m (None: nowhere near); else None."""
         if not self._crossing.any() or (self._yield_since is not None and t - self._yield_since > YIELD_TIME):
             return None
-        held = self._incumbent(occ & ~self._crossing, start, position)
+        base = occ & ~self._crossing
+        held = self._incumbent(base, start, position)
         if held is None:
             return None
-        stop = self._stop_point(t, occ & ~self._crossing, position, velocity)
-        return None if stop is None else (stop, held[1])
+        return held[0], held[1], self._stop_point(t, base, position, velocity)
 
     def _sharp(self, waypoints: np.ndarray, position: np.ndarray, velocity: np.ndarray) -> bool:
         """Whether the path through waypoint cells (m, 2) turns more than BRAKE_TURN from the
@@ -662,7 +664,7 @@ class Mission:
         new_length = _polyline_length(pruned) if pruned is not None else length
         held = None
         if incumbent is None and had_plan and velocity is not None:
-            held = self._can_yield(t, occ, start, position, velocity)
+            held = self._crossing_only(t, occ, start, position, velocity)
             if held is not None and not new_length > YIELD_RATIO * held[1]:
                 held = None  # the way round is about as short: take it
         if incumbent is not None and not new_length < (1.0 - self.switch_margin) * kept_length:
@@ -670,11 +672,19 @@ class Mission:
             if trigger in ("evade", "evading") or self._yield_since is not None:
                 self._fly_waypoints(incumbent[0], position)  # the vehicle left the plan, or waited: on from here
             self._yield_since = None
-        elif held is not None:
+        elif held is not None and held[2] is not None:
             decision, reason = "kept", "yield"
             if self._yield_since is None:
-                self._yield_since, self._yield_at = t, held[0]
-                self.follower.hold(held[0])
+                self._yield_since, self._yield_at = t, held[2]
+                self.follower.hold(held[2])
+        elif held is not None:
+            # Nowhere to wait near it: a prediction does not send the vehicle the long
+            # way round (flipping back once it passed); the plan stays, the layer below
+            # keeps it clear.
+            decision, reason = "kept", "crossing"
+            if trigger in ("evade", "evading") or self._yield_since is not None:
+                self._fly_waypoints(held[0], position)
+            self._yield_since = None
         elif math.isfinite(length):
             decision = "switched" if incumbent is not None else ("blocked" if had_plan else "new")
             stop = None
@@ -698,6 +708,7 @@ class Mission:
                 self.follower.hold(position)
             else:
                 self._fly(cells, position, to_goal=False)
+        self._through_crossing = reason == "crossing"
         wp_n = 0 if self.waypoints is None else len(self.waypoints)
         return Replan(round(t, 4), reason, n, seconds, length, wp_n, decision, cut)
 

@@ -52,6 +52,9 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
 #: ran out, and A* 13025, its plan blocked at 5 m/s, took a replacement
 #: turning 90 degrees where it was, overshot the corner and touched b22; both
 #: arrive once a sharp replacement waits until the vehicle has braked ("brake").
+#: PDACO 13065 took the long way round each predicted crossing and flipped
+#: back until time ran out (4 reversals on the plan); it arrives once a plan
+#: with nowhere near to wait is flown on through the crossing ("crossing").
 @pytest.mark.slow
 @pytest.mark.parametrize("world, planner, seed", [
     ("battlefield", "pdaco", 1010),
@@ -69,6 +72,7 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
     ("convoy", "astar", 1034),
     ("battlefield", "pdaco", 3006),
     ("battlefield", "astar", 13025),
+    ("battlefield", "pdaco", 13065),
 ])
 def test_drawn_scenario_the_old_safety_layer_failed_now_arrives_without_contact(world, planner, seed):
     with Mission(load(world), planner=planner, seed=seed, dropout=0.1) as m:

@@ -47,11 +47,12 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
 #: into the pocket of the hunter's street below radar_west (battlefield A*
 #: 5003 and 7064). At 7a02321: that rest check, applied to trucks too, held
 #: the vehicle back from the convoy's lanes until time ran out (convoy PDACO
-#: 1003, A* 1034). With the crossing map (sim/crossing.py): PDACO 3006 took
-#: the long way round each predicted crossing of the hunter's line until time
-#: ran out, and A* 13025, its plan blocked at 5 m/s, took a replacement
-#: turning 90 degrees where it was, overshot the corner and touched b22; both
-#: arrive once a sharp replacement waits until the vehicle has braked ("brake").
+#: 1003, A* 1034). With the crossing map (sim/crossing.py): PDACO 3006, before
+#: the wait for a crossing ("yield"), took the long way round each predicted
+#: crossing of the hunter's line until time ran out; A* 13025, its plan
+#: blocked at 5 m/s, took a replacement turning 90 degrees where it was,
+#: overshot the corner and touched b22 (it arrives once a sharp replacement
+#: waits until the vehicle has braked, "brake").
 #: PDACO 13065 took the long way round each predicted crossing and flipped
 #: back until time ran out (4 reversals on the plan); it arrives once a plan
 #: with nowhere near to wait is flown on through the crossing ("crossing").

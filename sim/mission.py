@@ -114,12 +114,23 @@ EVADE_GAIN = 4.0
 #: for a way more than YIELD_RATIO times its length: it is waited on, for at
 #: most YIELD_TIME s, where the vehicle's braking brings it to rest if no front
 #: is or passes within YIELD_KEEP m of there ("yield"), else flown on ("crossing").
-YIELD_RATIO, YIELD_TIME, YIELD_KEEP = 1.2, 5.0, 4.0
+#: Once waiting, it leaves only for a way under YIELD_STAY times as long: the
+#: way round a block is often just under YIELD_RATIO, and without the
+#: hysteresis the vehicle turned back and forth at the threshold (PDACO
+#: battlefield 14051, 1.207 then 1.197).
+YIELD_RATIO, YIELD_STAY, YIELD_TIME, YIELD_KEEP = 1.2, 1.05, 5.0, 4.0
 #: A blocked plan's replacement that turns more than BRAKE_TURN degrees from
 #: the vehicle's heading while it flies faster than BRAKE_SPEED m/s is taken
 #: only once it has braked (reason "brake"): turning at speed overshoots the
 #: corner (battlefield A* 13025 into b22).
 BRAKE_TURN, BRAKE_SPEED = 60.0, 2.5
+
+
+def takes_way_round(new_length: float, held_length: float, waiting: bool) -> bool:
+    """Whether a plan blocked only by a predicted crossing, ``held_length`` cells still
+    to fly, is left for a way round of ``new_length`` cells: when it is about as short
+    (under YIELD_RATIO times; once waiting for the crossing, under YIELD_STAY times)."""
+    return not new_length > (YIELD_STAY if waiting else YIELD_RATIO) * held_length
 
 
 @dataclass
@@ -331,6 +342,7 @@ class Mission:
         self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
         self.grid: Grid | None = None
         self._extra = np.zeros(self.frame.shape, dtype=bool)
+        self._far_extra = np.zeros(self.frame.shape, dtype=bool)  # the growth beyond the vehicle's reach
         self._crossing = np.zeros(self.frame.shape, dtype=bool)
         self._yield_since: float | None = None  # when the vehicle began to wait for a crossing
         self._yield_at = np.zeros(3)  # where, m
@@ -401,6 +413,11 @@ class Mission:
         spec, v = self.spec, self.spec.vehicle
         period = spec.sensor.period
         self.inflator = MotionInflator(spec.cell_size, horizon=2.0 * period, max_speed=v.max_speed)
+        # Where the vehicle can be before the growth is renewed (m), and the cell centres (m).
+        self._extra_reach = v.max_speed * self.inflator.horizon + self.sensor.inflation + math.sqrt(2.0) * spec.cell_size
+        rows, cols = self.frame.shape
+        self._cell_x = self.frame.origin[0] + (np.arange(cols) + 0.5) * self.frame.cell
+        self._cell_y = self.frame.origin[1] + (np.arange(rows) + 0.5) * self.frame.cell
         self.tracker = ThreatTracker(self.frame.origin, spec.cell_size, max_speed=v.max_speed)
         self.crossing = CrossingMap(self.frame.origin, spec.cell_size, speed=v.cruise_speed,
                                     radius=self.sensor.inflation + 0.5 * math.sqrt(2.0) * spec.cell_size)
@@ -490,7 +507,7 @@ class Mission:
         """A short look around between full scans: True when a cell of the
         remaining path is newly occupied (then replan at once)."""
         self.sensor.scan(position, radius=min(WATCH_RANGE, self.sensor.range))
-        occ = self.sensor.occupied | self._extra
+        occ = self.sensor.occupied | (self._extra & ~self._far_extra)
         if self._yield_since is None and not self._through_crossing:  # (else the plan knowingly meets it)
             occ |= self._crossing  # the last scan's: a way that turns into a predicted crossing replans
         return self._remaining_blocked(occ, position)
@@ -556,15 +573,28 @@ class Mission:
         self.sensor.scan(position)
         raw, seen = self.sensor.raw, self.sensor.last_observed
         self._extra = self.inflator.update(raw, seen, t)
+        self._far_extra[:] = False
+        if self._extra.any():
+            # The growth says where a threat may be before the sensor looks again. The
+            # planner keeps clear of all of it (without the far growth convoy A* 14028
+            # and 14095 met trucks in their lanes and timed out), but a plan is not
+            # blocked by growth where the vehicle cannot be by then: a hunter's growth
+            # 17 m off closed every way across its street in turn, and PDACO
+            # battlefield 14055 turned back three times.
+            dx = self._cell_x - position[0]
+            dy = self._cell_y - position[1]
+            np.greater(dy[:, None] ** 2 + dx[None, :] ** 2, self._extra_reach ** 2, out=self._far_extra)
+            self._far_extra &= self._extra
         tracker = self.tracker
         tracker.update(self.sensor.raw_opaque, seen, t)
         if self.safety is not None:
             self.safety.set_static(raw, self.frame.origin, self.frame.cell, self._blind)
         occ = self.sensor.occupied | self._extra
-        self._crossing[:] = False
         if len(tracker.points):
             here = tuple(int(x) for x in self.frame.world_to_cell(position[:2], clip=True))
             self._crossing = self.crossing.blocked(occ, here, tracker.points, tracker.velocities, t - tracker.times)
+        else:
+            self._crossing[:] = False
         return occ | self._crossing
 
     def _stop_point(self, t: float, occ: np.ndarray, position: np.ndarray, velocity: np.ndarray) -> np.ndarray | None:
@@ -628,9 +658,10 @@ class Mission:
     def _sense_and_plan(self, t: float, position: np.ndarray, trigger: str = "",
                         velocity: np.ndarray | None = None) -> Replan:
         occ = self._sense(t, position)
-        blocked = self._remaining_blocked(occ, position)
+        held_occ = occ & ~self._far_extra  # what blocks the current plan (see _sense)
+        blocked = self._remaining_blocked(held_occ, position)
         start = self._start_cell(occ, position[:2])
-        occ[start] = False  # escaping a predicted volume beats standing in it
+        occ[start] = held_occ[start] = False  # escaping a predicted volume beats standing in it
         self.grid = Grid(occ)
         self._panel_maps = None
         if self.planner is None:  # flying a given route: sensing only
@@ -638,7 +669,7 @@ class Mission:
                 self.waypoints = np.column_stack([self.route, np.full(len(self.route), self.altitude)])
                 self.follower.set_path(self.waypoints, position)
             return Replan(round(t, 4), trigger or "route", 0, 0.0, float("nan"), len(self.waypoints), "kept")
-        incumbent = self._incumbent(occ, start, position)
+        incumbent = self._incumbent(held_occ, start, position)
         had_plan = self._path_to_goal
         t0 = time.perf_counter()
         length, n, cut = float("inf"), 0, False
@@ -664,9 +695,9 @@ class Mission:
         new_length = _polyline_length(pruned) if pruned is not None else length
         held = None
         if incumbent is None and had_plan and velocity is not None:
-            held = self._crossing_only(t, occ, start, position, velocity)
-            if held is not None and not new_length > YIELD_RATIO * held[1]:
-                held = None  # the way round is about as short: take it
+            held = self._crossing_only(t, held_occ, start, position, velocity)
+            if held is not None and takes_way_round(new_length, held[1], waiting=self._yield_since is not None):
+                held = None
         if incumbent is not None and not new_length < (1.0 - self.switch_margin) * kept_length:
             decision = "kept"  # still valid, and the new one is not clearly shorter
             if trigger in ("evade", "evading") or self._yield_since is not None:

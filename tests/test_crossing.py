@@ -139,6 +139,21 @@ def test_bad_parameters_are_refused(bad):
         CrossingMap((0.0, 0.0), **args)
 
 
+def test_once_waiting_for_a_crossing_only_a_way_about_as_short_is_taken():
+    from sim.mission import YIELD_RATIO, YIELD_STAY, takes_way_round
+
+    assert 1.0 < YIELD_STAY < YIELD_RATIO
+    held = 88.4
+    # PDACO battlefield 14051: 1.197 times as long, just under the ratio ...
+    assert takes_way_round(1.197 * held, held, waiting=False)
+    # ... is not taken by a vehicle already waiting, which turned back for it.
+    assert not takes_way_round(1.197 * held, held, waiting=True)
+    # A way about as short is taken either way; a much longer one never.
+    for waiting in (False, True):
+        assert takes_way_round(1.02 * held, held, waiting)
+        assert not takes_way_round(1.5 * held, held, waiting)
+
+
 # -- closed loop ---------------------------------------------------------------
 
 GATE_SEEDS = [int(s) for s in np.random.default_rng(8101).integers(2000, 2**31 - 1, 8)]
@@ -170,7 +185,7 @@ def test_through_the_gate_the_vehicle_keeps_clear_of_the_patrol_it_will_meet():
 
 
 @pytest.mark.parametrize("seed", GATE_SEEDS[:3])
-def test_with_no_short_way_past_a_crossing_the_vehicle_waits_for_it(seed):
+def test_with_no_short_way_past_a_crossing_the_vehicle_goes_through_behind_it(seed):
     from pathlib import Path
 
     from sim.mission import Mission
@@ -178,13 +193,12 @@ def test_with_no_short_way_past_a_crossing_the_vehicle_waits_for_it(seed):
 
     with Mission(load(Path(__file__).parent / "data" / "worlds" / "gate_lorry.toml"), planner="astar", seed=seed) as m:
         result, log = m.run()
+        lorry = log.clearance[:, m.scene.names.index("lorry")]
     assert result.arrived and result.min_clearance > 0, result.reason
-    yields = [r for r in log.replans if r.reason == "yield"]
-    assert yields and all(r.decision == "kept" for r in yields)
-    # It waited south of the wall, then went through the gate, not round.
-    at = np.searchsorted(log.t, yields[0].t)
-    assert log.position[at, 1] < 17.0
+    # Through the gate behind the lorry (it slows short of the gate for it),
+    # not round the wall's east end, and not by evading it.
     assert log.position[:, 0].max() < 25.0
+    assert np.nanmin(lorry) > 1.0
     assert result.evades == 0 and result.reversals == 0
 
 
@@ -214,6 +228,42 @@ def test_a_replacement_turning_sharply_at_speed_is_sharp_and_one_ahead_is_not(co
     assert not m._sharp(north, here, np.array([2.0, 0.0, 0.0]))
     # Waypoints within 1.5 cells of the vehicle do not set its direction.
     assert m._sharp(np.array([[3, 3], [12, 2]]), here, east)
+
+
+def test_a_way_round_a_little_longer_is_taken_unless_the_vehicle_already_waits(corridors):
+    # The plan runs along the south corridor; a predicted crossing closes its
+    # exit; the way round the crossing is 1.13-1.16 times as long: under
+    # YIELD_RATIO, over YIELD_STAY. The mission's own decision, on a given grid.
+    m = corridors
+    block = np.zeros(m.frame.shape, dtype=bool)
+    block[6:19, 8:32] = True  # the world's block, as sensed
+    cross = np.zeros_like(block)
+    cross[0:12, 33:35] = True
+    plan = np.array([[12, 2], [5, 7], [5, 32], [12, 37]])
+
+    def sense(t, position):
+        m._crossing = cross.copy()
+        return block | m._crossing
+
+    sense_was = m._sense
+    m._sense = sense
+    try:
+        for x in (9.5, 12.5, 14.5):
+            here, east = np.array([x, 3.5, 2.5]), np.array([1.0, 0.0, 0.0])
+            for waiting in (False, True):
+                m._wp_cells, m._path_to_goal = plan.copy(), True
+                m._yield_since, m._yield_at = (0.5, here + [0.2, 0.0, 0.0]) if waiting else (None, np.zeros(3))
+                held = m._incumbent(block, tuple(m.frame.world_to_cell(here[:2])), here)[1]
+                r = m._sense_and_plan(1.0, here, velocity=east)
+                assert 1.05 * held < r.length < 1.2 * held  # the planner's length (the decision compares it pruned)
+                if waiting:
+                    assert (r.reason, r.decision) == ("yield", "kept"), (x, r)
+                else:
+                    assert r.decision == "blocked" and m._yield_since is None, (x, r)
+    finally:
+        m._sense = sense_was
+        m._crossing[:] = False
+        m._yield_since = None
 
 
 def test_the_vehicle_waits_only_where_its_braking_brings_it_in_sight_and_clear(corridors):

@@ -56,6 +56,11 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
 #: PDACO 13065 took the long way round each predicted crossing and flipped
 #: back until time ran out (4 reversals on the plan); it arrives once a plan
 #: with nowhere near to wait is flown on through the crossing ("crossing").
+#: PDACO 14051 and 14055 turned back three times on the plan at 0115101: at a
+#: way round just under YIELD_RATIO times as long while waiting for a crossing,
+#: and at a hunter's motion inflation 17 m off closing each way across its
+#: street (both arrive turning back at most once when the wait has hysteresis
+#: and only the growth within the vehicle's reach blocks the plan flown).
 @pytest.mark.slow
 @pytest.mark.parametrize("world, planner, seed", [
     ("battlefield", "pdaco", 1010),
@@ -74,6 +79,8 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
     ("battlefield", "pdaco", 3006),
     ("battlefield", "astar", 13025),
     ("battlefield", "pdaco", 13065),
+    ("battlefield", "pdaco", 14051),
+    ("battlefield", "pdaco", 14055),
 ])
 def test_drawn_scenario_the_old_safety_layer_failed_now_arrives_without_contact(world, planner, seed):
     with Mission(load(world), planner=planner, seed=seed, dropout=0.1) as m:

@@ -1,0 +1,66 @@
+"""The motion inflation blocks the current plan only where the vehicle can be before it is renewed.
+
+A mover's growth (sim/prediction.py) says where it may be before the sensor
+looks again. The planner keeps clear of all of it (without the far growth
+convoy A* 14028 and 14095 timed out among the trucks), but far from the
+vehicle the claim is moot as a block on the plan already flown: there it
+closed every way across a hunter's street in turn (PDACO battlefield 14055
+turned back three times).
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim.mission import Mission
+from worlds import load
+
+LORRY = Path(__file__).parent / "data" / "worlds" / "gate_lorry.toml"
+SEED = 94613
+
+
+def _growth(position, reach=None):
+    """Distances (m) from ``position`` of the growth's cells after three scans of the
+    lorry driving east: all of them, those that block a plan; and the reach (m)."""
+    p = np.array(position, dtype=float)
+    with Mission(load(LORRY), planner="astar", seed=SEED, safety=False) as m:
+        if reach is not None:
+            m._extra_reach = reach
+        for t in (0.0, 0.5, 1.0):
+            m.scene.update(t)
+            occ = m._sense(t, p)
+        assert not (m._extra & ~occ).any()  # the planner keeps clear of all of it
+
+        def dist(mask):
+            cells = np.argwhere(mask)
+            xy = m.frame.cell_to_world(cells) if len(cells) else np.zeros((0, 2))
+            return np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
+
+        return dist(m._extra), dist(m._extra & ~m._far_extra), m._extra_reach
+
+
+def test_the_reach_is_where_the_vehicle_can_be_before_the_next_growth():
+    with Mission(load(LORRY), planner="astar", seed=SEED, safety=False) as m:
+        v = m.spec.vehicle
+        assert m._extra_reach == pytest.approx(
+            v.max_speed * m.inflator.horizon + m.sensor.inflation + np.sqrt(2.0) * m.spec.cell_size)
+        assert m._extra_reach < 2.0 * v.max_speed * m.inflator.horizon + 5.0  # metres, not the whole map
+
+
+def test_growth_near_the_vehicle_blocks_plans_and_growth_beyond_its_reach_does_not():
+    # Beside the lorry's front (about 7 m off): grown, and the cells within the
+    # reach block a plan, those beyond do not.
+    grown, blocking, reach = _growth([30.0, 21.0, 2.5])
+    assert len(blocking) > 0 and blocking.max() <= reach + 1e-9
+    assert np.count_nonzero(grown <= reach + 1e-9) == len(blocking) < len(grown)
+
+
+def test_growth_far_from_the_vehicle_is_planned_round_but_blocks_no_plan():
+    # 25 m east of the lorry's front: grown (the planner keeps clear), blocking nothing.
+    grown, blocking, reach = _growth([48.0, 21.0, 2.5])
+    assert len(grown) > 0 and grown.min() > reach
+    assert len(blocking) == 0
+    # With no reach, all of it blocks (the test can fail).
+    grown, blocking, _ = _growth([48.0, 21.0, 2.5], reach=np.inf)
+    assert len(blocking) == len(grown) > 0

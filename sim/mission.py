@@ -342,7 +342,7 @@ class Mission:
         self.goal_cell = tuple(int(x) for x in self.frame.world_to_cell(spec.goal))
         self.grid: Grid | None = None
         self._extra = np.zeros(self.frame.shape, dtype=bool)
-        self._far_extra = np.zeros(self.frame.shape, dtype=bool)  # the growth beyond the vehicle's reach
+        self._far_extra = np.zeros(self.frame.shape, dtype=bool)  # growth alone, beyond the vehicle's reach
         self._crossing = np.zeros(self.frame.shape, dtype=bool)
         self._yield_since: float | None = None  # when the vehicle began to wait for a crossing
         self._yield_at = np.zeros(3)  # where, m
@@ -573,18 +573,6 @@ class Mission:
         self.sensor.scan(position)
         raw, seen = self.sensor.raw, self.sensor.last_observed
         self._extra = self.inflator.update(raw, seen, t)
-        self._far_extra[:] = False
-        if self._extra.any():
-            # The growth says where a threat may be before the sensor looks again. The
-            # planner keeps clear of all of it (without the far growth convoy A* 14028
-            # and 14095 met trucks in their lanes and timed out), but a plan is not
-            # blocked by growth where the vehicle cannot be by then: a hunter's growth
-            # 17 m off closed every way across its street in turn, and PDACO
-            # battlefield 14055 turned back three times.
-            dx = self._cell_x - position[0]
-            dy = self._cell_y - position[1]
-            np.greater(dy[:, None] ** 2 + dx[None, :] ** 2, self._extra_reach ** 2, out=self._far_extra)
-            self._far_extra &= self._extra
         tracker = self.tracker
         tracker.update(self.sensor.raw_opaque, seen, t)
         if self.safety is not None:
@@ -595,6 +583,19 @@ class Mission:
             self._crossing = self.crossing.blocked(occ, here, tracker.points, tracker.velocities, t - tracker.times)
         else:
             self._crossing[:] = False
+        self._far_extra[:] = False
+        if self._extra.any():
+            # The growth says where a threat may be before the sensor looks again. The
+            # planner keeps clear of all of it (without the far growth convoy A* 14028
+            # and 14095 met trucks in their lanes and timed out), but a plan is not
+            # blocked by growth where the vehicle cannot be by then (what the sensor saw
+            # there, and the crossing map, still block it): a hunter's growth 17 m off
+            # closed every way across its street in turn, and PDACO battlefield 14055
+            # turned back three times.
+            dx = self._cell_x - position[0]
+            dy = self._cell_y - position[1]
+            np.greater(dy[:, None] ** 2 + dx[None, :] ** 2, self._extra_reach ** 2, out=self._far_extra)
+            self._far_extra &= self._extra & ~self.sensor.occupied & ~self._crossing
         return occ | self._crossing
 
     def _stop_point(self, t: float, occ: np.ndarray, position: np.ndarray, velocity: np.ndarray) -> np.ndarray | None:

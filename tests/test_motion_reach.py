@@ -21,8 +21,8 @@ SEED = 94613
 
 
 def _growth(position, reach=None):
-    """Distances (m) from ``position`` of the growth's cells after three scans of the
-    lorry driving east: all of them, those that block a plan; and the reach (m)."""
+    """After three scans of the lorry driving east, seen from ``position``: the distances
+    (m) of the growth's cells, of those of them that block no plan, and the reach (m)."""
     p = np.array(position, dtype=float)
     with Mission(load(LORRY), planner="astar", seed=SEED, safety=False) as m:
         if reach is not None:
@@ -31,13 +31,17 @@ def _growth(position, reach=None):
             m.scene.update(t)
             occ = m._sense(t, p)
         assert not (m._extra & ~occ).any()  # the planner keeps clear of all of it
+        # What the sensor saw and the crossing map still block a plan, far or not.
+        assert not (m._far_extra & (m.sensor.occupied | m._crossing)).any()
+        assert not (m._far_extra & ~m._extra).any()
 
         def dist(mask):
             cells = np.argwhere(mask)
             xy = m.frame.cell_to_world(cells) if len(cells) else np.zeros((0, 2))
             return np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
 
-        return dist(m._extra), dist(m._extra & ~m._far_extra), m._extra_reach
+        grown_alone = m._extra & ~m.sensor.occupied & ~m._crossing
+        return dist(grown_alone), dist(m._far_extra), m._extra_reach
 
 
 def test_the_reach_is_where_the_vehicle_can_be_before_the_next_growth():
@@ -49,18 +53,19 @@ def test_the_reach_is_where_the_vehicle_can_be_before_the_next_growth():
 
 
 def test_growth_near_the_vehicle_blocks_plans_and_growth_beyond_its_reach_does_not():
-    # Beside the lorry's front (about 7 m off): grown, and the cells within the
-    # reach block a plan, those beyond do not.
-    grown, blocking, reach = _growth([30.0, 21.0, 2.5])
-    assert len(blocking) > 0 and blocking.max() <= reach + 1e-9
-    assert np.count_nonzero(grown <= reach + 1e-9) == len(blocking) < len(grown)
+    # Beside the lorry's front (about 7 m off): the growth within the reach
+    # blocks a plan, that beyond it does not.
+    grown, free, reach = _growth([30.0, 21.0, 2.5])
+    assert np.count_nonzero(grown <= reach) > 0
+    assert len(free) == np.count_nonzero(grown > reach) > 0
+    assert free.min() > reach
 
 
 def test_growth_far_from_the_vehicle_is_planned_round_but_blocks_no_plan():
     # 25 m east of the lorry's front: grown (the planner keeps clear), blocking nothing.
-    grown, blocking, reach = _growth([48.0, 21.0, 2.5])
+    grown, free, reach = _growth([48.0, 21.0, 2.5])
     assert len(grown) > 0 and grown.min() > reach
-    assert len(blocking) == 0
+    assert len(free) == len(grown)
     # With no reach, all of it blocks (the test can fail).
-    grown, blocking, _ = _growth([48.0, 21.0, 2.5], reach=np.inf)
-    assert len(blocking) == len(grown) > 0
+    grown, free, _ = _growth([48.0, 21.0, 2.5], reach=np.inf)
+    assert len(grown) > 0 and len(free) == 0

@@ -126,10 +126,16 @@ YIELD_RATIO, YIELD_STAY, YIELD_TIME, YIELD_KEEP = 1.2, 1.05, 5.0, 4.0
 BRAKE_TURN, BRAKE_SPEED = 60.0, 2.5
 
 
-def takes_way_round(new_length: float, held_length: float, waiting: bool) -> bool:
+def takes_way_round(new_length: float, held_length: float, waiting: bool, turns_back: bool = False,
+                    margin: float = 0.05) -> bool:
     """Whether a plan blocked only by a predicted crossing, ``held_length`` cells still
     to fly, is left for a way round of ``new_length`` cells: when it is about as short
-    (under YIELD_RATIO times; once waiting for the crossing, under YIELD_STAY times)."""
+    (under YIELD_RATIO times; once waiting for the crossing, under YIELD_STAY times),
+    or, for a way that ``turns_back`` from the plan, when it is shorter by ``margin``
+    (a fraction): turning back for a way about as long is what the wait saves, and the
+    threat may close the way round next (PDACO battlefield 14055 turned back three times)."""
+    if turns_back:
+        return new_length < (1.0 - margin) * held_length
     return not new_length > (YIELD_STAY if waiting else YIELD_RATIO) * held_length
 
 
@@ -642,6 +648,22 @@ class Mission:
             return None
         return held[0], held[1], self._stop_point(t, base, position, velocity)
 
+    def _first_leg(self, waypoints: np.ndarray, position: np.ndarray) -> np.ndarray | None:
+        """Unit vector (2,) from ``position`` (m) to the first of waypoint cells (m, 2) at least
+        1.5 cells away (nearer ones do not set a direction), or None if there is none."""
+        d = self.frame.cell_to_world(waypoints) - position[:2]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        ahead = np.flatnonzero(dist >= 1.5 * self.spec.cell_size)
+        return None if len(ahead) == 0 else d[ahead[0]] / dist[ahead[0]]
+
+    def _turns_back(self, new: np.ndarray | None, held: np.ndarray, position: np.ndarray) -> bool:
+        """Whether the path through waypoint cells ``new`` (m, 2) sets off more than 90 degrees
+        from the plan ``held`` (k, 2) at ``position`` (m)."""
+        if new is None:
+            return False
+        a, b = self._first_leg(new, position), self._first_leg(held, position)
+        return a is not None and b is not None and float(a @ b) < 0.0
+
     def _sharp(self, waypoints: np.ndarray, position: np.ndarray, velocity: np.ndarray) -> bool:
         """Whether the path through waypoint cells (m, 2) turns more than BRAKE_TURN from the
         heading of a vehicle at ``position`` (m) faster than BRAKE_SPEED (``velocity``, m/s)."""
@@ -697,7 +719,9 @@ class Mission:
         held = None
         if incumbent is None and had_plan and velocity is not None:
             held = self._crossing_only(t, held_occ, start, position, velocity)
-            if held is not None and takes_way_round(new_length, held[1], waiting=self._yield_since is not None):
+            if held is not None and takes_way_round(new_length, held[1], waiting=self._yield_since is not None,
+                                                    turns_back=self._turns_back(pruned, held[0], position),
+                                                    margin=self.switch_margin):
                 held = None
         if incumbent is not None and not new_length < (1.0 - self.switch_margin) * kept_length:
             decision = "kept"  # still valid, and the new one is not clearly shorter

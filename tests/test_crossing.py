@@ -152,6 +152,11 @@ def test_once_waiting_for_a_crossing_only_a_way_about_as_short_is_taken():
     for waiting in (False, True):
         assert takes_way_round(1.02 * held, held, waiting)
         assert not takes_way_round(1.5 * held, held, waiting)
+        # One that turns back must be shorter by the margin (PDACO battlefield 14055:
+        # 102.2 against 99.2 cells, and back again two seconds later).
+        assert not takes_way_round(102.2, 99.2, waiting, turns_back=True, margin=0.05)
+        assert not takes_way_round(0.97 * held, held, waiting, turns_back=True, margin=0.05)
+        assert takes_way_round(0.9 * held, held, waiting, turns_back=True, margin=0.05)
 
 
 # -- closed loop ---------------------------------------------------------------
@@ -264,6 +269,18 @@ def test_a_way_round_a_little_longer_is_taken_unless_the_vehicle_already_waits(c
         m._sense = sense_was
         m._crossing[:] = False
         m._yield_since = None
+
+
+def test_a_way_turns_back_when_it_sets_off_more_than_90_degrees_from_the_plan(corridors):
+    m = corridors
+    here = np.array([12.5, 3.5, 2.5])  # cell (3, 12), the plan running east
+    plan = np.array([[3, 12], [3, 30], [12, 37]])
+    assert m._turns_back(np.array([[3, 12], [3, 5], [20, 5]]), plan, here)  # west
+    assert not m._turns_back(np.array([[3, 12], [10, 20]]), plan, here)  # north-east
+    assert not m._turns_back(np.array([[3, 12], [20, 12]]), plan, here)  # north: 90 degrees
+    assert not m._turns_back(None, plan, here)  # no way at all
+    # Waypoints within 1.5 cells do not set the direction.
+    assert m._turns_back(np.array([[3, 13], [3, 2]]), plan, here)
 
 
 def test_the_vehicle_waits_only_where_its_braking_brings_it_in_sight_and_clear(corridors):

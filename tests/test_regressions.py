@@ -56,11 +56,13 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
 #: PDACO 13065 took the long way round each predicted crossing and flipped
 #: back until time ran out (4 reversals on the plan); it arrives once a plan
 #: with nowhere near to wait is flown on through the crossing ("crossing").
-#: PDACO 14051 and 14055 turned back three times on the plan at 0115101: at a
+#: PDACO 14051 and 14055 turned back three times on the plan at 0115101: for a
 #: way round just under YIELD_RATIO times as long while waiting for a crossing,
-#: and at a hunter's motion inflation 17 m off closing each way across its
-#: street (both arrive turning back at most once when the wait has hysteresis
-#: and only the growth within the vehicle's reach blocks the plan flown).
+#: for a hunter's growth 17 m off closing each way across its street in turn,
+#: and for a way round a predicted crossing as long as the plan, which the
+#: hunter closed next (they turn back at most twice now that the wait has
+#: hysteresis, only the growth within the vehicle's reach blocks the plan
+#: flown, and a way that turns back must be clearly shorter).
 @pytest.mark.slow
 @pytest.mark.parametrize("world, planner, seed", [
     ("battlefield", "pdaco", 1010),

@@ -670,13 +670,8 @@ class Mission:
         speed = float(np.hypot(velocity[0], velocity[1]))
         if speed <= BRAKE_SPEED:
             return False
-        d = self.frame.cell_to_world(waypoints) - position[:2]
-        dist = np.hypot(d[:, 0], d[:, 1])
-        ahead = np.flatnonzero(dist >= 1.5 * self.spec.cell_size)
-        if len(ahead) == 0:
-            return False
-        k = ahead[0]
-        return float(d[k] @ velocity[:2]) < math.cos(math.radians(BRAKE_TURN)) * dist[k] * speed
+        leg = self._first_leg(waypoints, position)
+        return leg is not None and float(leg @ velocity[:2]) < math.cos(math.radians(BRAKE_TURN)) * speed
 
     def _sense_and_plan(self, t: float, position: np.ndarray, trigger: str = "",
                         velocity: np.ndarray | None = None) -> Replan:

@@ -349,6 +349,7 @@ class Mission:
         self.grid: Grid | None = None
         self._extra = np.zeros(self.frame.shape, dtype=bool)
         self._far_extra = np.zeros(self.frame.shape, dtype=bool)  # growth alone, beyond the vehicle's reach
+        self._near_extra = np.zeros(self.frame.shape, dtype=bool)  # the rest of the growth
         self._crossing = np.zeros(self.frame.shape, dtype=bool)
         self._yield_since: float | None = None  # when the vehicle began to wait for a crossing
         self._yield_at = np.zeros(3)  # where, m
@@ -513,7 +514,7 @@ class Mission:
         """A short look around between full scans: True when a cell of the
         remaining path is newly occupied (then replan at once)."""
         self.sensor.scan(position, radius=min(WATCH_RANGE, self.sensor.range))
-        occ = self.sensor.occupied | (self._extra & ~self._far_extra)
+        occ = self.sensor.occupied | self._near_extra
         if self._yield_since is None and not self._through_crossing:  # (else the plan knowingly meets it)
             occ |= self._crossing  # the last scan's: a way that turns into a predicted crossing replans
         return self._remaining_blocked(occ, position)
@@ -602,6 +603,8 @@ class Mission:
             dy = self._cell_y - position[1]
             np.greater(dy[:, None] ** 2 + dx[None, :] ** 2, self._extra_reach ** 2, out=self._far_extra)
             self._far_extra &= self._extra & ~self.sensor.occupied & ~self._crossing
+        # What the watch between scans checks the plan against, made once per scan.
+        self._near_extra = self._extra & ~self._far_extra
         return occ | self._crossing
 
     def _stop_point(self, t: float, occ: np.ndarray, position: np.ndarray, velocity: np.ndarray) -> np.ndarray | None:

@@ -12,7 +12,7 @@ PY := $(VENV)/bin/python
 # dependencies. `make test` adds the test and dask extras.
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
-# Modules a flight imports: sim.render loads imageio when it writes the MP4,
+# Modules a flight imports: sim.video.render loads imageio when it writes the MP4,
 # and numba loads about 200 more of its own when the first kernel runs.
 FLIGHT_IMPORTS := import sim.run, imageio.v2, imageio_ffmpeg, numba; numba.njit(lambda: 0)()
 

@@ -10,7 +10,7 @@
 A flight is a sweep run of a ``world:NAME`` scenario (``benchmarks.sweep``)
 with the arena's own row: the flight's outcome, and where it comes from.
 Each seed draws one scenario from the world file's ranges (threat speeds
-and phases, radar timings, start and goal jitter: ``sim.mission.Mission``
+and phases, radar timings, start and goal jitter: ``sim.flight.builder.Mission``
 with ``nominal=False``); the planner and sensor streams derive from the same
 seed, so a row is reproducible from its key. ``--nominal`` flies the values
 written in the file instead.
@@ -214,7 +214,7 @@ def world_planner_kwargs(spec: Any, name: str) -> dict[str, Any]:
 
 def _mission_draws_scenarios() -> bool:
     """Whether ``Mission`` takes ``nominal`` (draws a scenario from the seed)."""
-    from sim.mission import Mission
+    from sim.flight.builder import Mission
 
     return "nominal" in inspect.signature(Mission.__init__).parameters
 
@@ -339,7 +339,7 @@ def fly(flight: Flight) -> dict[str, Any]:
     row.update({c: getattr(flight, c) for c in KEY_COLUMNS}, world_file=flight.world_file, **provenance())
     try:
         import worlds
-        from sim.mission import Mission
+        from sim.flight.builder import Mission
 
         if file_sha256(flight.world_file) != flight.world_sha256:
             raise RuntimeError(f"{flight.world_file} changed since the arena started; run it again")
@@ -474,11 +474,11 @@ def check_csv(path: Path) -> None:
     """Raise :class:`ArenaError` unless ``path`` can be an arena CSV: not a
     folder, its folder creatable and writable, and if it exists, an arena CSV.
 
-    Uses ``sim.files.check_output_path`` where the project has it (it makes
+    Uses ``outputs.files.check_output_path`` where the project has it (it makes
     the folder, and probes it by writing).
     """
     try:
-        from sim.files import check_output_path
+        from outputs.files import check_output_path
     except ImportError:
         check_output_path = None
     if check_output_path is not None:
@@ -708,14 +708,14 @@ def write_summary(rows: Sequence[Mapping[str, str]], path: str | Path, command: 
         "Scenarios: some rows drawn from the seed, some nominal (different mission versions).",
         "Counts with the share of the flights flown (errors left out) and its Wilson 95 % interval. "
         "Ambushed: flights where a radar switched on closer than the vehicle can react (its contact counts "
-        "as a collision only once the vehicle has been clear of it after the reaction time: sim/monitor.py).",
+        "as a collision only once the vehicle has been clear of it after the reaction time: sim/flight/monitor.py).",
         f"Ratios: the flight's time (distance) over the {REFERENCE} flight of the same world, world file "
         "and scenario seed, over the pairs where both arrived; median, percentile bootstrap 95 % interval of "
         f"the median (9999 resamples, seed {BOOTSTRAP_SEED}), interquartile range and number of pairs.",
         "Least clearance: the smallest signed distance to a box or active threat volume per flight "
         "(negative: contact), min and median over flights. Planning: wall seconds planning over wall seconds "
         "flying, summed over flights.",
-        "Route reversals: the flown path turning back on itself (sim/flight_metrics.py), evasive "
+        "Route reversals: the flown path turning back on itself (sim/flight/metrics.py), evasive "
         "retreats included; on the plan: those with no evasion in their windows (the plan turning back). "
         "The mission's count per flight"
         + ("; * marks groups where the mission gives none and the arena's backtrack count stands in "
@@ -725,7 +725,7 @@ def write_summary(rows: Sequence[Mapping[str, str]], path: str | Path, command: 
     text = ("# Flight arena\n\n" + (f"`{command}`\n\n" if command else "")
             + "\n".join(f"- {n}" for n in notes) + "\n\n" + table)
     try:
-        from sim.files import atomic_write_text
+        from outputs.files import atomic_write_text
     except ImportError:
         Path(path).write_text(text)
     else:

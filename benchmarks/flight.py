@@ -35,8 +35,8 @@ from typing import Callable
 
 import numpy as np
 
-from sim.files import atomic_write_text, check_output_path
-from sim.mission import Mission
+from outputs.files import atomic_write_text, check_output_path
+from sim.flight.builder import Mission
 from worlds import WorldError, load
 
 #: Simulated seconds of the bare-vehicle reference run.
@@ -85,7 +85,7 @@ def bare_run() -> dict:
     """The vehicle alone: the same physics and control rates, the PID and the follower, no world."""
     from benchmarks.vehicle import make_controller, run_waypoints, square_waypoints
     from controllers.follower import WaypointFollower
-    from sim.vehicle import make_world
+    from sim.world.vehicle import make_world
 
     client, vehicle = make_world((0.0, 0.0, 2.0))
     try:

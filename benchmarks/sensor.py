@@ -48,7 +48,7 @@ def plot_scan(sensor, scene, position: Sequence[float], path: Path, title: str) 
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Circle, Rectangle
 
-    from sim import threats
+    from sim.world import threats
 
     spec = scene.spec
     frame = sensor.frame
@@ -113,8 +113,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.repeats < 1:
             raise ValueError(f"--repeats must be at least 1, got {args.repeats}")
-        from sim.scene import Scene
-        from sim.sensor import Sensor
+        from sim.world.scene import Scene
+        from sim.sensing.sensor import Sensor
 
         spec = worlds.load(args.world)
         with Scene(spec) as scene:

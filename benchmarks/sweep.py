@@ -84,7 +84,7 @@ from benchmarks.sweep_runs import (
     world_iterations,
 )
 from planning.api import MAX_ITERATIONS, canonical_name, colour_of, known_names, label_of, make_planner
-from sim.files import atomic_write_bytes, atomic_write_text, check_output_path
+from outputs.files import atomic_write_bytes, atomic_write_text, check_output_path
 
 EXECUTORS = ("local", "dask", "inline")
 FILE_KEYS = ("scenarios", "planners", "seeds", "iterations", "out", "executor", "jobs", "scheduler")
@@ -654,7 +654,7 @@ def run_sweep(specs: Sequence[RunSpec], out: str | Path, executor: str = "local"
     specs : sequence of RunSpec
     out : path
         The results CSV, appended to as runs finish. Checked before any run
-        (see :func:`sim.files.check_output_path` and :class:`ResultsFile`).
+        (see :func:`outputs.files.check_output_path` and :class:`ResultsFile`).
     executor : {"local", "dask", "inline"}
     jobs : int, optional
         Worker processes (local) or LocalCluster workers (dask without a scheduler); default all cores.
@@ -942,7 +942,7 @@ def config_from_args(a: argparse.Namespace) -> SweepConfig:
 
 def output_paths(out: str | Path, what: str = "--out") -> tuple[Path, Path, Path]:
     """The results CSV, the summary and the plot of a sweep, checked (see
-    :func:`sim.files.check_output_path`) before any run; they must differ."""
+    :func:`outputs.files.check_output_path`) before any run; they must differ."""
     try:
         csv_path = check_output_path(out, what)
         stem = csv_path.with_suffix("") if csv_path.suffix else csv_path

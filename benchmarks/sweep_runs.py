@@ -326,8 +326,8 @@ def flight_optimum(spec: Any) -> float:
     A reference, not a bound: threats move and pop up later, and the flown
     path is pruned by line of sight, so a flight can be shorter than it.
     """
-    from sim.scene import Scene  # pybullet only when a flight is swept
-    from sim.sensor import Sensor
+    from sim.world.scene import Scene  # pybullet only when a flight is swept
+    from sim.sensing.sensor import Sensor
 
     with Scene(spec) as scene:
         sensor = Sensor(scene, dropout=0.0, rng=0)
@@ -340,7 +340,7 @@ def flight_optimum(spec: Any) -> float:
 
 def _run_world(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     import worlds
-    from sim.mission import Mission
+    from sim.flight.builder import Mission
 
     world = worlds.load(sc.world)
     optimum = flight_optimum(world)

@@ -8,8 +8,8 @@ step response plot to ``results/vehicle_step.png`` and the table to
 ``results/vehicle.md``.
 
 The small flight loop here (:func:`run_waypoints`, :func:`step_response`) is
-what the tests use too; the mission's closed loop lives in sim/flight.py,
-through the same :class:`~sim.autopilot.Autopilot`.
+what the tests use too; the mission's closed loop lives in sim/flight/loop.py,
+through the same :class:`~sim.decide.autopilot.Autopilot`.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ import numpy as np
 from controllers.follower import WaypointFollower
 from controllers.pid import PID
 from controllers.tuning import Gains, LoopReport, analyse, design_gains, step_figures
-from sim.autopilot import Autopilot
-from sim.vehicle import Vehicle, make_world
+from sim.decide.autopilot import Autopilot
+from sim.world.vehicle import Vehicle, make_world
 
 #: Default design: 2 rad/s, damping 0.8, PD (see controllers/tuning.py).
 BANDWIDTH = 2.0
@@ -73,7 +73,7 @@ def run_waypoints(
     log: bool = True,
 ) -> TrackingLog | None:
     """Fly ``steps`` control steps: follower -> PID (+ feed-forward) -> vehicle,
-    through the missions' :class:`~sim.autopilot.Autopilot`.
+    through the missions' :class:`~sim.decide.autopilot.Autopilot`.
 
     Parameters
     ----------

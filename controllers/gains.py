@@ -5,7 +5,7 @@ python-control (and with it scipy.signal and matplotlib); the analysis of
 the designed loop (margins, step response) is :mod:`controllers.tuning`,
 which re-exports these names.
 
-The vehicle (sim/vehicle.py) is a point mass with linear drag; per axis::
+The vehicle (sim/world/vehicle.py) is a point mass with linear drag; per axis::
 
     m x'' = u - b x',        u = m a   (a: the commanded acceleration)
 

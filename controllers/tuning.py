@@ -8,7 +8,7 @@ analysing gains: :func:`place_gains` computes the same gains with
 python-control's Ackermann formula, and :func:`analyse` predicts margins and
 the step response of the designed loop.
 
-The vehicle (sim/vehicle.py) is a point mass with linear drag; per axis
+The vehicle (sim/world/vehicle.py) is a point mass with linear drag; per axis
 the plant from commanded acceleration to position is
 ``P(s) = 1 / (s (s + c))`` with ``c = b / m`` [1/s]. The controller holds
 its output for one control period, so the discrete plant is the zero-order

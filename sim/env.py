@@ -6,7 +6,7 @@ after ``import sim.env``, or ``gymnasium.make("sim.env:pdaco/Static-v0")``,
 which imports it). gymnasium 1.x loads no plugins from entry points, so the
 import is what registers them. Install with the ``gym`` extra.
 
-One step is one control period (1/48 s) of :class:`sim.flight.Flight`:
+One step is one control period (1/48 s) of :class:`sim.flight.loop.Flight`:
 
 - **action**: a horizontal velocity command, ``Box(-1, 1, (2,))`` times the
   vehicle's top speed (m/s, east and north), scaled down to that speed when
@@ -48,10 +48,10 @@ try:
 except ImportError as err:  # an optional extra
     raise ImportError("sim.env needs gymnasium: pip install 'pdaco-testbed[gym]'") from err
 
-from sim.camera import _check_camera, _check_size
-from sim.flight import Flight
-from sim.mission import CONTROL_HZ, Mission
-from sim.sensor import GridFrame
+from sim.video.camera import check_camera, check_size
+from sim.flight.loop import Flight
+from sim.flight.builder import CONTROL_HZ, Mission
+from sim.world.frame import GridFrame
 from worlds import load
 from worlds.spec import MAX_TIME
 
@@ -99,7 +99,7 @@ class FlightEnv(gym.Env):
         Pixels of the rendered 3-D view (multiples of 16).
     camera : {"chase", "overview"}
     safety : bool
-        Let the reactive safety layer (sim/safety.py) override the agent's
+        Let the reactive safety layer (sim/decide/safety.py) override the agent's
         command when it predicts contact (default False: the agent flies alone).
     """
 
@@ -123,8 +123,8 @@ class FlightEnv(gym.Env):
             ("progress_weight", progress_weight), ("time_penalty", time_penalty), ("contact_penalty", contact_penalty)))
         if not isinstance(safety, bool):
             raise ValueError(f"safety must be True or False, got {safety!r}")
-        _check_size(size)
-        _check_camera(camera)
+        check_size(size)
+        check_camera(camera)
         self.render_mode = render_mode
         self.window = int(window)
         self._options = dict(planner=planner, dropout=dropout, safety=safety, frames=render_mode == "rgb_array",

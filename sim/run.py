@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from planning.api import known_names, planner_class
-from sim.files import atomic_write_text, check_output_path
-from sim.mission import CONTROL_HZ, Mission, MissionResult
+from outputs.files import atomic_write_text, check_output_path
+from sim.flight.builder import CONTROL_HZ, Mission, MissionResult
 from worlds import WorldError, available, load, loads
 from worlds.spec import MAX_TIME
 

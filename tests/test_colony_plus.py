@@ -206,7 +206,7 @@ def test_cost_to_go_is_recomputed_when_the_grid_changes_and_not_for_a_new_start(
 @pytest.mark.parametrize("params", [{}, {"local_reset": 2, "elitist": 1.0}, {"seed_path": True},
                                     {"heuristic": "cost-to-go"}, {"heuristic": "euclid", "seed_path": True}])
 def test_mission_use_new_grid_and_start_every_period(params):
-    # As sim/mission.py: reset, then per sensing period iterate(grid, start) and 29 iterate().
+    # As sim/flight/builder.py: reset, then per sensing period iterate(grid, start) and 29 iterate().
     n = 40
     grid = paper_map(n, SEEDS[0])
     goal = (n - 1, n - 1)

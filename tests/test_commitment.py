@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.mission import Mission
+from sim.flight.builder import Mission
 from worlds import load
 
 DATA = Path(__file__).parent / "data" / "worlds"

@@ -15,9 +15,9 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import sim.env  # noqa: E402  (registers the ids)
 from sim.env import ENV_IDS, FlightEnv  # noqa: E402
-from sim.flight_video import world_view  # noqa: E402
-from sim.mission import Mission  # noqa: E402
-from sim.render import Recorder  # noqa: E402
+from sim.video.frames import world_view  # noqa: E402
+from sim.flight.builder import Mission  # noqa: E402
+from sim.video.render import Recorder  # noqa: E402
 from worlds import load  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "gym_policies.py"

@@ -1,4 +1,4 @@
-"""sim.files: output paths checked before work, atomic writes that never replace a non-file, safe names."""
+"""outputs.files: output paths checked before work, atomic writes that never replace a non-file, safe names."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sim.files import NAME_MAX_LENGTH, atomic_write_bytes, atomic_write_text, check_output_path, safe_name
+from outputs.files import NAME_MAX_LENGTH, atomic_write_bytes, atomic_write_text, check_output_path, safe_name
 
 FUZZ = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
@@ -26,7 +26,7 @@ def place(tmp_path):
 
 
 def test_files_needs_no_pybullet():
-    code = "import sys, sim.files; sys.exit('pybullet' in sys.modules or 'numpy' in sys.modules)"
+    code = "import sys, outputs.files; sys.exit('pybullet' in sys.modules or 'numpy' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1]).returncode == 0
 
 

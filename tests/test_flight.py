@@ -1,4 +1,4 @@
-"""The steppable flight (sim/flight.py) and its parts: the same flight as
+"""The steppable flight (sim/flight/loop.py) and its parts: the same flight as
 Mission.run, reset(seed) rebuilding a seed's flight, the monitor's books,
 the log writer, the frame clock and the velocity hold."""
 
@@ -9,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from sim.autopilot import VelocityHold
-from sim.flight import Flight
-from sim.flight_video import FrameClock
-from sim.mission import Mission
-from sim.mission_log import LogWriter
-from sim.monitor import FlightMonitor
+from sim.decide.autopilot import VelocityHold
+from sim.flight.loop import Flight
+from sim.video.frames import FrameClock
+from sim.flight.builder import Mission
+from sim.flight.log import LogWriter
+from sim.flight.monitor import FlightMonitor
 from worlds import load
 
 #: Scenario seeds from a wide range (not the arena's 1000-1099).

@@ -1,11 +1,11 @@
-"""Route and plan reversals of a flown trajectory (sim/flight_metrics.py)."""
+"""Route and plan reversals of a flown trajectory (sim/flight/metrics.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from sim.flight_metrics import evading_samples, route_reversals
+from sim.flight.metrics import evading_samples, route_reversals
 
 DT = 0.05  # s
 

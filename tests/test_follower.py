@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from benchmarks.vehicle import cross_track, fly_square, make_controller, run_waypoints, square_waypoints
-from sim.vehicle import make_world
+from sim.world.vehicle import make_world
 from controllers.follower import WaypointFollower
 
 DT = 1 / 48

@@ -71,7 +71,7 @@ def test_closed_form_equals_python_control(bandwidth, damping, mass, drag_per_ma
 
 
 def test_flight_defaults_are_the_documented_formulas():
-    # sim/mission.py: BANDWIDTH 2 rad/s, DAMPING 1 on the default vehicle; kd = 2 zeta w - b/m.
+    # sim/flight/builder.py: BANDWIDTH 2 rad/s, DAMPING 1 on the default vehicle; kd = 2 zeta w - b/m.
     g = design_gains(2.0, 1.0, 1.0, 0.3, 48.0)
     assert (g.kp, g.ki, g.kd, g.tf, g.dt) == (4.0, 0.0, 4.0 - 0.3, 1.0 / 20.0, 1.0 / 48.0)
 
@@ -95,7 +95,7 @@ def _modules_after(code: str) -> set[str]:
 
 
 def test_a_flight_imports_no_python_control_nor_matplotlib():
-    mods = _modules_after("import sim.run, sim.mission, controllers")
+    mods = _modules_after("import sim.run, sim.flight.builder, controllers")
     assert not any(m == "control" or m.startswith(("control.", "matplotlib", "scipy.signal")) for m in mods), \
         sorted(m for m in mods if m.startswith(("control", "matplotlib", "scipy.signal")))
 

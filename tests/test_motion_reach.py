@@ -1,6 +1,6 @@
 """The motion inflation blocks the current plan only where the vehicle can be before it is renewed.
 
-A mover's growth (sim/prediction.py) says where it may be before the sensor
+A mover's growth (sim/sensing/prediction.py) says where it may be before the sensor
 looks again. The planner keeps clear of all of it (without the far growth
 convoy A* 14028 and 14095 timed out among the trucks), but far from the
 vehicle the claim is moot as a block on the plan already flown: there it
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.mission import Mission
+from sim.flight.builder import Mission
 from worlds import load
 
 LORRY = Path(__file__).parent / "data" / "worlds" / "gate_lorry.toml"

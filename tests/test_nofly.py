@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim import threats
-from sim.mission import Mission
-from sim.scene import Scene
+from sim.world import threats
+from sim.flight.builder import Mission
+from sim.world.scene import Scene
 from worlds.spec import WorldError, load
 
 WORLD = Path(__file__).parent / "data" / "worlds" / "nofly_patrol.toml"

@@ -9,7 +9,10 @@ import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
+PROJECT = PYPROJECT["project"]
+#: The project's own top-level packages, as pyproject.toml ships them.
+PACKAGES = sorted({p.split(".")[0] for p in PYPROJECT["tool"]["setuptools"]["packages"]["find"]["include"]})
 #: Import name -> distribution name, where they differ.
 DISTRIBUTION = {"PIL": "pillow", "pybullet_utils": "pybullet", "pybullet_data": "pybullet", "imageio_ffmpeg": "imageio-ffmpeg"}
 
@@ -30,9 +33,9 @@ def test_every_third_party_import_is_declared():
     declared = _names(PROJECT["dependencies"])
     for extra in PROJECT.get("optional-dependencies", {}).values():
         declared |= _names(extra)
-    ours = {"planning", "controllers", "worlds", "sim", "benchmarks", "tests"}
+    ours = set(PACKAGES) | {"tests"}
     missing = {}
-    for package in ("planning", "controllers", "worlds", "sim", "benchmarks"):
+    for package in PACKAGES:
         for path in (ROOT / package).rglob("*.py"):
             for node in ast.walk(ast.parse(path.read_text())):
                 if isinstance(node, ast.Import):

@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import worlds
-from sim import threats
-from sim.path_table import PathTable
-from sim.scene import PARKED_Z, Scene
+from sim.world import threats
+from sim.world.path_table import PathTable
+from sim.world.scene import PARKED_Z, Scene
 from worlds.scenario import draw
 from worlds.schema import PathSpec
 

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.prediction import MotionInflator, disk
+from sim.sensing.prediction import MotionInflator, disk
 
 
 def blob(shape, centre, radius):
@@ -64,7 +64,7 @@ def _full_map_extra(inflator, raw, prev, seen, prev_seen, dt):
     """The inflator's cells computed by dilating each group over the whole map (the reference)."""
     from scipy import ndimage
 
-    from sim.prediction import _EIGHT, disk
+    from sim.sensing.prediction import _EIGHT, disk
 
     extra = np.zeros(raw.shape, dtype=bool)
     new = raw & ~prev & seen & prev_seen

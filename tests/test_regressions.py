@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pytest
 
-from sim.mission import Mission
+from sim.flight.builder import Mission
 from test_mission import assert_safe_arrival
 from worlds import load
 
@@ -47,7 +47,7 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
 #: into the pocket of the hunter's street below radar_west (battlefield A*
 #: 5003 and 7064). At 7a02321: that rest check, applied to trucks too, held
 #: the vehicle back from the convoy's lanes until time ran out (convoy PDACO
-#: 1003, A* 1034). With the crossing map (sim/crossing.py): PDACO 3006, before
+#: 1003, A* 1034). With the crossing map (sim/sensing/crossing.py): PDACO 3006, before
 #: the wait for a crossing ("yield"), took the long way round each predicted
 #: crossing of the hunter's line until time ran out; A* 13025, its plan
 #: blocked at 5 m/s, took a replacement turning 90 degrees where it was,

@@ -1,4 +1,4 @@
-"""sim.panel, sim.camera and sim.render: the map panel, the MP4 recorder on both renderers, bad arguments."""
+"""sim.video.panel, sim.video.camera and sim.video.render: the map panel, the MP4 recorder on both renderers, bad arguments."""
 
 from __future__ import annotations
 
@@ -14,9 +14,9 @@ import pybullet_data
 import pytest
 from pybullet_utils import bullet_client
 
-from sim import camera
-from sim.camera import Renderer
-from sim.panel import (
+from sim.video import camera
+from sim.video.camera import Renderer
+from sim.video.panel import (
     FLOWN_RGB,
     FREE_RGB,
     GOAL_RGB,
@@ -28,7 +28,7 @@ from sim.panel import (
     compose,
     render_panel,
 )
-from sim.render import Recorder
+from sim.video.render import Recorder
 
 iio = pytest.importorskip("imageio.v3")
 
@@ -189,7 +189,7 @@ def test_killed_process_leaves_a_playable_mp4(tmp_path):
     code = f"""
 import os, numpy as np, pybullet as p
 from pybullet_utils import bullet_client
-from sim.render import Recorder
+from sim.video.render import Recorder
 c = bullet_client.BulletClient(connection_mode=p.DIRECT)
 rec = Recorder(c, {str(out)!r}, fps=24, size=(64, 64), egl=False)
 for i in range(6):

@@ -1,4 +1,4 @@
-"""The reactive safety layer (sim/safety.py), with and without a planner above it."""
+"""The reactive safety layer (sim/decide/safety.py), with and without a planner above it."""
 
 from __future__ import annotations
 
@@ -7,9 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.mission import Mission
-from sim import _safety_kernels as K
-from sim.safety import SafetyMonitor, ThreatTracker
+from sim.flight.builder import Mission
+from sim.decide import _safety_kernels as K
+from sim.decide.safety import SafetyMonitor
+from sim.sensing.tracker import ThreatTracker
 from worlds import load
 
 DATA = Path(__file__).parent / "data" / "worlds"
@@ -307,7 +308,7 @@ def test_brake_after_matches_a_fine_integration_of_move_then_brake(seed):
 
 
 def test_the_planner_replans_during_an_evasion_only_once_it_has_lasted_the_patience():
-    from sim.flight import EVADE_PATIENCE
+    from sim.flight.loop import EVADE_PATIENCE
 
     spec = load(DATA / "safety_chase.toml")  # a mover runs the vehicle down its lane: long evasions
     with Mission(spec, route=ROUTES["safety_chase"], seed=5) as m:
@@ -419,10 +420,10 @@ def test_a_body_leaving_a_still_volume_moves_the_way_it_goes(col):
 
 
 def test_the_tracker_follows_a_missile_across_a_radar_cylinder():
-    # The sensor sees through a radar's cylinder (sim/threats.py: transparent),
+    # The sensor sees through a radar's cylinder (sim/world/threats.py: transparent),
     # so inside it the missile is still a front moving south, where the
     # planner's occupancy holds the whole cylinder; without that it was hidden.
-    from sim.flight import Flight
+    from sim.flight.loop import Flight
 
     spec = load(DATA / "safety_radar_crossing.toml")
     with Mission(spec, route=[(2.5, 10.5)], seed=5) as m:

@@ -10,8 +10,8 @@ import pytest
 from pybullet_utils.bullet_client import BulletClient
 
 import worlds
-from sim import threats
-from sim.scene import PARKED_Z, Scene
+from sim.world import threats
+from sim.world.scene import PARKED_Z, Scene
 from worlds.spec import loads
 
 TEXT = """

@@ -11,8 +11,9 @@ import pytest
 
 import worlds
 from planning.grid import Grid
-from sim.scene import Scene
-from sim.sensor import GridFrame, Sensor, cell_to_world, world_to_cell
+from sim.world.scene import Scene
+from sim.world.frame import GridFrame, cell_to_world, world_to_cell
+from sim.sensing.sensor import Sensor
 from worlds.spec import SensorSpec, loads
 
 HEAD = """
@@ -132,7 +133,7 @@ def test_default_inflation_blocks_every_touched_cell_on_the_battlefield():
         s = Sensor(scene)
         occ = s.scan_full().occupied
         boxes = [b.bounds for b in spec.boxes if b.height > spec.altitude[0]]
-        from sim import threats
+        from sim.world import threats
 
         disks = [tuple(threats.missile_position(m, 0.0)[:2]) + (m.radius,) for m in spec.missiles]
         anyo, _, dist = _exact(frame, boxes, disks, 0.5)

@@ -182,8 +182,8 @@ def test_battlefield_promises():
 
 def test_battlefield_corridors_at_least_4m():
     """Buildings alone leave the goal reachable for a 4 m wide body."""
-    from sim.scene import Scene
-    from sim.sensor import Sensor
+    from sim.world.scene import Scene
+    from sim.sensing.sensor import Sensor
 
     w = worlds.load("battlefield")
     w = dataclasses.replace(w, missiles=(), radars=())

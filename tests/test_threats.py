@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from sim import threats
+from sim.world import threats
 from worlds.spec import PathSpec, RadarSpec, loads
 
 SQUARE = PathSpec(((0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)), speed=2.0, mode="loop")

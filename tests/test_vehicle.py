@@ -1,4 +1,4 @@
-"""The point-mass quadrotor in PyBullet (sim/vehicle.py) and the step test
+"""The point-mass quadrotor in PyBullet (sim/world/vehicle.py) and the step test
 of the designed loop against python-control's prediction."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pybullet_utils.bullet_client import BulletClient
 
 from benchmarks.vehicle import step_response
 from controllers.tuning import analyse, design_gains, step_figures
-from sim.vehicle import GRAVITY, Vehicle
+from sim.world.vehicle import GRAVITY, Vehicle
 
 
 @pytest.fixture

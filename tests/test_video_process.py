@@ -14,9 +14,9 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from sim.mission import Mission
-from sim.video_process import VideoProcess, VideoProcessError, _dump_spec
-from sim.video_replay import RawFrameSink, VehicleLook
+from sim.flight.builder import Mission
+from sim.video.process import VideoProcess, VideoProcessError, _dump_spec
+from sim.video.replay import RawFrameSink, VehicleLook
 from worlds import load
 from worlds.scenario import draw
 
@@ -49,9 +49,9 @@ def test_spec_crosses_the_process_boundary():
 # sky turns white), and pytest's process has built many clients by now.
 _COMPARE = """
 import sys, numpy as np
-from sim.mission import Mission
-from sim.video_process import VideoProcess
-from sim.video_replay import RawFrameSink, VehicleLook
+from sim.flight.builder import Mission
+from sim.video.process import VideoProcess
+from sim.video.replay import RawFrameSink, VehicleLook
 from worlds import load
 world, seconds, size, egl, tmp = sys.argv[1], float(sys.argv[2]), (160, 128), eval(sys.argv[3]), sys.argv[4]
 m = Mission(load(world), seed=7, frames=True, size=size, egl=egl)   # frames=True: the in-process FrameMaker
@@ -133,7 +133,7 @@ def test_killed_flight_leaves_a_finished_video(tmp_path):
     out = tmp_path / "killed.mp4"
     code = textwrap.dedent(f"""
         import os, time
-        from sim.mission import Mission
+        from sim.flight.builder import Mission
         from worlds import load
         m = Mission(load("static"), seed=3, record={str(out)!r}, size={SIZE!r})
         m.run(1.0)

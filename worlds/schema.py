@@ -11,7 +11,7 @@ a :class:`Key`, the other tables a :func:`table`, arrays of tables
 Distances are metres, times seconds, speeds m/s; ``x`` grows east, ``y``
 north, ``z`` up. A threat kind (a spec whose class derives from
 :class:`ThreatSpec`) is one dataclass here plus one ``WorldSpec`` field;
-its flight behaviour registers in :mod:`sim.threats`. This module imports
+its flight behaviour registers in :mod:`sim.world.threats`. This module imports
 nothing of the project.
 """
 
@@ -224,7 +224,7 @@ class ThreatSpec(ABC):
     """Base of the specs of threat kinds: what loading needs to know of one, geometrically.
 
     A subclass is a frozen dataclass with a ``name`` field; its flight
-    behaviour (shape, pose, solidity) registers in :mod:`sim.threats`.
+    behaviour (shape, pose, solidity) registers in :mod:`sim.world.threats`.
     """
 
     @abstractmethod

@@ -100,7 +100,7 @@ def _section(title: str, cls: type, what: str, doc: str = "") -> list[str]:
     doc = doc or " ".join((inspect.getdoc(cls) or "").split("\n\n")[0].split()).replace("``", "`")
     lines = [f"## `{title}`: {what}", "", doc, ""]
     if issubclass(cls, ThreatSpec):
-        lines += ["A threat kind (its flight behaviour: `sim/threats.py`).", ""]
+        lines += ["A threat kind (its flight behaviour: `sim/world/threats.py`).", ""]
     lines += ["| key | type | default | unit | allowed | meaning |", "|---|---|---|---|---|---|"]
     return lines + _rows(cls, title.strip("[]")) + [""]
 

@@ -1,6 +1,6 @@
-"""Numba kernels of the safety layer's per-step check (sim/safety.py).
+"""Numba kernels of the safety layer's per-step check (sim/decide/safety.py).
 
-They repeat the numpy expressions of :class:`sim.safety.SafetyMonitor`
+They repeat the numpy expressions of :class:`sim.decide.safety.SafetyMonitor`
 operation for operation (so the chosen moves are the same), without the
 (k, n, m) temporaries numpy needed: the check runs every control step, and
 with a truck's body tracked as a few hundred front cells those temporaries

@@ -2,9 +2,9 @@
 
 Every sensing period the ray-cast sensor scans the world around the vehicle;
 cells that moved in since the last scan are grown by how far their threat
-can travel before the next look (sim/prediction.py), and the cells a
+can travel before the next look (sim/sensing/prediction.py), and the cells a
 tracked threat will pass while the vehicle could be there are blocked too
-(sim/crossing.py: a junction a missile is about to cross); the planner is handed
+(sim/sensing/crossing.py: a junction a missile is about to cross); the planner is handed
 the new grid and the vehicle's cell as start (``iterate(grid, start)``, so
 PDACO keeps its pheromone) and runs its iterations for the period; the best
 cell path is pruned by line of sight into waypoints, which the follower
@@ -14,7 +14,7 @@ A replan happens every period; its reason is "blocked" when a newly occupied
 cell lies on the remaining path, "no path" while none exists (the vehicle
 then moves to the roomiest reachable place nearby, or hovers, and keeps
 trying), "evading" while the safety layer overrides the follower (after
-``sim.flight.EVADE_PATIENCE``), and "period" otherwise.
+``sim.flight.loop.EVADE_PATIENCE``), and "period" otherwise.
 
 Plan commitment: at every replan the remaining part of the current plan is
 checked against the new grid. It stays the plan ("kept") unless it is
@@ -29,12 +29,12 @@ replacement that turns sharply from the heading of a fast vehicle is taken
 only once it has braked (reason "brake", see ``BRAKE_TURN``): turning where
 it is at 5 m/s overshoots the corner.
 
-Under the planner, the reactive safety layer (sim/safety.py) checks the
+Under the planner, the reactive safety layer (sim/decide/safety.py) checks the
 motion the follower asks for against the moving fronts the sensor saw,
 every control step; when contact is predicted within its horizon it
 overrides the follower with an evasive velocity ("evade" events), the
 planner going on every period once the evasion has lasted
-``sim.flight.EVADE_PATIENCE``, and hands the plan back once the danger is
+``sim.flight.loop.EVADE_PATIENCE``, and hands the plan back once the danger is
 over.
 
 Scenarios: unless ``nominal``, the mission's seed first draws one scenario
@@ -49,10 +49,10 @@ Simulated time stops while the planner thinks; the wall time it takes is
 logged per replan, so planning cost is measured, not hidden.
 
 This module builds the flight (world, vehicle, sensor, planner, safety
-layer) and makes the plan decisions; the control loop is sim/flight.py
+layer) and makes the plan decisions; the control loop is sim/flight/loop.py
 (``Flight``: ``reset(seed)`` and ``step()``), whose parts are the vehicle
-step (sim/autopilot.py), the flight's books (sim/monitor.py), the log
-(sim/mission_log.py) and the video's clock and panel (sim/flight_video.py).
+step (sim/decide/autopilot.py), the flight's books (sim/flight/monitor.py), the log
+(sim/flight/log.py) and the video's clock and panel (sim/video/frames.py).
 ``Mission.run`` is a loop around ``Flight.step``.
 """
 
@@ -78,20 +78,21 @@ from planning.grid import Grid
 from planning.search import astar, cost_to_go
 from planning.smoothing import prune
 from planning.warmup import warm_up
-from sim.autopilot import Autopilot, VelocityHold
-from sim.crossing import CrossingMap
-from sim.camera import attach_egl
-from sim.files import atomic_write_text, check_output_path
-from sim.flight import Flight
-from sim.flight_video import FrameMaker, flight_panel, world_view
-from sim.mission_log import MissionLog
-from sim.prediction import MotionInflator
-from sim.safety import SafetyMonitor, ThreatTracker
-from sim.scene import Scene
-from sim.sensor import Sensor
-from sim.vehicle import Vehicle
-from sim.video_process import VideoProcess
-from sim.video_replay import VehicleLook
+from sim.decide.autopilot import Autopilot, VelocityHold
+from sim.sensing.crossing import CrossingMap
+from sim.video.camera import attach_egl
+from outputs.files import atomic_write_text, check_output_path
+from sim.flight.loop import Flight
+from sim.video.frames import FrameMaker, flight_panel, world_view
+from sim.flight.log import MissionLog
+from sim.sensing.prediction import MotionInflator
+from sim.decide.safety import SafetyMonitor
+from sim.sensing.tracker import ThreatTracker
+from sim.world.scene import Scene
+from sim.sensing.sensor import Sensor
+from sim.world.vehicle import Vehicle
+from sim.video.process import VideoProcess
+from sim.video.replay import VehicleLook
 from worlds.scenario import describe, draw, streams
 from worlds.spec import WorldError, WorldSpec
 
@@ -102,7 +103,7 @@ BANDWIDTH, DAMPING, ACCEL_LIMIT = 2.0, 0.8, 6.0
 #: How far (m) the vehicle looks for a safer place to wait when no path exists.
 EVADE_RADIUS = 10.0
 #: Between full scans the sensor looks this far (m) every
-#: sim.flight.WATCH_PERIOD (s); a newly occupied cell on the remaining path
+#: sim.flight.loop.WATCH_PERIOD (s); a newly occupied cell on the remaining path
 #: triggers a replan at once.
 WATCH_RANGE = 12.0
 #: The safety layer looks this far ahead (s) and keeps this much (m) beyond
@@ -110,7 +111,7 @@ WATCH_RANGE = 12.0
 SAFETY_HORIZON, SAFETY_MARGIN = 1.5, 0.3
 #: Gain (1/s) of the evasive velocity command.
 EVADE_GAIN = 4.0
-#: A plan blocked only by a predicted crossing (sim/crossing.py) is not left
+#: A plan blocked only by a predicted crossing (sim/sensing/crossing.py) is not left
 #: for a way more than YIELD_RATIO times its length: it is waited on, for at
 #: most YIELD_TIME s, where the vehicle's braking brings it to rest if no front
 #: is or passes within YIELD_KEEP m of there ("yield"), else flown on ("crossing").
@@ -185,13 +186,13 @@ class MissionResult:
     max_period_planning : float
         The longest single replan, wall seconds.
     ambushes : int
-        Radars that switched on around the vehicle (see sim/monitor.py);
+        Radars that switched on around the vehicle (see sim/flight/monitor.py);
         ``min_clearance`` leaves them out until the vehicle is clear.
     outcome : {"arrived", "collision", "timeout"}
     reversals : int
-        Times the flown route turned back on itself (sim/flight_metrics.py).
+        Times the flown route turned back on itself (sim/flight/metrics.py).
     plan_reversals : int
-        Those of them flown on the plan, outside every evasion (sim/flight_metrics.py).
+        Those of them flown on the plan, outside every evasion (sim/flight/metrics.py).
     evades : int
         Times the safety layer overrode the follower.
     kept, switched, blocked : int
@@ -288,7 +289,7 @@ class Mission:
     record : path, optional
         Write an MP4 of the flight there; render processes (two, drawing
         alternate frames) and an encoder process make it while the flight
-        goes on (sim/video_process.py).
+        goes on (sim/video/process.py).
     fps : int
         Frames per simulated second of the video.
     size : (width, height)
@@ -768,7 +769,7 @@ class Mission:
 
     # -- the loop -----------------------------------------------------------
     def run(self, max_time: float | None = None, progress: Callable[[float, float], None] | None = None) -> tuple[MissionResult, MissionLog]:
-        """Fly until arrival, collision or the time limit (s); the steps are sim/flight.py's.
+        """Fly until arrival, collision or the time limit (s); the steps are sim/flight/loop.py's.
 
         ``progress(t, limit)`` is called about once per simulated second.
         """

@@ -1,4 +1,4 @@
-"""Numba kernel of the sensor's inflation (sim/sensor.py ``Sensor._rasterize``).
+"""Numba kernel of the sensor's inflation (sim/sensing/sensor.py ``Sensor._rasterize``).
 
 A cell is occupied when some hit sample lies within the inflation radius
 of it, measured in *levels*: a sample ``m`` steps outside the cell's own

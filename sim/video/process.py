@@ -2,15 +2,15 @@
 
 :class:`VideoProcess` starts (``spawn``, not ``fork``: PyBullet's and
 numba's state stay in the parent) ``workers`` render processes, each of
-which rebuilds the world (sim/video_replay.py), and an encoder process.
+which rebuilds the world (sim/video/replay.py), and an encoder process.
 The flight sends every render process one small
-:class:`~sim.video_replay.FrameMessage` per frame (poses, the panel's
+:class:`~sim.video.replay.FrameMessage` per frame (poses, the panel's
 text, the new rows of the path flown; the map layers and the plan only
 when they changed). Render process ``k`` of ``n`` draws frames ``k, k +
 n, ...`` into its slots of a shared-memory ring and follows the others
 (the map, the chase camera's smoothing) without drawing them; the encoder
 hands the slots to ffmpeg in frame order (imageio, with
-:class:`~sim.render.Recorder`'s settings). Nothing big is pickled: a frame
+:class:`~sim.video.render.Recorder`'s settings). Nothing big is pickled: a frame
 crosses processes once, through shared memory.
 
 Back-pressure is bounded: at most ``queue_frames`` frames are sent and not
@@ -52,9 +52,9 @@ from typing import Any
 
 import numpy as np
 
-from sim.render import VideoWriter, check_recording
-from sim.sensor import GridFrame
-from sim.video_replay import FrameMessage, VehicleLook
+from sim.video.render import VideoWriter, check_recording
+from sim.world.frame import GridFrame
+from sim.video.replay import FrameMessage, VehicleLook
 from worlds.spec import WorldSpec
 
 __all__ = ["VideoProcess", "VideoProcessError"]
@@ -148,7 +148,7 @@ class VideoProcess:
     look : VehicleLook
         How the vehicle's body is built.
     fps, size, camera, egl, quality, preset
-        As for :class:`~sim.render.Recorder` (checked here, before any process starts).
+        As for :class:`~sim.video.render.Recorder` (checked here, before any process starts).
         The preset defaults to "ultrafast": the same frames at the same CRF,
         encoded in about a third of superfast's time (the battlefield's
         recorded flight 42 s instead of 48 s on 2 cores) for a file about
@@ -162,7 +162,7 @@ class VideoProcess:
     sink : callable, optional
         Picklable; called in the encoder process, in frame order, with every
         (H, W + H, 3) uint8 frame before it is encoded (the array is reused
-        afterwards), e.g. :class:`~sim.video_replay.RawFrameSink`.
+        afterwards), e.g. :class:`~sim.video.replay.RawFrameSink`.
 
     Attributes
     ----------
@@ -555,7 +555,7 @@ def _serve(k: int, n: int, spec_bytes: bytes, frame: GridFrame, look: VehicleLoo
     replay = shm = None
     nbytes = shape[0] * shape[1] * shape[2]
     try:
-        from sim.video_replay import Replay  # here, so that a failing import is reported, not lost
+        from sim.video.replay import Replay  # here, so that a failing import is reported, not lost
 
         shm = SharedMemory(name=shm_name)  # the flight's process owns (and unlinks) it; one resource tracker
         replay = Replay(pickle.loads(spec_bytes), frame, look, **settings)

@@ -1,6 +1,6 @@
 """Cells a moving threat will hold when the vehicle would get there.
 
-The motion inflation (sim/prediction.py) grows a moving threat by what it
+The motion inflation (sim/sensing/prediction.py) grows a moving threat by what it
 covers until the next scan, in every direction. It says nothing of where
 the threat will be a few seconds on, which is when the vehicle reaches a
 junction ahead: battlefield 11053 turned into a street whose far end
@@ -10,7 +10,7 @@ there by the hunter behind it.
 The crossing map asks, for every cell the vehicle can reach within
 ``lookahead + window`` seconds (the shortest way round the sensed
 obstacles, at cruise speed), whether a tracked front, extrapolated along its
-estimated velocity (sim/safety.py's :class:`ThreatTracker`, never the world
+estimated velocity (sim/decide/safety.py's :class:`ThreatTracker`, never the world
 file), passes within ``radius`` of the cell during the ``window`` seconds
 either side of the vehicle's arrival. Those cells are blocked for the
 planner. A front the vehicle reaches the cell well ahead of, or well after,
@@ -26,7 +26,7 @@ import numpy as np
 
 from planning.grid import Grid
 from planning.search import cost_to_go
-from sim._crossing_kernels import crossing_cells
+from sim.sensing._crossing_kernels import crossing_cells
 
 
 class CrossingMap:

@@ -2,8 +2,8 @@
 
 :class:`FrameClock` says when a video frame is due in simulated time (the
 recorder's clock, kept by the flight); :func:`flight_panel` draws what the
-planner knows onto a :class:`~sim.panel.MapPanel`; :class:`FrameMaker`
-renders the same frame a :class:`~sim.render.Recorder` writes, without
+planner knows onto a :class:`~sim.video.panel.MapPanel`; :class:`FrameMaker`
+renders the same frame a :class:`~sim.video.render.Recorder` writes, without
 writing it (Gymnasium's ``render_mode="rgb_array"``).
 """
 
@@ -14,10 +14,10 @@ from collections.abc import Sequence
 import numpy as np
 from pybullet_utils.bullet_client import BulletClient
 
-from sim.camera import Renderer
-from sim.panel import MapPanel, compose, render_panel
-from sim.sensor import GridFrame
-from sim.threats import threat_states
+from sim.video.camera import Renderer
+from sim.video.panel import MapPanel, compose, render_panel
+from sim.world.frame import GridFrame
+from sim.world.threats import threat_states
 from worlds.spec import WorldSpec
 
 
@@ -106,17 +106,17 @@ def flight_panel(
 
 
 class FrameMaker:
-    """Renders the frames a :class:`~sim.render.Recorder` of the same size and camera writes, without a file.
+    """Renders the frames a :class:`~sim.video.render.Recorder` of the same size and camera writes, without a file.
 
     Parameters
     ----------
     client : BulletClient
-        Attach EGL (sim.camera.attach_egl) before the scene is built, as for a Recorder.
+        Attach EGL (sim.video.camera.attach_egl) before the scene is built, as for a Recorder.
     size : (W, H)
         Pixels of the 3-D view; the frame is ``(W + H) x H``.
     camera : {"chase", "overview"}
     egl : bool or None
-        As for :class:`~sim.render.Recorder`.
+        As for :class:`~sim.video.render.Recorder`.
     fps : int
         The frame rate the chase camera smooths for.
     """

@@ -6,10 +6,10 @@ pheromone as a heat map, the planned path (a replan shows as the path
 changing), the path flown so far, the threats, the vehicle, the goal and a
 text line (time, replans, status).
 
-The 3-D view is sim/camera.py (PyBullet's EGL plugin, hardware or Mesa's
+The 3-D view is sim/video/camera.py (PyBullet's EGL plugin, hardware or Mesa's
 llvmpipe, with a TinyRenderer fallback and one warning), the map panel
-sim/panel.py (numpy and PIL); this module writes the frames as an MP4 and
-re-exports their names a caller needs, so ``from sim.render import ...`` keeps working.
+sim/video/panel.py (numpy and PIL); this module writes the frames as an MP4 and
+re-exports their names a caller needs, so ``from sim.video.render import ...`` keeps working.
 
 .. important::
 
@@ -32,7 +32,7 @@ Typical use::
                                              time=t, replans=n), center, extent)
 
 Cells are ``(row, col)`` with row 0 at the top of the panel; the caller
-converts metres to cells (sim/sensor.py), nothing here does.
+converts metres to cells (sim/sensing/sensor.py), nothing here does.
 """
 
 from __future__ import annotations
@@ -46,9 +46,9 @@ from types import TracebackType
 import numpy as np
 from pybullet_utils.bullet_client import BulletClient
 
-from sim.camera import CAMERAS, ChaseCamera, OverviewCamera, Renderer, attach_egl, detach_egl, egl_available
-from sim.camera import _check_camera, _check_size
-from sim.panel import MapPanel, cell_to_pixel, compose, render_panel
+from sim.video.camera import CAMERAS, ChaseCamera, OverviewCamera, Renderer, attach_egl, detach_egl, egl_available
+from sim.video.camera import check_camera, check_size
+from sim.video.panel import MapPanel, cell_to_pixel, compose, render_panel
 
 __all__ = [
     "CAMERAS",
@@ -96,8 +96,8 @@ def check_recording(
         raise ValueError(f"quality must lie in [1, 10] (imageio's scale), got {quality!r}")
     if preset not in _X264_PRESETS:
         raise ValueError(f"unknown x264 preset {preset!r}; choose one of {', '.join(_X264_PRESETS)}")
-    wh = _check_size(size)
-    _check_camera(camera)
+    wh = check_size(size)
+    check_camera(camera)
     out = Path(path)
     if out.suffix.lower() != ".mp4":
         raise ValueError(f"path must end in .mp4 (the writer makes H.264 MP4), got {str(path)!r}")

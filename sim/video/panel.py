@@ -4,7 +4,7 @@ It shows the sensed occupancy, the pheromone as a heat map, the planned path
 (a replan shows as the path changing), the path flown so far, the threats,
 the vehicle, the goal and a text line (time, replans, status). Cells are
 ``(row, col)`` with row 0 at the top of the panel; the caller converts
-metres to cells (sim/sensor.py), nothing here does.
+metres to cells (sim/sensing/sensor.py), nothing here does.
 """
 
 from __future__ import annotations

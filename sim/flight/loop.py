@@ -1,10 +1,10 @@
 """A steppable flight: ``reset(seed)``, then ``step()`` one control period at a time.
 
-:class:`Flight` flies a :class:`~sim.mission.Mission` (the world, the
+:class:`Flight` flies a :class:`~sim.flight.builder.Mission` (the world, the
 sensor, the planner and the plan decisions) through its parts: the vehicle
-step (sim/autopilot.py), the flight's books (sim/monitor.py), the log
-writer (sim/mission_log.py) and the recorder's frame clock
-(sim/flight_video.py). ``Mission.run`` is a loop around it; so is the
+step (sim/decide/autopilot.py), the flight's books (sim/flight/monitor.py), the log
+writer (sim/flight/log.py) and the recorder's frame clock
+(sim/video/frames.py). ``Mission.run`` is a loop around it; so is the
 Gymnasium environment (sim/env.py), which passes its own velocity command
 to :meth:`Flight.step` instead of the follower's.
 
@@ -26,14 +26,14 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from sim.flight_metrics import evading_samples, route_reversals
-from sim.flight_video import FrameClock
-from sim.mission_log import LogWriter, MissionLog
-from sim.monitor import FlightMonitor
+from sim.flight.metrics import evading_samples, route_reversals
+from sim.video.frames import FrameClock
+from sim.flight.log import LogWriter, MissionLog
+from sim.flight.monitor import FlightMonitor
 from worlds.spec import MAX_TIME
 
 if TYPE_CHECKING:
-    from sim.mission import Mission, MissionResult
+    from sim.flight.builder import Mission, MissionResult
 
 #: Between full scans the sensor takes a short look every this many seconds.
 WATCH_PERIOD = 0.125
@@ -89,7 +89,7 @@ class Flight:
 
     # -- the life of a flight -----------------------------------------------
     def reset(self, seed: int | None = None) -> None:
-        """Fly again from the start: the mission is rebuilt (sim.mission.Mission.rebuilt)
+        """Fly again from the start: the mission is rebuilt (sim.flight.builder.Mission.rebuilt)
         for ``seed`` (None: its own), which draws that seed's scenario with the same options."""
         m = self.mission
         self.mission = m.rebuilt(m.seed if seed is None else seed)
@@ -246,7 +246,7 @@ class Flight:
         """The outcome and the log of the finished flight (call once, when :attr:`done`)."""
         if not self.done:
             raise RuntimeError("the flight is not over yet: step() until it returns True")
-        from sim.mission import MissionResult  # here: sim.mission imports this module
+        from sim.flight.builder import MissionResult  # here: sim.flight.builder imports this module
 
         if self._evading:
             self.log.evades[-1][1] = round(self.t, 4)

@@ -3,7 +3,7 @@
 :class:`Autopilot` is the one place that turns the waypoint follower's
 setpoint into the PID's acceleration command with its feed-forwards (the
 follower's acceleration and the drag at the setpoint velocity); the mission
-(sim/flight.py) and the vehicle benchmark (benchmarks/vehicle.py) both fly
+(sim/flight/loop.py) and the vehicle benchmark (benchmarks/vehicle.py) both fly
 through it. :class:`VelocityHold` flies a horizontal velocity at a fixed
 altitude instead: the safety layer's evasion and the Gymnasium action.
 """
@@ -16,7 +16,7 @@ import numpy as np
 
 from controllers.follower import Setpoint, WaypointFollower
 from controllers.pid import PID
-from sim.vehicle import Vehicle
+from sim.world.vehicle import Vehicle
 
 
 class Autopilot:

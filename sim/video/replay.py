@@ -1,14 +1,14 @@
-"""The flight's video drawn again from poses: the recorder side of sim/video_process.py.
+"""The flight's video drawn again from poses: the recorder side of sim/video/process.py.
 
 A :class:`Replay` holds its own PyBullet DIRECT client with the same bodies,
 built in the same order, as the flight's (the EGL plugin first, then
 ``Scene(spec, client)``, then the vehicle's look), and a
-:class:`~sim.camera.Renderer` on it. Each :class:`FrameMessage` says where
+:class:`~sim.video.camera.Renderer` on it. Each :class:`FrameMessage` says where
 the threats are (the scene's time), where the vehicle is and what the map
 panel shows; :meth:`Replay.frame` poses the bodies, renders the view, draws
-the panel (:func:`~sim.flight_video.flight_panel`,
-:func:`~sim.panel.render_panel`) and composes the frame: the same calls, on
-the same numbers, as :class:`~sim.render.Recorder` in the flight's
+the panel (:func:`~sim.video.frames.flight_panel`,
+:func:`~sim.video.panel.render_panel`) and composes the frame: the same calls, on
+the same numbers, as :class:`~sim.video.render.Recorder` in the flight's
 process, so the same pixels.
 
 .. important::
@@ -30,12 +30,12 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
-from sim.camera import Renderer, attach_egl
-from sim.flight_video import flight_panel, world_view
-from sim.panel import compose, render_panel
-from sim.scene import Scene
-from sim.sensor import GridFrame
-from sim.vehicle import Vehicle
+from sim.video.camera import Renderer, attach_egl
+from sim.video.frames import flight_panel, world_view
+from sim.video.panel import compose, render_panel
+from sim.world.scene import Scene
+from sim.world.frame import GridFrame
+from sim.world.vehicle import Vehicle
 from worlds.spec import WorldSpec
 
 __all__ = ["FrameMessage", "RawFrameSink", "Replay", "VehicleLook"]
@@ -136,7 +136,7 @@ class Replay:
         The grid's place in the world (the panel's cells).
     look : VehicleLook
     size, camera, egl, fps
-        As for :class:`~sim.flight_video.FrameMaker` (the same frames).
+        As for :class:`~sim.video.frames.FrameMaker` (the same frames).
 
     Attributes
     ----------

@@ -1,4 +1,4 @@
-"""Numba kernel of the crossing map (sim/crossing.py): cells a tracked front
+"""Numba kernel of the crossing map (sim/sensing/crossing.py): cells a tracked front
 passes while the vehicle would be there."""
 
 from __future__ import annotations

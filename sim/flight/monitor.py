@@ -1,8 +1,8 @@
 """What a flight measures about itself: distance, clearance, ambushes, contact.
 
 :class:`FlightMonitor` keeps the books of one flight from the clearances
-PyBullet measured (sim/scene.py); it imports no PyBullet, so it can be
-tested on plain arrays. It is not the reactive safety layer (sim/safety.py),
+PyBullet measured (sim/world/scene.py); it imports no PyBullet, so it can be
+tested on plain arrays. It is not the reactive safety layer (sim/decide/safety.py),
 which acts on what the sensor saw; this one only records the truth.
 
 A radar that switches on around the vehicle, closer than the vehicle can

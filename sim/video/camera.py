@@ -250,7 +250,8 @@ class OverviewCamera:
 
 
 # -- the 3-D view ---------------------------------------------------------------
-def _check_size(size: Sequence[int]) -> tuple[int, int]:
+def check_size(size: Sequence[int]) -> tuple[int, int]:
+    """``size`` as (width, height) pixels, multiples of 16; ValueError otherwise."""
     try:
         w, h = (int(v) for v in size)
     except (TypeError, ValueError):
@@ -263,7 +264,8 @@ def _check_size(size: Sequence[int]) -> tuple[int, int]:
     return w, h
 
 
-def _check_camera(camera: str) -> str:
+def check_camera(camera: str) -> str:
+    """``camera`` if it names one of :data:`CAMERAS`; ValueError otherwise."""
     if camera not in CAMERAS:
         raise ValueError(f"unknown camera {camera!r}; choose one of {', '.join(CAMERAS)}")
     return camera
@@ -302,8 +304,8 @@ class Renderer:
         fps: float = 24.0,
         fov_deg: float = 60.0,
     ):
-        self.width, self.height = _check_size(size)
-        self.camera_name = _check_camera(camera)
+        self.width, self.height = check_size(size)
+        self.camera_name = check_camera(camera)
         if not (math.isfinite(fps) and fps > 0):
             raise ValueError(f"fps must be a positive number of frames per second, got {fps!r}")
         self.client = client
@@ -330,7 +332,7 @@ class Renderer:
             why = (
                 f"the client already holds {self.client.getNumBodies()} bodies, which the EGL plugin "
                 "would not draw (it sees only bodies created after it loads); call "
-                "sim.camera.attach_egl(client) before building the scene"
+                "sim.video.camera.attach_egl(client) before building the scene"
             )
         else:
             plugin, why = _load_egl(self.client)

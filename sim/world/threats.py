@@ -52,7 +52,7 @@ class ThreatKind:
     Attributes
     ----------
     name : str
-        The kind, as :attr:`sim.scene.Obstacle.kind` and logs spell it.
+        The kind, as :attr:`sim.world.scene.Obstacle.kind` and logs spell it.
     field : str
         The :class:`WorldSpec` attribute with its specs (``"missiles"``).
     spec : type
@@ -81,7 +81,7 @@ class ThreatKind:
         (buildings show in the sensed occupancy).
     transparent : bool
         A detection volume, not an object: the sensor reports it, and sees
-        what is inside it too (:attr:`sim.sensor.Sensor.raw_opaque` leaves it
+        what is inside it too (:attr:`sim.sensing.sensor.Sensor.raw_opaque` leaves it
         out), so the threat tracker follows a missile across a radar's
         cylinder. Only a kind that never moves and is no box may be.
     """
@@ -155,7 +155,7 @@ class OnPath:
     """A pose that follows the spec's ``path`` at the height ``z(spec, world)`` (m).
 
     The scene evaluates every ``OnPath`` body at once from a packed table
-    (sim/path_table.py) instead of calling this per body.
+    (sim/world/path_table.py) instead of calling this per body.
     """
 
     z: Callable[[Any, WorldSpec], float]

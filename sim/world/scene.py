@@ -1,7 +1,7 @@
 """The PyBullet world of a WorldSpec: ground and one body per spec of every threat kind.
 
 Every obstacle is a kinematic body (mass 0) built from its kind's shape
-(:data:`sim.threats.KINDS`, the registry of kinds: buildings, movers,
+(:data:`sim.world.threats.KINDS`, the registry of kinds: buildings, movers,
 missiles, radars, ...). :meth:`Scene.update` moves the kinds that move to
 where their ``pose(t)`` says with ``resetBasePositionAndOrientation``; a body
 whose kind is not ``active`` at ``t`` (a radar that is down) is parked 1000 m
@@ -23,8 +23,8 @@ import pybullet as p
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
-from sim import threats
-from sim.path_table import PathTable
+from sim.world import threats
+from sim.world.path_table import PathTable
 from worlds.spec import WorldSpec
 
 #: Collision group bit of every obstacle body (rays use it as their mask).
@@ -34,7 +34,7 @@ OBSTACLE_GROUP = 4
 MOVING_GROUP = 8
 STILL_GROUP = 16
 #: Instead of STILL_GROUP on the still bodies of a transparent kind (radars:
-#: detection volumes the sensor sees through, sim/threats.py).
+#: detection volumes the sensor sees through, sim/world/threats.py).
 ZONE_GROUP = 32
 #: Static bodies keep Bullet's StaticFilter bit (2).
 _STATIC_FILTER = 2
@@ -47,7 +47,7 @@ _GEOMS = {"box": p.GEOM_BOX, "sphere": p.GEOM_SPHERE, "cylinder": p.GEOM_CYLINDE
 
 @dataclass(frozen=True)
 class Obstacle:
-    """One body of the scene: ``kind`` names its :class:`sim.threats.ThreatKind`."""
+    """One body of the scene: ``kind`` names its :class:`sim.world.threats.ThreatKind`."""
 
     name: str
     kind: str
@@ -84,7 +84,7 @@ class Scene:
         collision box (200 m wide, overlapping every body's bounding box)
         tripled the cost of a physics step, and nothing flies into it: the
         flight counts the vehicle reaching the ground as a collision
-        (sim/monitor.py).
+        (sim/flight/monitor.py).
 
     Attributes
     ----------
@@ -125,7 +125,7 @@ class Scene:
         self._up_list = [False] * len(self._scheduled)
         self._scheduled_index = np.array([i for i, _, _ in self._scheduled], dtype=np.int64)
         # Bodies that follow their spec's path move from one packed table
-        # (sim/path_table.py); any other moving kind is asked for its pose.
+        # (sim/world/path_table.py); any other moving kind is asked for its pose.
         on_path = [(i, kind, item) for i, kind, item in self._moving if isinstance(kind.pose, threats.OnPath)]
         self._on_path = [(self.obstacles[i].body_id, kind, item) for i, kind, item in on_path]
         self._table = PathTable([item.path for _, _, item in on_path], [kind.pose.z(item, spec) for _, kind, item in on_path])

@@ -1,0 +1,1 @@
+"""What the vehicle does about it: the plan policy, the safety layer and the autopilot."""

@@ -1,0 +1,13 @@
+"""The flight version: which flights a result describes (Gymnasium's ``-vN`` habit).
+
+Every change that alters a flight (the same world, planner and seed flying
+differently: the loop, the sensing, the policy, the safety layer, a tuning
+default, a planner's defaults) bumps :data:`FLIGHT_VERSION`, and every result
+records it, so a results page says which flights it describes. A change of
+shape that flies every flight as before (a refactor, a new option whose
+default is off) keeps it.
+"""
+
+#: Version 1: the flights of the project up to the sub-package layout (sim/world, sim/sensing,
+#: sim/decide, sim/flight, sim/video), which flies them unchanged.
+FLIGHT_VERSION = 1

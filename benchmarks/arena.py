@@ -214,7 +214,7 @@ def world_planner_kwargs(spec: Any, name: str) -> dict[str, Any]:
 
 def _mission_draws_scenarios() -> bool:
     """Whether ``Mission`` takes ``nominal`` (draws a scenario from the seed)."""
-    from sim.flight.builder import Mission
+    from sim.flight import Mission
 
     return "nominal" in inspect.signature(Mission.__init__).parameters
 
@@ -339,7 +339,7 @@ def fly(flight: Flight) -> dict[str, Any]:
     row.update({c: getattr(flight, c) for c in KEY_COLUMNS}, world_file=flight.world_file, **provenance())
     try:
         import worlds
-        from sim.flight.builder import Mission
+        from sim.flight import Mission
 
         if file_sha256(flight.world_file) != flight.world_sha256:
             raise RuntimeError(f"{flight.world_file} changed since the arena started; run it again")

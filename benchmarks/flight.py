@@ -36,7 +36,7 @@ from typing import Callable
 import numpy as np
 
 from outputs.files import atomic_write_text, check_output_path
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from worlds import WorldError, load
 
 #: Simulated seconds of the bare-vehicle reference run.

@@ -340,7 +340,7 @@ def flight_optimum(spec: Any) -> float:
 
 def _run_world(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     import worlds
-    from sim.flight.builder import Mission
+    from sim.flight import Mission
 
     world = worlds.load(sc.world)
     optimum = flight_optimum(world)

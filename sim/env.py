@@ -49,7 +49,7 @@ except ImportError as err:  # an optional extra
     raise ImportError("sim.env needs gymnasium: pip install 'pdaco-testbed[gym]'") from err
 
 from sim.video.camera import check_camera, check_size
-from sim.flight.loop import Flight
+from sim.flight import Flight
 from sim.flight.builder import CONTROL_HZ, Mission
 from sim.world.frame import GridFrame
 from worlds import load

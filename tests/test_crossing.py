@@ -167,7 +167,7 @@ GATE_SEEDS = [int(s) for s in np.random.default_rng(8101).integers(2000, 2**31 -
 def _fly_gate(seed, crossing=True):
     from pathlib import Path
 
-    from sim.flight.builder import Mission
+    from sim.flight import Mission
     from worlds import load
 
     with Mission(load(Path(__file__).parent / "data" / "worlds" / "gate.toml"), planner="astar", seed=seed) as m:
@@ -193,7 +193,7 @@ def test_through_the_gate_the_vehicle_keeps_clear_of_the_patrol_it_will_meet():
 def test_with_no_short_way_past_a_crossing_the_vehicle_goes_through_behind_it(seed):
     from pathlib import Path
 
-    from sim.flight.builder import Mission
+    from sim.flight import Mission
     from worlds import load
 
     with Mission(load(Path(__file__).parent / "data" / "worlds" / "gate_lorry.toml"), planner="astar", seed=seed) as m:
@@ -213,7 +213,7 @@ def test_with_no_short_way_past_a_crossing_the_vehicle_goes_through_behind_it(se
 def corridors():
     from pathlib import Path
 
-    from sim.flight.builder import Mission
+    from sim.flight import Mission
     from worlds import load
 
     with Mission(load(Path(__file__).parent / "data" / "worlds" / "corridors.toml"), planner="astar", seed=5501) as m:

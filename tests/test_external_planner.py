@@ -136,7 +136,7 @@ def test_solve_and_make_planner_take_an_instance_or_a_class():
 
 
 def test_mission_flies_a_planner_instance():
-    from sim.flight.builder import Mission
+    from sim.flight import Mission
     from worlds import load
 
     mymod = pytest.importorskip("mymod")
@@ -155,7 +155,7 @@ def test_every_spelling_selects_one_planner_and_its_facts(spelling):
 
 
 def test_a_mission_of_dstar_lite_runs_one_iteration_and_is_named_right():
-    from sim.flight.builder import Mission
+    from sim.flight import Mission
     from worlds import load
 
     with Mission(load("static"), planner="dstar_lite", seed=3) as m:
@@ -163,7 +163,7 @@ def test_a_mission_of_dstar_lite_runs_one_iteration_and_is_named_right():
 
 
 def test_the_worlds_own_planner_keeps_its_params_whatever_its_spelling():
-    from sim.flight.builder import Mission
+    from sim.flight import Mission
     from worlds import loads
 
     text = (ROOT / "worlds" / "static.toml").read_text().replace('name = "pdaco"', 'name = "PDACO"')
@@ -175,7 +175,7 @@ def test_the_worlds_own_planner_keeps_its_params_whatever_its_spelling():
 
 
 def test_a_world_file_names_an_outside_planner_and_its_params_are_checked():
-    from sim.flight.builder import Mission
+    from sim.flight import Mission
     from worlds import WorldError, loads
 
     base = (ROOT / "worlds" / "static.toml").read_text().replace('name = "pdaco"', 'name = "mymod:MyPlanner"')

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from sim.decide.autopilot import VelocityHold
-from sim.flight.loop import Flight
+from sim.flight import Flight
 from sim.video.frames import FrameClock
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from sim.flight.log import LogWriter
 from sim.flight.monitor import FlightMonitor
 from worlds import load

@@ -138,7 +138,7 @@ def test_a_bad_world_file_is_one_world_error(i):
         assert msg.startswith("fuzz.toml") and "\n" not in msg
         return
     # Loaded: then its planner parameters must be what is wrong, refused by the flight.
-    from sim.flight.builder import Mission
+    from sim.flight import Mission
 
     with pytest.raises(WorldError, match=r"fuzz.toml: \[planner.params\]"):
         Mission(spec).close()

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sim import run
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from worlds import available, load
 
 DATA = Path(__file__).parent / "data" / "worlds"

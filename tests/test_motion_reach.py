@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from worlds import load
 
 LORRY = Path(__file__).parent / "data" / "worlds" / "gate_lorry.toml"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sim.world import threats
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from sim.world.scene import Scene
 from worlds.spec import WorldError, load
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pytest
 
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from test_mission import assert_safe_arrival
 from worlds import load
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from sim.run import main
 from worlds import load
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from sim.decide import _safety_kernels as K
 from sim.decide.safety import SafetyMonitor
 from sim.sensing.tracker import ThreatTracker
@@ -423,7 +423,7 @@ def test_the_tracker_follows_a_missile_across_a_radar_cylinder():
     # The sensor sees through a radar's cylinder (sim/world/threats.py: transparent),
     # so inside it the missile is still a front moving south, where the
     # planner's occupancy holds the whole cylinder; without that it was hidden.
-    from sim.flight.loop import Flight
+    from sim.flight import Flight
 
     spec = load(DATA / "safety_radar_crossing.toml")
     with Mission(spec, route=[(2.5, 10.5)], seed=5) as m:

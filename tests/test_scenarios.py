@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sim import run
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from worlds import available, load
 from worlds.scenario import describe, draw, streams
 from worlds.spec import endpoint_problem, pops_up_on_route

@@ -14,7 +14,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from sim.video.process import VideoProcess, VideoProcessError, _dump_spec
 from sim.video.replay import RawFrameSink, VehicleLook
 from worlds import load
@@ -49,7 +49,7 @@ def test_spec_crosses_the_process_boundary():
 # sky turns white), and pytest's process has built many clients by now.
 _COMPARE = """
 import sys, numpy as np
-from sim.flight.builder import Mission
+from sim.flight import Mission
 from sim.video.process import VideoProcess
 from sim.video.replay import RawFrameSink, VehicleLook
 from worlds import load
@@ -133,7 +133,7 @@ def test_killed_flight_leaves_a_finished_video(tmp_path):
     out = tmp_path / "killed.mp4"
     code = textwrap.dedent(f"""
         import os, time
-        from sim.flight.builder import Mission
+        from sim.flight import Mission
         from worlds import load
         m = Mission(load("static"), seed=3, record={str(out)!r}, size={SIZE!r})
         m.run(1.0)

@@ -85,6 +85,7 @@ from outputs.files import atomic_write_text, check_output_path
 from sim.flight.loop import Flight
 from sim.video.frames import FrameMaker, flight_panel, world_view
 from sim.flight.log import MissionLog
+from sim.flight.result import MissionResult, Replan
 from sim.sensing.prediction import MotionInflator
 from sim.decide.safety import SafetyMonitor
 from sim.sensing.tracker import ThreatTracker
@@ -138,117 +139,6 @@ def takes_way_round(new_length: float, held_length: float, waiting: bool, turns_
     if turns_back:
         return new_length < (1.0 - margin) * held_length
     return not new_length > (YIELD_STAY if waiting else YIELD_RATIO) * held_length
-
-
-@dataclass
-class Replan:
-    """One replan: when (s), why, iterations run, wall seconds, the planner's
-    path length (cells, inf if none), waypoints flown and what was decided."""
-
-    t: float
-    reason: str
-    iterations: int
-    seconds: float
-    length: float
-    waypoints: int
-    #: "kept" (the current plan stays; with reason "yield", the vehicle waits
-    #: for a predicted crossing of it), "switched" (a shorter one replaced it),
-    #: "blocked" (the current plan was blocked; with reason "brake", the
-    #: vehicle brakes before it takes the replacement), "new" (no plan before), "none"
-    decision: str = "new"
-    #: Whether the replan budget stopped the period's iterations early.
-    cut: bool = False
-
-
-@dataclass
-class MissionResult:
-    """The outcome and summary of one flight.
-
-    Attributes
-    ----------
-    arrived : bool
-    reason : str
-        Why the mission ended, in words.
-    flight_time : float
-        Simulated seconds flown.
-    distance : float
-        Metres flown.
-    replans : int
-    min_clearance : float
-        Least signed distance (m) from the vehicle to any box or active
-        threat volume over the whole flight, from PyBullet.
-    min_clearance_to : str
-        The obstacle it was measured to.
-    planning_seconds : float
-        Wall seconds spent planning.
-    wall_seconds : float
-        Wall seconds of the whole flight.
-    max_period_planning : float
-        The longest single replan, wall seconds.
-    ambushes : int
-        Radars that switched on around the vehicle (see sim/flight/monitor.py);
-        ``min_clearance`` leaves them out until the vehicle is clear.
-    outcome : {"arrived", "collision", "timeout"}
-    reversals : int
-        Times the flown route turned back on itself (sim/flight/metrics.py).
-    plan_reversals : int
-        Those of them flown on the plan, outside every evasion (sim/flight/metrics.py).
-    evades : int
-        Times the safety layer overrode the follower.
-    kept, switched, blocked : int
-        Replan decisions (see :class:`Replan`).
-    cut : int
-        Replans whose iterations the replan budget stopped early.
-    nominal : bool
-        True when the world's nominal values were flown (no scenario draw).
-    """
-
-    world: str
-    planner: str
-    seed: int
-    arrived: bool
-    reason: str
-    flight_time: float
-    distance: float
-    replans: int
-    min_clearance: float
-    min_clearance_to: str
-    planning_seconds: float
-    wall_seconds: float
-    max_period_planning: float
-    frames: int = 0
-    ambushes: int = 0
-    outcome: str = "timeout"
-    reversals: int = 0
-    plan_reversals: int = 0
-    evades: int = 0
-    kept: int = 0
-    switched: int = 0
-    blocked: int = 0
-    nominal: bool = False
-    cut: int = 0
-
-    @property
-    def planning_share(self) -> float:
-        return self.planning_seconds / self.wall_seconds if self.wall_seconds > 0 else 0.0
-
-    def summary(self) -> str:
-        """A few lines for people."""
-        head = "ARRIVED" if self.arrived else "FAILED"
-        scenario = "nominal scenario" if self.nominal else "scenario drawn"
-        return "\n".join(
-            [
-                f"{head} ({self.world}, {self.planner}, seed {self.seed}, {scenario}): {self.reason}",
-                f"  flight time {self.flight_time:.1f} s, distance {self.distance:.1f} m, {self.replans} replans "
-                f"(plan kept {self.kept}, switched {self.switched}, blocked {self.blocked}); "
-                f"{self.evades} evasion(s), {self.reversals} route reversal(s) ({self.plan_reversals} on the plan)",
-                f"  least clearance {self.min_clearance:.2f} m (to {self.min_clearance_to or '-'})"
-                + (f"; ambushed by {self.ambushes} radar(s) switching on around it" if self.ambushes else ""),
-                f"  wall {self.wall_seconds:.1f} s ({self.flight_time / max(self.wall_seconds, 1e-9):.1f}x real time), "
-                f"planning {100 * self.planning_share:.0f} % of it, longest replan {1e3 * self.max_period_planning:.0f} ms"
-                + (f"; {self.cut} replan(s) cut short by the budget" if self.cut else ""),
-            ]
-        )
 
 
 class Mission:

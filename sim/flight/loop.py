@@ -30,10 +30,11 @@ from sim.flight.metrics import evading_samples, route_reversals
 from sim.video.frames import FrameClock
 from sim.flight.log import LogWriter, MissionLog
 from sim.flight.monitor import FlightMonitor
+from sim.flight.result import MissionResult
 from worlds.spec import MAX_TIME
 
 if TYPE_CHECKING:
-    from sim.flight.builder import Mission, MissionResult
+    from sim.flight.builder import Mission
 
 #: Between full scans the sensor takes a short look every this many seconds.
 WATCH_PERIOD = 0.125
@@ -246,8 +247,6 @@ class Flight:
         """The outcome and the log of the finished flight (call once, when :attr:`done`)."""
         if not self.done:
             raise RuntimeError("the flight is not over yet: step() until it returns True")
-        from sim.flight.builder import MissionResult  # here: sim.flight.builder imports this module
-
         if self._evading:
             self.log.evades[-1][1] = round(self.t, 4)
         log = self.writer.finish()

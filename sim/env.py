@@ -49,8 +49,8 @@ except ImportError as err:  # an optional extra
     raise ImportError("sim.env needs gymnasium: pip install 'pdaco-testbed[gym]'") from err
 
 from sim.video.camera import check_camera, check_size
-from sim.flight import Flight
-from sim.flight.builder import CONTROL_HZ, Mission
+from sim.flight import Flight, Mission
+from sim.world.vehicle import CONTROL_HZ
 from sim.world.frame import GridFrame
 from worlds import load
 from worlds.spec import MAX_TIME
@@ -216,7 +216,7 @@ class FlightEnv(gym.Env):
         m = self.flight.mission
         pos, vel = m.vehicle.read_state()
         w = self.window
-        r, c = (int(x) for x in m.frame.world_to_cell(pos[:2], clip=True))
+        r, c = (int(x) for x in m.grid_frame.world_to_cell(pos[:2], clip=True))
         padded = np.pad(m.grid.occupied, w, constant_values=True)  # beyond the map counts as occupied
         occupancy = padded[r : r + 2 * w + 1, c : c + 2 * w + 1].astype(np.float32)
         state = np.clip(np.concatenate([pos, vel]).astype(np.float32), self._state_low, self._state_high)

@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from planning.api import known_names, planner_class
 from outputs.files import atomic_write_text, check_output_path
-from sim.flight.builder import CONTROL_HZ, Mission, MissionResult
+from sim.flight import Mission, MissionResult
+from sim.world.vehicle import CONTROL_HZ
 from worlds import WorldError, available, load, loads
 from worlds.spec import MAX_TIME
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sim.sensing.crossing import CrossingMap
+from worlds.tuning import CrossingTuning
 
 CELL = 1.0
 
@@ -22,7 +23,7 @@ def front(x, y, vx, vy, n=1):
 
 def test_a_front_crossing_ahead_when_the_vehicle_gets_there_closes_the_crossing():
     occ, start = corridor()
-    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, window=1.0, lookahead=4.0)
+    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, tuning=CrossingTuning(window=1.0, lookahead=4.0))
     # The vehicle reaches row 15 (10 m north) in 2 s; a front 10 m east of that
     # cell, heading west at 5 m/s, is there at 2 s too.
     blocked = cmap.blocked(occ, start, *front(30.5, 15.5, -5.0, 0.0))
@@ -35,7 +36,7 @@ def test_a_front_crossing_ahead_when_the_vehicle_gets_there_closes_the_crossing(
 
 def test_a_front_that_passes_long_before_or_after_the_vehicle_blocks_nothing_there():
     occ, start = corridor()
-    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, window=0.5, lookahead=4.0)
+    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, tuning=CrossingTuning(window=0.5, lookahead=4.0))
     # The front needs 4 s to reach column 20 on row 15; the vehicle 2 s.
     late = cmap.blocked(occ, start, *front(40.5, 15.5, -5.0, 0.0))
     assert not late[15, 20]
@@ -46,7 +47,7 @@ def test_a_front_that_passes_long_before_or_after_the_vehicle_blocks_nothing_the
 
 def test_a_slower_front_chasing_from_behind_leaves_the_street_ahead_open():
     occ, start = corridor()
-    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, window=1.0, lookahead=4.0)
+    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, tuning=CrossingTuning(window=1.0, lookahead=4.0))
     # 5 m behind the vehicle, heading north at 3 m/s: it reaches every cell
     # ahead more than the window after the vehicle.
     occ, start = np.zeros((40, 40), dtype=bool), (8, 20)
@@ -60,7 +61,7 @@ def test_a_slower_front_chasing_from_behind_leaves_the_street_ahead_open():
 
 def test_a_front_slower_than_min_speed_is_left_to_the_motion_inflation():
     occ, start = corridor()
-    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, min_speed=0.5)
+    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, tuning=CrossingTuning(min_speed=0.5))
     assert not cmap.blocked(occ, start, *front(20.5, 10.5, 0.2, 0.0)).any()
     empty = np.zeros((0, 2))
     assert not cmap.blocked(occ, start, empty, empty, np.zeros(0)).any()
@@ -71,7 +72,7 @@ def test_arrival_follows_the_way_round_obstacles():
     # long, so the front that would meet a straight-line arrival meets nothing.
     occ, start = corridor()
     occ[10, 5:36] = True
-    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, window=0.5, lookahead=4.0)
+    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, tuning=CrossingTuning(window=0.5, lookahead=4.0))
     # Straight north 7 m: 1.4 s; round the wall's end about 3.4 s.
     pts, vel, age = front(30.5, 12.5, -7.0, 0.0)  # at column 20 after ~1.4 s
     blocked = cmap.blocked(occ, start, pts, vel, age)
@@ -82,7 +83,7 @@ def test_arrival_follows_the_way_round_obstacles():
 
 def test_a_front_seen_earlier_is_extrapolated_from_where_it_was_seen():
     occ, start = corridor()
-    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, window=1.0, lookahead=4.0)
+    cmap = CrossingMap((0.0, 0.0), CELL, speed=5.0, radius=1.5, tuning=CrossingTuning(window=1.0, lookahead=4.0))
     now = cmap.blocked(occ, start, *front(30.5, 15.5, -5.0, 0.0))
     pts, vel, _ = front(35.5, 15.5, -5.0, 0.0)  # 1 s ago, 5 m farther east
     np.testing.assert_array_equal(cmap.blocked(occ, start, pts, vel, np.ones(1)), now)
@@ -116,7 +117,8 @@ def test_the_kernel_matches_a_sampled_reference_on_random_scenes(seed):
     start = (int(rng.integers(shape[0])), int(rng.integers(shape[1])))
     occ[start] = False
     cmap = CrossingMap((-3.0, 2.0), 0.7, speed=float(rng.uniform(1, 6)), radius=float(rng.uniform(0.5, 3)),
-                       window=float(rng.uniform(0.2, 2)), lookahead=float(rng.uniform(1, 5)), min_speed=0.0)
+                       tuning=CrossingTuning(window=float(rng.uniform(0.2, 2)), lookahead=float(rng.uniform(1, 5)),
+                                             min_speed=0.0))
     m = 6
     # Fronts inside, near and outside the grid (the kernel clips its boxes).
     pts = np.column_stack([rng.uniform(-10, 30, m), rng.uniform(-8, 32, m)])
@@ -131,12 +133,17 @@ def test_the_kernel_matches_a_sampled_reference_on_random_scenes(seed):
     assert (got & ~want).sum() <= max(1, int(0.02 * got.sum()))
 
 
-@pytest.mark.parametrize("bad", [dict(cell=0.0), dict(speed=-1.0), dict(radius=math.nan), dict(window=math.inf),
-                                 dict(lookahead="4"), dict(min_speed=-0.1)])
+@pytest.mark.parametrize("bad", [dict(cell=0.0), dict(speed=-1.0), dict(radius=math.nan)])
 def test_bad_parameters_are_refused(bad):
     args = dict(cell=1.0, speed=5.0, radius=1.0) | bad
     with pytest.raises(ValueError, match="CrossingMap"):
         CrossingMap((0.0, 0.0), **args)
+
+
+@pytest.mark.parametrize("bad", [dict(window=math.inf), dict(lookahead="4"), dict(min_speed=-0.1)])
+def test_bad_tuning_is_refused_naming_the_key(bad):
+    with pytest.raises(ValueError, match=f"CrossingTuning: .*'{next(iter(bad))}'"):
+        CrossingTuning(**bad)
 
 
 def test_once_waiting_for_a_crossing_only_a_way_about_as_short_is_taken():

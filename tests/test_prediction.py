@@ -28,7 +28,7 @@ def test_static_obstacles_are_never_grown():
     seen = np.ones(shape, bool)
     wall = np.zeros(shape, bool)
     wall[10:30, 20] = True
-    inf = MotionInflator(1.0, 1.0)
+    inf = MotionInflator(1.0, 1.0, max_speed=5.0)
     for t in (0.0, 0.5, 1.0):
         assert not inf.update(wall, seen, t).any()
 
@@ -48,7 +48,7 @@ def test_cells_not_seen_twice_are_left_alone():
     shape = (30, 30)
     seen = np.zeros(shape, bool)
     seen[:, :15] = True
-    inf = MotionInflator(1.0, 1.0)
+    inf = MotionInflator(1.0, 1.0, max_speed=5.0)
     inf.update(np.zeros(shape, bool), seen, 0.0)
     new = blob(shape, (15, 20), 2)  # outside the area seen both times
     assert not inf.update(new, np.ones(shape, bool), 0.5).any()
@@ -56,7 +56,7 @@ def test_cells_not_seen_twice_are_left_alone():
 
 def test_bad_parameters():
     with pytest.raises(ValueError, match="cell_size"):
-        MotionInflator(0.0, 1.0)
+        MotionInflator(0.0, 1.0, max_speed=5.0)
     assert disk(2).sum() == 13
 
 

@@ -12,6 +12,7 @@ from sim.decide import _safety_kernels as K
 from sim.decide.safety import SafetyMonitor
 from sim.sensing.tracker import ThreatTracker
 from worlds import load
+from worlds.tuning import SafetyTuning, TrackerTuning
 
 DATA = Path(__file__).parent / "data" / "worlds"
 #: The route each test world flies (no planner): hover, cross, run ahead.
@@ -57,7 +58,7 @@ def test_monitor_is_quiet_when_clear_and_evades_sideways_from_a_head_on_threat()
     tr.points = np.array([[4.0, 0.0]])
     tr.velocities = np.array([[-3.0, 0.0]])  # coming west at the vehicle
     tr.times = np.array([0.0])
-    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    mon = SafetyMonitor(clearance=1.3, accel=4.0, speed=6.0, vehicle_radius=0.25)
     here, still = np.zeros(2), np.zeros(2)
     v = mon.check(0.0, here, still, still, tr)
     assert v is not None and abs(v[1]) > abs(v[0])  # a side-step, not a run along the threat's line
@@ -95,8 +96,9 @@ def test_two_touching_bodies_moving_apart_keep_their_own_directions():
 def test_a_front_hidden_in_a_still_volume_is_remembered_and_one_in_the_open_is_not():
     seen = np.ones((60, 30), dtype=bool)
     disk = np.hypot(*(np.mgrid[0:60, 0:30] - np.array([30, 15])[:, None, None])) <= 8
-    tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, memory=1.0, hidden_memory=4.0)
-    open_tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, memory=1.0, hidden_memory=4.0)
+    tuning = TrackerTuning(memory=1.0, hidden_memory=4.0)
+    tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, tuning=tuning)
+    open_tr = ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, tuning=tuning)
     empty = np.zeros((60, 30), dtype=bool)
     tr.update(empty, seen, 0.0)  # all seen free first: the disk is a volume, not a building
     open_tr.update(empty, seen, 0.0)
@@ -120,8 +122,8 @@ def test_spread_makes_a_near_miss_an_evasion():
     tr.velocities = np.array([[4.0, 0.0]])  # passes 1.9 m north of a hovering vehicle (clearance 1.3)
     tr.times = np.array([0.0])
     here, still = np.zeros(2), np.zeros(2)
-    exact = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25, spread=0.0)
-    wary = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25, spread=0.5)
+    exact = SafetyMonitor(clearance=1.3, accel=4.0, speed=6.0, vehicle_radius=0.25, tuning=SafetyTuning(spread=0.0))
+    wary = SafetyMonitor(clearance=1.3, accel=4.0, speed=6.0, vehicle_radius=0.25, tuning=SafetyTuning(spread=0.5))
     assert exact.check(0.0, here, still, still, tr) is None
     v = wary.check(0.0, here, still, still, tr)
     assert v is not None
@@ -132,7 +134,7 @@ def test_spread_makes_a_near_miss_an_evasion():
 @pytest.mark.parametrize("kwargs", [dict(memory=3.0, hidden_memory=2.0), dict(extent=0.0), dict(memory=-1.0)])
 def test_tracker_rejects_bad_parameters(kwargs):
     with pytest.raises(ValueError):
-        ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, **kwargs)
+        ThreatTracker((0.0, 0.0), 1.0, max_speed=8.0, tuning=TrackerTuning(**kwargs))
 
 
 def test_a_move_that_cannot_stop_short_of_a_sensed_building_is_the_last_resort():
@@ -147,7 +149,7 @@ def test_a_move_that_cannot_stop_short_of_a_sensed_building_is_the_last_resort()
     tr.points = np.stack([np.full_like(ys, -3.0), ys], axis=1)
     tr.velocities = np.tile([7.0, 0.0], (len(ys), 1))
     tr.times = np.zeros(len(ys))
-    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    mon = SafetyMonitor(clearance=1.3, accel=4.0, speed=6.0, vehicle_radius=0.25)
     occ = np.zeros((40, 40), dtype=bool)
     occ[:, 24:] = True  # cells from x = 4 m (origin -20 m)
     mon.set_static(occ, (-20.0, -20.0), 1.0)
@@ -180,7 +182,7 @@ def test_of_the_moves_that_keep_clear_one_that_stops_in_the_threats_way_is_not_t
     # stops where the missile comes 2 s later (the pocket of battlefield 7064);
     # a move out of its line does not.
     tr = _front((0.0, -4.5), (0.0, 3.0))
-    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    mon = SafetyMonitor(clearance=1.3, accel=4.0, speed=6.0, vehicle_radius=0.25)
     here, still, north = np.zeros(2), np.zeros(2), np.array([0.0, 1.0])
     v = mon.check(0.0, here, still, north, tr)
     assert v is not None and abs(v[0]) > 1.0, v
@@ -196,7 +198,7 @@ def test_a_front_too_slow_to_trap_a_vehicle_does_not_move_it_out_of_its_line(spe
     # starts running from rest (sqrt(2 * 4 m/s^2 * 0.5 m) = 2 m/s), so the
     # layer runs ahead, nearest the plan (checking it too held PDACO convoy
     # 1003 back from its lanes until time ran out).
-    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    mon = SafetyMonitor(clearance=1.3, accel=4.0, speed=6.0, vehicle_radius=0.25)
     assert mon.trap_speed == pytest.approx(2.0)
     creep = np.array([0.0, 0.2])
     tr = _front((0.0, -(1.3 + 0.7 * 1.5 * (speed - 0.2))), (0.0, speed))  # contact within the horizon
@@ -213,7 +215,7 @@ def test_a_command_that_cannot_stop_short_of_a_building_is_overridden_without_an
     # 9022): the follower asks to go on toward a building ahead at 5 m/s, and
     # flying that 0.25 s before braking takes 0.25 s * 5 m/s + (5 m/s)^2 / (2 * 4 m/s^2)
     # = 4.4 m; braking at once, 3.1 m.
-    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=8.0, vehicle_radius=0.25)
+    mon = SafetyMonitor(clearance=1.3, accel=4.0, speed=8.0, vehicle_radius=0.25)
     occ = np.zeros((40, 40), dtype=bool)
     occ[:, 20 + int(ahead):] = True  # a building from x = ahead m (origin -20 m)
     mon.set_static(occ, (-20.0, -20.0), 1.0)
@@ -233,7 +235,7 @@ def test_a_command_that_cannot_stop_short_of_a_building_is_overridden_without_an
 @pytest.mark.parametrize("seed", [11, 3_407, 90_210, 1_234_567, 2_000_000_011])
 def test_flying_along_a_street_or_hovering_by_a_wall_is_not_overridden(seed):
     rng = np.random.default_rng(seed)
-    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=8.0, vehicle_radius=0.25)
+    mon = SafetyMonitor(clearance=1.3, accel=4.0, speed=8.0, vehicle_radius=0.25)
     occ = np.zeros((40, 40), dtype=bool)
     occ[:17, :] = occ[23:, :] = True  # a 6 m street along x, its walls at y = -3 and 3 m
     mon.set_static(occ, (-20.0, -20.0), 1.0)
@@ -255,7 +257,7 @@ def test_static_clearance_is_the_distance_to_the_nearest_sensed_square(seed):
     occ = rng.random((30, 30)) < rng.uniform(0.01, 0.2)
     occ[rng.integers(30), rng.integers(30)] = True
     cell, x0, y0 = float(rng.choice([0.5, 1.0, 2.0])), -3.0, 2.0
-    mon = SafetyMonitor(clearance=1.3, horizon=1.5, accel=4.0, speed=6.0, vehicle_radius=0.25)
+    mon = SafetyMonitor(clearance=1.3, accel=4.0, speed=6.0, vehicle_radius=0.25)
     mon.set_static(occ, (x0, y0), cell)
     pts = np.stack([rng.uniform(x0, x0 + 30 * cell, (6, 12)), rng.uniform(y0, y0 + 30 * cell, (6, 12))], axis=-1)
     got = mon._static_clearances(pts)[:, 2:]  # the first two samples count as clear

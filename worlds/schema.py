@@ -12,7 +12,8 @@ Distances are metres, times seconds, speeds m/s; ``x`` grows east, ``y``
 north, ``z`` up. A threat kind (a spec whose class derives from
 :class:`ThreatSpec`) is one dataclass here plus one ``WorldSpec`` field;
 its flight behaviour registers in :mod:`sim.world.threats`. This module imports
-nothing of the project.
+nothing of the project but :mod:`worlds.keys` (the vocabulary) and
+:mod:`worlds.tuning` (the flight's tuning tables).
 """
 
 from __future__ import annotations
@@ -26,6 +27,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from worlds.keys import REQUIRED, Key, array, key, keys_of, table  # noqa: F401  (the schema's vocabulary)
+from worlds.tuning import (ControlTuning, CrossingTuning, PolicyTuning, PredictionTuning, SafetyTuning,
+                           TrackerTuning)
+
 MODES = ("loop", "pingpong")
 #: A world's name becomes file names (videos/<name>.mp4): a safe alphabet only.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
@@ -34,84 +39,6 @@ MAX_CELLS = 250_000
 MAX_BODIES = 2000
 #: Longest flight, simulated seconds.
 MAX_TIME = 3600.0
-
-
-class _Required:
-    """The type of :data:`REQUIRED`."""
-
-    def __repr__(self) -> str:
-        return "REQUIRED"
-
-
-#: The default of a key that must be given.
-REQUIRED = _Required()
-
-
-@dataclass(frozen=True)
-class Key:
-    """One TOML key: how a world file spells, types and bounds a dataclass field.
-
-    ``type`` is "number", "integer", "string", "boolean", "pair" (two
-    numbers), "interval" (two numbers, low <= high), "points" (a list of
-    [x, y]), "region" ([[x0, y0], [x1, y1]]), "table" (free-form) or
-    "inline" (the field is a dataclass whose keys sit in this same table).
-    ``default`` is :data:`REQUIRED`, a value, or None with ``default_doc``
-    saying what the loader puts there (it depends on other keys).
-    ``positive``, ``nonneg``, ``minimum``, ``maximum`` (closed) and
-    ``below`` (open) bound a number or both ends of a pair; ``inside``
-    asks a point to lie in the world's extent; ``choices`` lists the
-    allowed strings; ``optional`` lets the key be absent (value None).
-    """
-
-    type: str
-    doc: str
-    default: Any = REQUIRED
-    default_doc: str = ""
-    unit: str = ""
-    toml: str = ""
-    positive: bool = False
-    nonneg: bool = False
-    minimum: float | None = None
-    maximum: float | None = None
-    below: float | None = None
-    inside: bool = False
-    allow_inf: bool = False
-    choices: tuple[str, ...] = ()
-    optional: bool = False
-
-    @property
-    def required(self) -> bool:
-        return self.default is REQUIRED and not self.default_doc and not self.optional
-
-
-def key(type: str, doc: str, default: Any = REQUIRED, *, keep_default: bool = True, **checks: Any) -> Any:
-    """A dataclass field declaring the TOML key of :class:`Key` ``(type, doc, default, **checks)``.
-
-    The field gets ``default`` as its dataclass default too unless it is
-    :data:`REQUIRED` (with ``default_doc``: the loader fills it in) or
-    ``keep_default`` is False (a field that must stay positional).
-    """
-    meta = {"key": Key(type, doc, default, **checks)}
-    if default is REQUIRED or not keep_default:
-        return field(metadata=meta)
-    if isinstance(default, Mapping):
-        return field(default_factory=lambda: MappingProxyType(dict(default)), hash=False, metadata=meta)
-    return field(default=default, metadata=meta)
-
-
-def table(name: str, cls: type, doc: str) -> Any:
-    """A WorldSpec field read from the TOML table ``[name]`` into ``cls`` (all keys optional)."""
-    return field(default=cls(), metadata={"table": name, "cls": cls, "doc": doc})
-
-
-def array(name: str, cls: type, doc: str) -> Any:
-    """A WorldSpec field read from the array of tables ``[[name]]``, one ``cls`` each."""
-    return field(default=(), metadata={"array": name, "cls": cls, "doc": doc})
-
-
-def keys_of(cls: type) -> list[tuple[str, Key]]:
-    """(field name, Key) of every TOML key of ``cls``, in declaration order."""
-    return [(f.name, f.metadata["key"]) for f in fields(cls) if "key" in f.metadata]
 
 
 def toml_keys(cls: type) -> list[str]:
@@ -377,6 +304,11 @@ class MissionSpec:
                     minimum=0, maximum=2**63 - 1)
     goal_tolerance: float = key("number", "arrival distance, less than the start-goal distance", 1.0,
                                 unit="m", positive=True)
+    ambush_reaction: float = key(
+        "number", "a radar switching on closer than cruise speed times this is an unavoidable ambush, "
+                  "not a collision (sim/flight/monitor.py)", 0.6, unit="s", nonneg=True, maximum=10.0,
+        reason="what the vehicle needs to react to a threat that appears: a short look (0.125 s), a "
+               "replan and the controller's lag (about 0.5 s)")
 
 
 @dataclass(frozen=True)
@@ -455,6 +387,12 @@ class WorldSpec:
     vehicle: VehicleSpec = table("vehicle", VehicleSpec, "the vehicle")
     mission: MissionSpec = table("mission", MissionSpec, "the mission")
     scenario: ScenarioSpec = table("scenario", ScenarioSpec, "what a scenario seed draws")
+    policy: PolicyTuning = table("policy", PolicyTuning, "tuning of the plan decisions")
+    safety: SafetyTuning = table("safety", SafetyTuning, "tuning of the safety layer")
+    tracker: TrackerTuning = table("tracker", TrackerTuning, "tuning of the threat tracker")
+    crossing: CrossingTuning = table("crossing", CrossingTuning, "tuning of the crossing map")
+    prediction: PredictionTuning = table("prediction", PredictionTuning, "tuning of the motion prediction")
+    control: ControlTuning = table("control", ControlTuning, "tuning of the autopilot")
     #: the seed this spec was drawn with (None: the file's nominal values)
     drawn_seed: int | None = None
 

@@ -47,6 +47,8 @@ from scipy import ndimage
 
 from sim.decide import _safety_kernels as K
 from sim.sensing.tracker import ThreatTracker
+from worlds.tuning import SafetyTuning
+
 
 class SafetyMonitor:
     """Predicts contact over a short horizon and picks an evasive velocity.
@@ -55,41 +57,40 @@ class SafetyMonitor:
     ----------
     clearance : float
         Least distance (m) kept between the vehicle's centre and a front
-        cell's centre: vehicle radius plus half a cell's diagonal plus a margin.
-    horizon : float
-        Seconds looked ahead.
+        cell's centre: vehicle radius plus half a cell's diagonal plus the
+        tuning's margin.
     accel : float
         Acceleration limit of the manoeuvres, m/s^2.
     speed : float
-        Top speed of the evasive moves, m/s (they are tried at it and at half of it).
+        Top speed of the evasive moves, m/s (they are tried at it and at the
+        tuning's ``slow_share`` of it).
     vehicle_radius : float
         Metres, for the clearance to static obstacles.
-    samples : int
-        Time samples over the horizon.
-    spread : float
-        m/s: how fast a predicted front's uncertainty grows with the time it
-        is extrapolated (a threat may turn or speed up since it was seen).
+    tuning : worlds.tuning.SafetyTuning
+        The horizon, its samples, the spread of a predicted front, the commit
+        before braking, the buffer, the rest check and the candidate
+        directions; each field says its unit and why.
     """
 
-    def __init__(self, clearance: float, horizon: float, accel: float, speed: float, vehicle_radius: float,
-                 samples: int = 12, spread: float = 0.25):
-        if not (clearance > 0 and horizon > 0 and accel > 0 and speed > 0 and vehicle_radius > 0 and samples >= 2
-                and spread >= 0):
-            raise ValueError("safety monitor: clearance, horizon, accel, speed and vehicle_radius must be positive, "
-                             f"samples >= 2 and spread >= 0; got {clearance}, {horizon}, {accel}, {speed}, "
-                             f"{vehicle_radius}, {samples}, {spread}")
+    def __init__(self, clearance: float, accel: float, speed: float, vehicle_radius: float,
+                 tuning: SafetyTuning = SafetyTuning()):
+        if not (clearance > 0 and accel > 0 and speed > 0 and vehicle_radius > 0):
+            raise ValueError("safety monitor: clearance, accel, speed and vehicle_radius must be positive; "
+                             f"got {clearance}, {accel}, {speed}, {vehicle_radius}")
+        horizon, samples = tuning.horizon, tuning.samples
+        self.tuning = tuning
         self.clearance = float(clearance)
         self.horizon = float(horizon)
         self.accel = float(accel)
         self.speed = float(speed)
         self.radius = float(vehicle_radius)
-        self.spread = float(spread)
+        self.spread = float(tuning.spread)
         self.taus = np.linspace(horizon / samples, horizon, samples)
         #: Seconds a move is flown before the vehicle could brake (the velocity hold's lag).
-        self.commit = 0.25
+        self.commit = float(tuning.commit)
         # Samples of a move flown for ``commit`` and then braked to a stop.
-        self._brake_taus = np.linspace(self.commit / 2, self.commit + 1.2 * speed / accel, 2 * samples)
-        a = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
+        self._brake_taus = np.linspace(self.commit / 2, self.commit + tuning.brake_span * speed / accel, 2 * samples)
+        a = np.linspace(0.0, 2.0 * math.pi, tuning.directions, endpoint=False)
         self._dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
         self._occupied: np.ndarray | None = None  # the last sensed occupancy (rows, cols), None if empty
         self._static: tuple[np.ndarray, ...] | None = None  # its distance maps, made on first use
@@ -97,17 +98,19 @@ class SafetyMonitor:
         self._blind = 0.0
         self.reach = speed * horizon + 2.0 * clearance
         #: metres an evasive move keeps beyond ``clearance`` when it can
-        self.buffer = 0.5
+        self.buffer = float(tuning.buffer)
         #: seconds past the horizon that the place a move ends (braked to a stop) is checked
         #: for a front coming there, when several moves keep the buffer
-        self.rest = 2.5
-        self._rest_taus = self.horizon + np.linspace(self.rest / 5, self.rest, 5)
+        self.rest = float(tuning.rest)
+        n_rest = tuning.rest_samples
+        self._rest_taus = self.horizon + np.linspace(self.rest / n_rest, self.rest, n_rest)
         #: m/s a front must move at for the rest check: sqrt(2 accel buffer), the speed
         #: at which it gains ``buffer`` on a vehicle that starts running from rest
         self.trap_speed = math.sqrt(2.0 * self.accel * self.buffer)
         # The candidate moves (row 0: the command, set per check) and the
         # check's buffers: it runs every control step.
-        self._targets = np.vstack([np.zeros((2, 2)), self.speed * self._dirs, 0.5 * self.speed * self._dirs])
+        self._targets = np.vstack([np.zeros((2, 2)), self.speed * self._dirs,
+                                   tuning.slow_share * self.speed * self._dirs])
         self._traj = np.empty((len(self._targets), samples, 2))
         self._brake_traj = np.empty((len(self._targets), len(self._brake_taus), 2))
         self._clear = np.empty((len(self._targets), samples))

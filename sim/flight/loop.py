@@ -13,9 +13,10 @@ safety layer's check (it may override the follower with an evasion), the
 PID, the world's threats moved once to where they are at the period's end,
 the physics, the clearances, the log and a video frame when due; then, unless the flight is
 over, what the next period starts with: a full scan and replan every
-sensing period (during an evasion once it has lasted ``EVADE_PATIENCE``;
-before that, scans without planning), and a short look every
-``WATCH_PERIOD`` that replans at once when the remaining plan is blocked.
+sensing period (during an evasion once it has lasted the policy's
+``evade_patience``; before that, scans without planning), and a short look
+every ``watch_period`` that replans at once when the remaining plan is
+blocked (worlds/tuning.py: ``[policy]``).
 """
 
 from __future__ import annotations
@@ -36,19 +37,6 @@ from worlds.spec import MAX_TIME
 if TYPE_CHECKING:
     from sim.flight.builder import Mission
 
-#: Between full scans the sensor takes a short look every this many seconds.
-WATCH_PERIOD = 0.125
-#: Seconds the vehicle needs to react to a threat that appears (a short look,
-#: a replan and the controller's lag); a radar switching on closer than
-#: cruise speed times this is an unavoidable ambush, not a collision.
-AMBUSH_REACTION = 0.6
-#: Seconds an evasion lasts before the planner replans during it: the plan
-#: must learn where the threat went when the layer cannot shake it off (a
-#: 6 s evasion into a dead end, battlefield 1010), but replanning from the
-#: first scan made short evasions flip routes (3 reversals, battlefield
-#: 139307899). Chosen among 0.75, 1.0, 1.25, 1.5 and 2.5 s on those flights
-#: and the slow suite's; the arena's held-out seeds are its check.
-EVADE_PATIENCE = 0.75
 #: Seconds of samples the flight log grows by.
 LOG_CHUNK_SECONDS = 60
 
@@ -108,7 +96,8 @@ class Flight:
         self._evade_start = 0.0
         self._next_scan = 0
         self._steps_per_scan = max(1, int(round(m.spec.sensor.period / self.dt)))
-        self._steps_per_watch = max(1, int(round(WATCH_PERIOD / self.dt)))
+        self._steps_per_watch = max(1, int(round(m.spec.policy.watch_period / self.dt)))
+        self._patience = m.spec.policy.evade_patience
         self._next_progress = 1.0
         self._clock = FrameClock(m.fps) if m.recorder is not None else None
         self._u = np.zeros(3)
@@ -117,9 +106,10 @@ class Flight:
         self._wall0 = time.perf_counter()
         pos, vel = m.vehicle.read_state()
         m.autopilot.hold(pos)
-        reach = m.spec.vehicle.cruise_speed * AMBUSH_REACTION
+        reaction = m.spec.mission.ambush_reaction
+        reach = m.spec.vehicle.cruise_speed * reaction
         self.monitor = FlightMonitor(m.scene.names, m.scene.active, pos, reach, floor=m.vehicle.radius,
-                                     reaction=AMBUSH_REACTION)
+                                     reaction=reaction)
         self.writer = LogWriter(m.scene.names, self.n_steps, LOG_CHUNK_SECONDS * m.vehicle.control_hz)
         self.writer.log.ambushes = self.monitor.ambushes  # one list, kept by the monitor
         self._schedule(0.0, pos)
@@ -168,21 +158,21 @@ class Flight:
     def _schedule(self, t: float, pos: np.ndarray) -> None:
         """What the period starting at ``t`` (s) starts with: scan and replan, scan, or a short look."""
         m, k = self.mission, self.k
-        if k >= self._next_scan and self._evading and t - self._evade_start < EVADE_PATIENCE:
-            m._sense(t, pos)  # a short evasion: the plan stays (replanning at once made routes flip)
+        if k >= self._next_scan and self._evading and t - self._evade_start < self._patience:
+            m.cycle.sense(t, pos)  # a short evasion: the plan stays (replanning at once made routes flip)
             self._next_scan = k + self._steps_per_scan
         elif k >= self._next_scan:
             # A long evasion too: the layer flies the safe move nearest the
             # plan's command, so the plan must learn where the threat went.
             self._replan(t, pos, "evading" if self._evading else "")
-        elif k % self._steps_per_watch == 0 and not self._evading and m._watch(pos):
+        elif k % self._steps_per_watch == 0 and not self._evading and m.cycle.watch(pos):
             # A newly occupied cell on the way: scan and replan now, and
             # start a new sensing period from here.
             self._replan(t, pos, "watch")
 
     def _replan(self, t: float, pos: np.ndarray, trigger: str = "") -> None:
         vel = self.mission.vehicle.read_state()[1].copy()  # the state ``pos`` was read with
-        self.log.replans.append(self.mission._sense_and_plan(t, pos.copy(), trigger, vel))
+        self.log.replans.append(self.mission.cycle.replan(t, pos.copy(), trigger, vel))
         self._next_scan = self.k + self._steps_per_scan
 
     def _control(self, t: float, pos: np.ndarray, vel: np.ndarray, velocity: np.ndarray | None):
@@ -221,7 +211,7 @@ class Flight:
         self.writer.append(t, pos, vel, setpoint, clear)
         self.t = t
         if self._clock is not None and self._clock.due(t):
-            m._record(t, pos, vel, self.log.replans, self.writer.flown[::4])
+            m.video.record(t, pos, vel, self.log.replans, self.writer.flown[::4])
             self.frames += 1
         if self.progress is not None and t >= self._next_progress:
             self.progress(t, self.limit)

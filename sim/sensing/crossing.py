@@ -27,6 +27,7 @@ import numpy as np
 from planning.grid import Grid
 from planning.search import cost_to_go
 from sim.sensing._crossing_kernels import crossing_cells
+from worlds.tuning import CrossingTuning
 
 
 class CrossingMap:
@@ -43,17 +44,15 @@ class CrossingMap:
     radius : float
         Metres a front must keep from a cell's centre (the vehicle's radius,
         its margin and half a cell's diagonal).
-    window : float
-        Seconds either side of the vehicle's arrival that count.
-    lookahead : float
-        Seconds ahead a front is extrapolated (a straight line: patrols turn).
-    min_speed : float
-        Fronts slower than this (m/s) are left to the motion inflation.
+    tuning : worlds.tuning.CrossingTuning
+        The window either side of the vehicle's arrival, the lookahead of a
+        front's straight line and the slowest front counted; each field says
+        its unit and why.
     """
 
     def __init__(self, origin: tuple[float, float], cell: float, speed: float, radius: float,
-                 window: float = 1.0, lookahead: float = 4.0, min_speed: float = 0.3):
-        values = dict(cell=cell, speed=speed, radius=radius, window=window, lookahead=lookahead, min_speed=min_speed)
+                 tuning: CrossingTuning = CrossingTuning()):
+        values = dict(cell=cell, speed=speed, radius=radius)
         for name, value in values.items():
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"CrossingMap: {name} must be a finite number >= 0, got {value!r}")
@@ -61,7 +60,7 @@ class CrossingMap:
             raise ValueError(f"CrossingMap: cell and speed must be > 0, got {cell}, {speed}")
         self.origin = (float(origin[0]), float(origin[1]))
         self.cell, self.speed, self.radius = float(cell), float(speed), float(radius)
-        self.window, self.lookahead, self.min_speed = float(window), float(lookahead), float(min_speed)
+        self.window, self.lookahead, self.min_speed = float(tuning.window), float(tuning.lookahead), float(tuning.min_speed)
 
     def blocked(self, occupied: np.ndarray, start: tuple[int, int], points: np.ndarray, velocities: np.ndarray,
                 ages: np.ndarray) -> np.ndarray:

@@ -24,6 +24,8 @@ import math
 import numpy as np
 from scipy import ndimage
 
+from worlds.tuning import PredictionTuning
+
 _EIGHT = np.ones((3, 3), dtype=bool)
 
 
@@ -44,6 +46,9 @@ class MotionInflator:
         Seconds to look ahead (at least the sensing period).
     max_speed : float
         Cap on an estimated threat speed, m/s.
+    tuning : worlds.tuning.PredictionTuning
+        The rasterisation slack on a threat's advance between two scans
+        (its ``horizon_periods`` is the caller's: ``horizon`` is given).
 
     Attributes
     ----------
@@ -51,7 +56,8 @@ class MotionInflator:
         Estimated speeds (m/s) of the moving groups of the last update.
     """
 
-    def __init__(self, cell_size: float, horizon: float, max_speed: float = 5.0):
+    def __init__(self, cell_size: float, horizon: float, max_speed: float,
+                 tuning: PredictionTuning = PredictionTuning()):
         if cell_size <= 0 or horizon < 0 or max_speed < 0:
             raise ValueError(
                 f"need cell_size > 0, horizon >= 0, max_speed >= 0; got {cell_size}, {horizon}, {max_speed}"
@@ -59,6 +65,7 @@ class MotionInflator:
         self.cell_size = float(cell_size)
         self.horizon = float(horizon)
         self.max_speed = float(max_speed)
+        self.slack = float(tuning.slack)
         self._prev: np.ndarray | None = None
         self._prev_seen: np.ndarray | None = None
         self._prev_t = 0.0
@@ -100,7 +107,7 @@ class MotionInflator:
                     else np.full(n, np.inf)
                 )
                 fronts = np.atleast_1d(fronts)
-                reach = self.max_speed * dt / self.cell_size + 1.0  # one cell of rasterization slack
+                reach = self.max_speed * dt / self.cell_size + self.slack  # cells
                 boxes = ndimage.find_objects(labels)
                 for i, front in enumerate(fronts, start=1):
                     if front > reach:

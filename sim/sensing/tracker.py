@@ -34,14 +34,10 @@ from collections import deque
 import numpy as np
 from scipy import ndimage
 
+from worlds.tuning import TrackerTuning
+
 
 _EIGHT = np.ones((3, 3), dtype=bool)
-#: m/s: a group that grew no faster than this counts as moving even when it
-#: vacated nothing nearby (its back may be hidden in another volume).
-SLOW_THREAT = 4.0
-#: cos of the largest angle between a front's two motion estimates (from its
-#: nearest old cells, and from the vacated cells near it) for the first to be kept.
-VACATED_AGREE = math.cos(math.radians(60.0))
 
 
 class ThreatTracker:
@@ -55,17 +51,11 @@ class ThreatTracker:
         Cell width, metres.
     max_speed : float
         Cap on an estimated threat speed, m/s.
-    baseline : float
-        Seconds between the scans compared (shorter gaps make a one-cell
-        advance read as a high speed).
-    memory : float
-        Seconds a front is remembered after it was seen.
-    hidden_memory : float
-        Seconds a front is remembered while its predicted position stays
-        hidden in occupied or unseen cells (see :meth:`_forget`).
-    extent : float
-        Metres: the cells of a moving body within this distance of one of its
-        fronts move with that front (about a threat's size).
+    tuning : worlds.tuning.TrackerTuning
+        The baseline between the scans compared, how long fronts are
+        remembered (seen, and hidden in a still volume), a body's extent, the
+        slow-threat bound, the agreement angle and the rasterisation slack;
+        each field says its unit and why.
 
     Attributes
     ----------
@@ -77,19 +67,22 @@ class ThreatTracker:
         When each was seen, seconds.
     """
 
-    def __init__(self, origin: tuple[float, float], cell: float, max_speed: float, baseline: float = 0.9,
-                 memory: float = 2.0, hidden_memory: float = 4.0, extent: float = 5.0):
-        if not (cell > 0 and max_speed >= 0 and baseline > 0 and 0 <= memory <= hidden_memory and extent > 0):
-            raise ValueError(f"need cell > 0, max_speed >= 0, baseline > 0, 0 <= memory <= hidden_memory, "
-                             f"extent > 0; got {cell}, {max_speed}, {baseline}, {memory}, {hidden_memory}, {extent}")
+    def __init__(self, origin: tuple[float, float], cell: float, max_speed: float,
+                 tuning: TrackerTuning = TrackerTuning()):
+        if not (cell > 0 and max_speed >= 0 and tuning.memory <= tuning.hidden_memory):
+            raise ValueError(f"need cell > 0, max_speed >= 0 and memory <= hidden_memory; got {cell}, {max_speed}, "
+                             f"{tuning.memory}, {tuning.hidden_memory}")
         self.origin = (float(origin[0]), float(origin[1]))
         self.cell = float(cell)
         self.max_speed = float(max_speed)
-        self.baseline = float(baseline)
-        self.memory = float(memory)
-        self.hidden_memory = float(hidden_memory)
-        self.extent = float(extent)
-        self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=8)
+        self.tuning = tuning
+        self.baseline = float(tuning.baseline)
+        self.memory = float(tuning.memory)
+        self.hidden_memory = float(tuning.hidden_memory)
+        self.extent = float(tuning.extent)
+        # cos of the largest angle between a front's two motion estimates for the first to be kept
+        self._agree = math.cos(math.radians(tuning.agree))
+        self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=tuning.history)
         #: (t seen, points (m, 2), velocities (m, 2), on a front (m,)) per scan that found motion
         self._fronts: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = deque()
         self._ever_free: np.ndarray | None = None  # cells once seen free: not part of a building
@@ -164,12 +157,6 @@ class ThreatTracker:
         new = raw & ~old & both
         if not new.any() or not old.any():
             return None
-        dt = t - t0
-        vacated = old & ~raw & both
-        reach = self.max_speed * dt / self.cell + 1.5  # cells, with rasterization slack
-        slow = min(self.max_speed, SLOW_THREAT) * dt / self.cell + 1.5
-        dist, idx = ndimage.distance_transform_edt(~old, return_indices=True)
-        old_bodies = None  # the old scan's bodies, labelled when a front needs them
         # A body holds only cells once seen free, so a threat passing a building
         # does not lend the building its velocity.
         bodies, _ = ndimage.label(raw & self._ever_free, structure=_EIGHT)
@@ -179,9 +166,34 @@ class ThreatTracker:
         fronts, n_fronts = ndimage.label(new & (bodies > 0), structure=_EIGHT)
         if n_fronts == 0:
             return None
+        vel, moving = self._front_velocities(fronts, n_fronts, old, old & ~raw & both, t - t0)
+        if not moving[1:].any():
+            return None
+        # The cells of a body that moved take the velocity of their nearest
+        # front, within a threat's extent of it (the rest of a merged body,
+        # a radar's cylinder say, stays put).
         extent = int(math.ceil(self.extent / self.cell))
+        keep = np.where(moving[fronts], fronts, 0)
+        near_dist, near_idx = ndimage.distance_transform_edt(keep == 0, return_indices=True)
+        owner = keep[near_idx[0], near_idx[1]]
+        carried = (bodies > 0) & (near_dist <= extent) & (owner > 0)
+        carried &= np.isin(bodies, np.unique(bodies[keep > 0]))
+        br, bc = np.nonzero(carried)
+        pts = np.stack([self.origin[0] + (bc + 0.5) * self.cell, self.origin[1] + (br + 0.5) * self.cell], axis=1)
+        return pts, vel[owner[br, bc]], keep[br, bc] > 0
+
+    def _front_velocities(self, fronts: np.ndarray, n_fronts: int, old: np.ndarray, vacated: np.ndarray,
+                          dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Velocity (n + 1, 2) m/s (x east, y north) of each labelled front of ``fronts`` (rows, cols)
+        int, and whether it moved (n + 1,) bool (index 0: no front), from the old occupancy
+        ``old`` and the cells vacated since, ``vacated`` (rows, cols) bool, ``dt`` seconds ago."""
+        slack = self.tuning.slack  # cells
+        reach = self.max_speed * dt / self.cell + slack
+        slow = min(self.max_speed, self.tuning.slow_speed) * dt / self.cell + slack
+        dist, idx = ndimage.distance_transform_edt(~old, return_indices=True)
         vel = np.zeros((n_fronts + 1, 2))
         moving = np.zeros(n_fronts + 1, dtype=bool)
+        movable = None  # the old scan's movable bodies and their distance map, made when a front needs them
         for k, slc in enumerate(ndimage.find_objects(fronts), start=1):
             r, c = np.nonzero(fronts[slc] == k)
             r, c = r + slc[0].start, c + slc[1].start
@@ -196,16 +208,9 @@ class ThreatTracker:
                 # leaving a volume that stays occupied (a missile out of a
                 # radar's cylinder) vacates nothing either, hence the bound.
                 continue
-            if old_bodies is None:
-                movable = old & self._ever_free
-                old_bodies, _ = ndimage.label(movable, structure=_EIGHT)
-                # The nearest old cell that can have moved (once seen free): a
-                # missile filling a street moves away from its own old cells,
-                # not from the buildings beside it (battlefield 5033 read east).
-                if movable.any():
-                    m_dist, m_idx = ndimage.distance_transform_edt(~movable, return_indices=True)
-                else:  # (its transform would measure from outside the grid)
-                    m_dist, m_idx = np.full(old.shape, np.inf), idx
+            if movable is None:
+                movable = self._movable(old, idx)
+            old_bodies, m_dist, m_idx = movable
             # Within reach of it; else the nearest old cell (a truck first seen
             # where it stood never was seen free there).
             own = m_dist[r, c] <= reach
@@ -221,7 +226,7 @@ class ThreatTracker:
                 # trust it only when the two agree.
                 back = np.array([r.mean() - (vr.mean() + win[0].start), c.mean() - (vc.mean() + win[1].start)])
                 nb, no = math.hypot(back[0], back[1]), math.hypot(off[0], off[1])
-                if nb > 0 and (no == 0 or float(back @ off) < VACATED_AGREE * nb * no):
+                if nb > 0 and (no == 0 or float(back @ off) < self._agree * nb * no):
                     off = back
             norm = math.hypot(off[0], off[1])
             if norm == 0:
@@ -229,19 +234,21 @@ class ThreatTracker:
             speed = min(front * self.cell / dt, self.max_speed)
             vel[k] = np.array([off[1], off[0]]) * (speed / norm)  # (x east, y north) m/s
             moving[k] = True
-        if not moving[1:].any():
-            return None
-        # The cells of a body that moved take the velocity of their nearest
-        # front, within a threat's extent of it (the rest of a merged body,
-        # a radar's cylinder say, stays put).
-        keep = np.where(moving[fronts], fronts, 0)
-        near_dist, near_idx = ndimage.distance_transform_edt(keep == 0, return_indices=True)
-        owner = keep[near_idx[0], near_idx[1]]
-        carried = (bodies > 0) & (near_dist <= extent) & (owner > 0)
-        carried &= np.isin(bodies, np.unique(bodies[keep > 0]))
-        br, bc = np.nonzero(carried)
-        pts = np.stack([self.origin[0] + (bc + 0.5) * self.cell, self.origin[1] + (br + 0.5) * self.cell], axis=1)
-        return pts, vel[owner[br, bc]], keep[br, bc] > 0
+        return vel, moving
+
+    def _movable(self, old: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The old scan's bodies of cells once seen free (labels, rows x cols) and the distance
+        (cells) and index maps to the nearest of them (the nearest old cell ``idx`` when none)."""
+        movable = old & self._ever_free
+        old_bodies, _ = ndimage.label(movable, structure=_EIGHT)
+        # The nearest old cell that can have moved (once seen free): a
+        # missile filling a street moves away from its own old cells,
+        # not from the buildings beside it (battlefield 5033 read east).
+        if movable.any():
+            m_dist, m_idx = ndimage.distance_transform_edt(~movable, return_indices=True)
+        else:  # (its transform would measure from outside the grid)
+            m_dist, m_idx = np.full(old.shape, np.inf), idx
+        return old_bodies, m_dist, m_idx
 
     def predicted(self, t: float) -> np.ndarray:
         """(m, 2) front positions extrapolated to time ``t`` (s), metres."""

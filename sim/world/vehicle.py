@@ -25,6 +25,10 @@ import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 
 GRAVITY = 9.81
+#: The simulation's clock: physics steps and control periods per second (a flight
+#: steps PHYSICS_HZ / CONTROL_HZ = 5 physics substeps per control period).
+PHYSICS_HZ = 240
+CONTROL_HZ = 48
 
 
 def _quat_yaw(yaw: float) -> tuple[float, float, float, float]:

@@ -21,6 +21,12 @@ def line_of_sight(grid: Grid, a: tuple[int, int], b: tuple[int, int]) -> bool:
     return bool(K.line_of_sight(grid.occupied, int(a[0]), int(a[1]), int(b[0]), int(b[1])))
 
 
+def segment_clear(occupied: np.ndarray, r0: int, c0: int, r1: int, c1: int) -> bool:
+    """:func:`line_of_sight` between cells (r0, c0) and (r1, c1) of a raw (rows, cols) bool
+    occupancy, the cells not checked (the flight's per-replan checks of its plan)."""
+    return bool(K.line_of_sight(occupied, r0, c0, r1, c1))
+
+
 def prune(grid: Grid, path: np.ndarray) -> np.ndarray:
     """Greedy line-of-sight pruning of a cell path.
 

@@ -217,7 +217,7 @@ class FlightEnv(gym.Env):
         pos, vel = m.vehicle.read_state()
         w = self.window
         r, c = (int(x) for x in m.grid_frame.world_to_cell(pos[:2], clip=True))
-        padded = np.pad(m.grid.occupied, w, constant_values=True)  # beyond the map counts as occupied
+        padded = np.pad(m.cycle.grid.occupied, w, constant_values=True)  # beyond the map counts as occupied
         occupancy = padded[r : r + 2 * w + 1, c : c + 2 * w + 1].astype(np.float32)
         state = np.clip(np.concatenate([pos, vel]).astype(np.float32), self._state_low, self._state_high)
         goal = np.clip((m.goal_xy - pos[:2]).astype(np.float32), -self._goal_high, self._goal_high)

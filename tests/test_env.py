@@ -16,7 +16,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 import sim.env  # noqa: E402  (registers the ids)
 from sim.env import ENV_IDS, FlightEnv  # noqa: E402
 from sim.video.frames import world_view  # noqa: E402
-from sim.flight.builder import Mission  # noqa: E402
+from sim.flight import Mission  # noqa: E402
 from sim.video.render import Recorder  # noqa: E402
 from worlds import load  # noqa: E402
 
@@ -112,13 +112,13 @@ def test_rgb_array_render_is_the_frame_a_recorder_writes(tmp_path):
     # The same world and state through a Recorder and through the frame maker: the same pixels.
     # (A mission's own recording is drawn in a second process: tests/test_video_process.py.)
     with Mission(load("static"), seed=SEEDS[0], frames=True, size=(160, 128)) as m, \
-            Recorder(m.client, tmp_path / "f.mp4", size=(160, 128), egl=m._egl) as recorder:
+            Recorder(m.client, tmp_path / "f.mp4", size=(160, 128), egl=m.uses_egl) as recorder:
         m.vehicle.read_state()
-        m._sense_and_plan(0.0, m.vehicle.read_state()[0].copy())
+        m.cycle.replan(0.0, m.vehicle.read_state()[0].copy())
         pos, vel = m.vehicle.read_state()
-        panel = m._panel(0.0, pos, [], np.zeros((0, 3)))
-        written = recorder.frame(pos, vel, panel, **world_view(m.frame)).copy()
-        made = m.frame_maker.frame(pos, vel, panel, **world_view(m.frame))
+        panel = m.video.panel(0.0, pos, [], np.zeros((0, 3)))
+        written = recorder.frame(pos, vel, panel, **world_view(m.grid_frame)).copy()
+        made = m.video.frame_maker.frame(pos, vel, panel, **world_view(m.grid_frame))
         assert np.array_equal(written, made)
 
 

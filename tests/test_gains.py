@@ -16,6 +16,8 @@ from hypothesis import strategies as st
 
 from controllers.gains import Gains, design_gains
 from controllers.tuning import place_gains
+from sim.world.vehicle import CONTROL_HZ
+from worlds.tuning import ControlTuning
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -71,9 +73,14 @@ def test_closed_form_equals_python_control(bandwidth, damping, mass, drag_per_ma
 
 
 def test_flight_defaults_are_the_documented_formulas():
-    # sim/flight/builder.py: BANDWIDTH 2 rad/s, DAMPING 1 on the default vehicle; kd = 2 zeta w - b/m.
-    g = design_gains(2.0, 1.0, 1.0, 0.3, 48.0)
-    assert (g.kp, g.ki, g.kd, g.tf, g.dt) == (4.0, 0.0, 4.0 - 0.3, 1.0 / 20.0, 1.0 / 48.0)
+    # The flight's own design (worlds/tuning.py's ControlTuning, at the 48 Hz control rate) on a
+    # vehicle of 1 kg with drag 0.3 kg/s: kp = w^2, kd = 2 zeta w - b/m, no integral, tf = 1 / (10 w).
+    c = ControlTuning()
+    w, z = c.bandwidth, c.damping
+    g = design_gains(w, z, 1.0, 0.3, CONTROL_HZ)
+    assert (g.kp, g.ki, g.kd, g.tf, g.dt) == pytest.approx((w * w, 0.0, 2.0 * z * w - 0.3, 1.0 / (10.0 * w),
+                                                            1.0 / CONTROL_HZ))
+    assert (w, z) == (2.0, 0.8)  # what the shipped flights fly (flight version 1)
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -95,7 +102,7 @@ def _modules_after(code: str) -> set[str]:
 
 
 def test_a_flight_imports_no_python_control_nor_matplotlib():
-    mods = _modules_after("import sim.run, sim.flight.builder, controllers")
+    mods = _modules_after("import sim.run, sim.flight, controllers")
     assert not any(m == "control" or m.startswith(("control.", "matplotlib", "scipy.signal")) for m in mods), \
         sorted(m for m in mods if m.startswith(("control", "matplotlib", "scipy.signal")))
 

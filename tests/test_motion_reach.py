@@ -26,30 +26,31 @@ def _growth(position, reach=None):
     p = np.array(position, dtype=float)
     with Mission(load(LORRY), planner="astar", seed=SEED, safety=False) as m:
         if reach is not None:
-            m._extra_reach = reach
+            m.perception.reach = reach
         for t in (0.0, 0.5, 1.0):
             m.scene.update(t)
-            occ = m._sense(t, p)
-        assert not (m._extra & ~occ).any()  # the planner keeps clear of all of it
+            occ = m.cycle.sense(t, p)
+        seen = m.perception
+        assert not (seen.extra & ~occ).any()  # the planner keeps clear of all of it
         # What the sensor saw and the crossing map still block a plan, far or not.
-        assert not (m._far_extra & (m.sensor.occupied | m._crossing)).any()
-        assert not (m._far_extra & ~m._extra).any()
+        assert not (seen.far_extra & (m.sensor.occupied | seen.crossing)).any()
+        assert not (seen.far_extra & ~seen.extra).any()
 
         def dist(mask):
             cells = np.argwhere(mask)
-            xy = m.frame.cell_to_world(cells) if len(cells) else np.zeros((0, 2))
+            xy = m.grid_frame.cell_to_world(cells) if len(cells) else np.zeros((0, 2))
             return np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
 
-        grown_alone = m._extra & ~m.sensor.occupied & ~m._crossing
-        return dist(grown_alone), dist(m._far_extra), m._extra_reach
+        grown_alone = seen.extra & ~m.sensor.occupied & ~seen.crossing
+        return dist(grown_alone), dist(seen.far_extra), seen.reach
 
 
 def test_the_reach_is_where_the_vehicle_can_be_before_the_next_growth():
     with Mission(load(LORRY), planner="astar", seed=SEED, safety=False) as m:
         v = m.spec.vehicle
-        assert m._extra_reach == pytest.approx(
+        assert m.perception.reach == pytest.approx(
             v.max_speed * m.inflator.horizon + m.sensor.inflation + np.sqrt(2.0) * m.spec.cell_size)
-        assert m._extra_reach < 2.0 * v.max_speed * m.inflator.horizon + 5.0  # metres, not the whole map
+        assert m.perception.reach < 2.0 * v.max_speed * m.inflator.horizon + 5.0  # metres, not the whole map
 
 
 def test_growth_near_the_vehicle_blocks_plans_and_growth_beyond_its_reach_does_not():

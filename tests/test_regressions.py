@@ -57,7 +57,7 @@ def test_known_failure_now_arrives_without_contact(world, planner, seed, dropout
 #: back until time ran out (4 reversals on the plan); it arrives once a plan
 #: with nowhere near to wait is flown on through the crossing ("crossing").
 #: PDACO 14051 and 14055 turned back three times on the plan at 0115101: for a
-#: way round just under YIELD_RATIO times as long while waiting for a crossing,
+#: way round just under ``[policy] yield_ratio`` times as long while waiting for a crossing,
 #: for a hunter's growth 17 m off closing each way across its street in turn,
 #: and for a way round a predicted crossing as long as the plan, which the
 #: hunter closed next (they turn back at most twice now that the wait has

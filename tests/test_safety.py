@@ -310,9 +310,8 @@ def test_brake_after_matches_a_fine_integration_of_move_then_brake(seed):
 
 
 def test_the_planner_replans_during_an_evasion_only_once_it_has_lasted_the_patience():
-    from sim.flight.loop import EVADE_PATIENCE
-
     spec = load(DATA / "safety_chase.toml")  # a mover runs the vehicle down its lane: long evasions
+    patience = spec.policy.evade_patience
     with Mission(spec, route=ROUTES["safety_chase"], seed=5) as m:
         result, log = m.run()
     assert result.outcome != "collision", result.reason
@@ -320,8 +319,8 @@ def test_the_planner_replans_during_an_evasion_only_once_it_has_lasted_the_patie
     assert during, "the test world must hold an evasion longer than the patience"
     dt = 1.0 / 48
     for t in during:
-        assert any(a + EVADE_PATIENCE - dt <= t <= b for a, b in log.evades), t
-    long = [(a, b) for a, b in log.evades if b - a > EVADE_PATIENCE + spec.sensor.period]
+        assert any(a + patience - dt <= t <= b for a, b in log.evades), t
+    long = [(a, b) for a, b in log.evades if b - a > patience + spec.sensor.period]
     assert all(any(a <= t <= b for t in during) for a, b in long)  # a long one is replanned in
 
 
@@ -437,5 +436,5 @@ def test_the_tracker_follows_a_missile_across_a_radar_cylinder():
         near = np.hypot(*(at - truth).T) < 2.5
         assert near.any(), "the missile inside the cylinder must be tracked"
         assert np.all(m.tracker.velocities[near, 1] < -1.0)
-        radar = m.frame.world_to_cell((20.5, 21.0))
+        radar = m.grid_frame.world_to_cell((20.5, 21.0))
         assert m.sensor.raw[radar] and not m.sensor.raw_opaque[radar]

@@ -34,7 +34,7 @@ def _raw(path) -> np.ndarray:
 
 def _video_process(m: Mission, path, sink=None) -> VideoProcess:
     look = VehicleLook.of(m.vehicle, (m.spec.start[0], m.spec.start[1], m.altitude))
-    return VideoProcess(m.spec, path, m.frame, look, fps=m.fps, size=SIZE, sink=sink)
+    return VideoProcess(m.spec, path, m.grid_frame, look, fps=m.fps, size=SIZE, sink=sink)
 
 
 def test_spec_crosses_the_process_boundary():
@@ -56,18 +56,18 @@ from worlds import load
 world, seconds, size, egl, tmp = sys.argv[1], float(sys.argv[2]), (160, 128), eval(sys.argv[3]), sys.argv[4]
 m = Mission(load(world), seed=7, frames=True, size=size, egl=egl)   # frames=True: the in-process FrameMaker
 look = VehicleLook.of(m.vehicle, (m.spec.start[0], m.spec.start[1], m.altitude))
-m.recorder = VideoProcess(m.spec, tmp + "/v.mp4", m.frame, look, fps=m.fps, size=size, egl=egl,
+m.video.recorder = VideoProcess(m.spec, tmp + "/v.mp4", m.grid_frame, look, fps=m.fps, size=size, egl=egl,
                           sink=RawFrameSink(tmp + "/process.rgb"))
-send, ref = m._record, RawFrameSink(tmp + "/in_process.rgb")
+send, ref = m.video.record, RawFrameSink(tmp + "/in_process.rgb")
 def both(t, pos, vel, replans, flown):
     ref(m.render_frame(t, replans, flown))
     send(t, pos, vel, replans, flown)
-m._record = both
+m.video.record = both
 try:
     result, _ = m.run(seconds)
 finally:
     m.close()
-print("FRAMES", result.frames, m.frame_maker._renderer.backend, m.recorder.backend)
+print("FRAMES", result.frames, m.video.frame_maker._renderer.backend, m.recorder.backend)
 """
 
 
@@ -105,7 +105,7 @@ def test_process_frames_equal_in_process_frames_full_size(tmp_path):
 def test_mission_records_through_the_process(tmp_path):
     out = tmp_path / "sub" / "flight.mp4"
     with Mission(load("static"), seed=3, record=out, size=SIZE) as m:
-        assert m.recorder is not None and m.frame_maker is None
+        assert m.recorder is not None and m.video.frame_maker is None
         result, _ = m.run(1.0)
     assert result.frames == m.recorder.frames == m.recorder.written >= 24
     assert np.isfinite(m.recorder.startup_seconds)
@@ -116,8 +116,8 @@ def test_a_failing_render_process_raises_an_actionable_error(tmp_path):
     m = Mission(load("static"), seed=3, size=SIZE)
     try:
         vp = _video_process(m, tmp_path / "v.mp4")
-        layers = (np.zeros(m.frame.shape, bool), None)
-        bad = np.zeros(m.frame.shape + (2,), float)  # not an (r, c) map: the panel refuses it
+        layers = (np.zeros(m.grid_frame.shape, bool), None)
+        bad = np.zeros(m.grid_frame.shape + (2,), float)  # not an (r, c) map: the panel refuses it
         with pytest.raises(VideoProcessError, match="record=None"):
             for i in range(200):
                 vp.frame(i / 24, i / 24, (0, 0, 1), (0, 0, 0, 1), (1, 0, 0), (bad, None) if i else layers, None,
@@ -165,8 +165,8 @@ def test_bad_settings_raise_before_a_process_starts(tmp_path):
     try:
         look = VehicleLook.of(m.vehicle, (0.0, 0.0, 1.0))
         with pytest.raises(ValueError, match="mp4"):
-            VideoProcess(m.spec, tmp_path / "v.avi", m.frame, look)
+            VideoProcess(m.spec, tmp_path / "v.avi", m.grid_frame, look)
         with pytest.raises(ValueError, match="queue_frames"):
-            VideoProcess(m.spec, tmp_path / "v.mp4", m.frame, look, queue_frames=0)
+            VideoProcess(m.spec, tmp_path / "v.mp4", m.grid_frame, look, queue_frames=0)
     finally:
         m.close()

@@ -31,7 +31,7 @@ class Key:
     ``type`` is "number", "integer", "string", "boolean", "pair" (two
     numbers), "interval" (two numbers, low <= high), "points" (a list of
     [x, y]), "region" ([[x0, y0], [x1, y1]]), "table" (free-form) or
-    "inline" (the field is a dataclass whose keys sit in this same table).
+    "inline" (the field is a dataclass, ``inline``, whose keys sit in this same table).
     ``default`` is :data:`REQUIRED`, a value, or None with ``default_doc``
     saying what the loader puts there (it depends on other keys).
     ``positive``, ``nonneg``, ``minimum``, ``maximum`` (closed) and
@@ -58,6 +58,8 @@ class Key:
     optional: bool = False
     #: Why the default is what it is, in one line: the physical argument (tuning keys).
     reason: str = ""
+    #: The dataclass of an "inline" key (its keys sit in the enclosing table).
+    inline: type | None = None
 
     @property
     def required(self) -> bool:

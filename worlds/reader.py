@@ -13,7 +13,7 @@ import math
 from types import MappingProxyType
 from typing import Any, Mapping
 
-from worlds.schema import _INLINE, REQUIRED, Key, keys_of
+from worlds.keys import REQUIRED, Key, keys_of
 
 
 class WorldError(ValueError):
@@ -58,7 +58,7 @@ class Reader:
         out: dict[str, Any] = {}
         for name, k in keys_of(cls):
             if k.type == "inline":
-                out[name] = _INLINE[name](**self.read(_INLINE[name], where, t))
+                out[name] = k.inline(**self.read(k.inline, where, t))
                 continue
             toml = k.toml or name
             if toml not in t:

@@ -46,7 +46,7 @@ def toml_keys(cls: type) -> list[str]:
     out = []
     for name, k in keys_of(cls):
         if k.type == "inline":
-            out += toml_keys(_INLINE[name])
+            out += toml_keys(k.inline)
         else:
             out.append(k.toml or name)
     return out
@@ -58,7 +58,7 @@ def _rect(center: tuple[float, float], size: tuple[float, float]) -> tuple[float
     return (cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
 
 
-def _rect_distance(p: tuple[float, float], rect: tuple[float, float, float, float]) -> float:
+def rect_distance(p: tuple[float, float], rect: tuple[float, float, float, float]) -> float:
     """Distance (m) from point ``p`` to a rectangle (0 inside)."""
     dx = max(rect[0] - p[0], 0.0, p[0] - rect[2])
     dy = max(rect[1] - p[1], 0.0, p[1] - rect[3])
@@ -140,11 +140,7 @@ class PathSpec:
 
 
 def _path() -> Any:
-    return key("inline", "path, speed and mode (PathSpec)")
-
-
-#: Inline fields and their dataclass (keys read from the enclosing table).
-_INLINE = {"path": PathSpec}
+    return key("inline", "path, speed and mode (PathSpec)", inline=PathSpec)
 
 
 class ThreatSpec(ABC):
@@ -190,7 +186,7 @@ class MoverSpec(ThreatSpec):
     path: PathSpec = _path()
 
     def footprint_distance(self, p: tuple[float, float], t: float) -> float:
-        return _rect_distance(p, _rect(tuple(self.path.position(t)), self.size))
+        return rect_distance(p, _rect(tuple(self.path.position(t)), self.size))
 
     def top(self, world: "WorldSpec") -> float:
         return self.height

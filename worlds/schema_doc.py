@@ -15,7 +15,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from worlds.schema import _INLINE, REQUIRED, Key, ThreatSpec, WorldSpec, keys_of
+from worlds.schema import REQUIRED, Key, ThreatSpec, WorldSpec, keys_of
 
 #: The generated file, from the repository root.
 DOC = Path(__file__).resolve().parents[1] / "docs" / "worlds.md"
@@ -68,13 +68,17 @@ def _allowed(k: Key) -> str:
     out = []
     if k.choices:
         out.append(" or ".join(f'"{c}"' for c in k.choices))
-    if k.positive:
-        out.append("> 0")
-    if k.nonneg:
-        out.append(">= 0")
-    if k.minimum is not None or k.maximum is not None:
-        lo = "-inf" if k.minimum is None else _value(k.minimum)
-        out.append(f"[{lo}, {'inf' if k.maximum is None else _value(k.maximum)}]")
+    hi = "inf" if k.maximum is None else _value(k.maximum)
+    if k.minimum is None and k.maximum is not None and (k.positive or k.nonneg):
+        out.append(f"({'0' if k.positive else '[0'}, {hi}]".replace("([", "["))  # (0, hi] or [0, hi]
+    else:
+        if k.positive:
+            out.append("> 0")
+        if k.nonneg:
+            out.append(">= 0")
+        if k.minimum is not None or k.maximum is not None:
+            lo = "-inf" if k.minimum is None else _value(k.minimum)
+            out.append(f"[{lo}, {hi}]")
     if k.below is not None:
         out.append(f"< {_value(k.below)}")
     if k.inside:
@@ -84,14 +88,20 @@ def _allowed(k: Key) -> str:
     return ", ".join(out)
 
 
+def _has_reasons(cls: type) -> bool:
+    return any(k.reason for _, k in keys_of(cls))
+
+
 def _rows(cls: type, table: str) -> list[str]:
     rows = []
     for name, k in keys_of(cls):
         if k.type == "inline":
-            rows += _rows(_INLINE[name], table)
+            rows += _rows(k.inline, table)
             continue
         default = _default(k).replace("<table>", table)
         cells = [f"`{k.toml or name}`", _TYPES[k.type], default, k.unit, _allowed(k), k.doc]
+        if _has_reasons(cls):
+            cells.append(k.reason)
         rows.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     return rows
 
@@ -101,7 +111,13 @@ def _section(title: str, cls: type, what: str, doc: str = "") -> list[str]:
     lines = [f"## `{title}`: {what}", "", doc, ""]
     if issubclass(cls, ThreatSpec):
         lines += ["A threat kind (its flight behaviour: `sim/world/threats.py`).", ""]
-    lines += ["| key | type | default | unit | allowed | meaning |", "|---|---|---|---|---|---|"]
+    if cls.__module__ == "worlds.tuning":
+        lines += ["A tuning table (`worlds/tuning.py`): the defaults are what the shipped flights fly.", ""]
+    if _has_reasons(cls):
+        lines += ["| key | type | default | unit | allowed | meaning | why this default |",
+                  "|---|---|---|---|---|---|---|"]
+    else:
+        lines += ["| key | type | default | unit | allowed | meaning |", "|---|---|---|---|---|---|"]
     return lines + _rows(cls, title.strip("[]")) + [""]
 
 

@@ -48,11 +48,12 @@ from worlds.schema import (
     ThreatSpec,
     VehicleSpec,
     WorldSpec,
-    _rect_distance,
+    rect_distance,
     keys_of,
     threat_fields,
     toml_keys,
 )
+from worlds.tuning import TrackerTuning
 
 __all__ = [
     "MAX_BODIES", "MAX_CELLS", "MAX_TIME", "MODES", "NAME_PATTERN", "BoxSpec", "MissileSpec", "MissionSpec",
@@ -169,10 +170,17 @@ def _check_planner(r: "_Parser", where: str, v: dict[str, Any]) -> None:
         raise r.fail(where, "key 'name' must name a planner, e.g. \"pdaco\" or \"package.module:Class\"")
 
 
+def _check_tracker(r: "_Parser", where: str, v: dict[str, Any]) -> None:
+    if v["memory"] > v["hidden_memory"]:
+        raise r.fail(where, f"key 'memory' {v['memory']:g} s must not exceed 'hidden_memory' "
+                            f"{v['hidden_memory']:g} s (a hidden front is remembered at least as long)")
+
+
 #: Checks of whole tables, by dataclass: (parser, where, field values) -> None or raise.
 _CHECKS: dict[type, Callable[["_Parser", str, dict[str, Any]], None]] = {
     PathSpec: _check_path, VehicleSpec: _check_vehicle, MissileSpec: _check_missile,
     RadarSpec: _check_radar, ScenarioSpec: _check_scenario, PlannerSpec: _check_planner,
+    TrackerTuning: _check_tracker,
 }
 
 
@@ -326,7 +334,7 @@ def endpoint_problem(spec: WorldSpec) -> str:
     r = spec.vehicle.radius
     for key, p in (("start", spec.start), ("goal", spec.goal)):
         for b in spec.boxes:
-            if b.height > spec.altitude[0] and _rect_distance(p, b.bounds) <= r:
+            if b.height > spec.altitude[0] and rect_distance(p, b.bounds) <= r:
                 return (f"'{key}' ({p[0]:g}, {p[1]:g}) is inside box '{b.name}' "
                         f"(or within the vehicle radius {r:g} m of it); move it")
         for name in threat_fields():

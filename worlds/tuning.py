@@ -143,6 +143,16 @@ class SafetyTuning(Checked):
         nonneg=True, maximum=10.0,
         reason="half a cell: a move that only grazes the clearance is lost to the next scan's "
                "rasterisation")
+    handback: float = key(
+        "number", "an evasion hands control back once the commanded motion keeps this share of the "
+                  "buffer", 0.5, nonneg=True, maximum=1.0,
+        reason="hysteresis: handing back at the evasion's own threshold makes it chatter between "
+               "the command and the evasion at 48 Hz")
+    stop_slack: float = key(
+        "number", "a braked stop this far into the sensed cells is no contact", 0.5, unit="cells",
+        nonneg=True, maximum=2.0,
+        reason="the cells are coarser than the obstacles: the static world's paths pass a cell's "
+               "corner, half a cell inside the cells' squares")
     rest: float = key(
         "number", "where a move ends is checked this long past the horizon for a fast front coming "
                   "there", 2.5, unit="s", nonneg=True, maximum=30.0,

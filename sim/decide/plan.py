@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planning import _smoothing_kernels as LOS
+from planning.smoothing import segment_clear
 from sim.world.frame import GridFrame
 
 
@@ -115,7 +115,7 @@ class Plan:
         occ[start] = False  # the vehicle's own cell: escaping beats standing (as in planning)
         try:
             for p, q in zip(rest[:-1], rest[1:]):
-                if not LOS.line_of_sight(occ, int(p[0]), int(p[1]), int(q[0]), int(q[1])):
+                if not segment_clear(occ, int(p[0]), int(p[1]), int(q[0]), int(q[1])):
                     return None
         finally:
             occ[start] = was

@@ -44,10 +44,9 @@ from enum import StrEnum
 import numpy as np
 from scipy import ndimage
 
-from planning import _smoothing_kernels as LOS
 from planning.grid import Grid
 from planning.search import astar, cost_to_go
-from planning.smoothing import prune
+from planning.smoothing import prune, segment_clear
 from sim.decide.plan import Plan, polyline_length
 from sim.world.frame import GridFrame
 from worlds.tuning import PolicyTuning
@@ -368,7 +367,7 @@ class PlanPolicy:
         was = occ[here]
         occ[here] = False
         try:
-            if occ[cell] or not LOS.line_of_sight(occ, here[0], here[1], cell[0], cell[1]):
+            if occ[cell] or not segment_clear(occ, here[0], here[1], cell[0], cell[1]):
                 return None
         finally:
             occ[here] = was

@@ -99,6 +99,8 @@ class SafetyMonitor:
         self.reach = speed * horizon + 2.0 * clearance
         #: metres an evasive move keeps beyond ``clearance`` when it can
         self.buffer = float(tuning.buffer)
+        # what the commanded motion must keep before the layer hands control back (m)
+        self._handback = tuning.handback * self.buffer
         #: seconds past the horizon that the place a move ends (braked to a stop) is checked
         #: for a front coming there, when several moves keep the buffer
         self.rest = float(tuning.rest)
@@ -224,7 +226,7 @@ class SafetyMonitor:
             any_near, least = K.command_clearance(
                 p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, float(t),
                 self.reach, self.horizon, self.spread, self.clearance, near, self._cmd_traj, self._cmd_clear)
-        if not any_near or least >= (0.5 * self.buffer if evading else 0.0):
+        if not any_near or least >= (self._handback if evading else 0.0):
             return self._stop_short(p, v, evading)
         traj = K.trajectories(p, v, targets, self.taus, self.accel, self._traj)
         threat = self._threat_clearances(traj, tracker, t, near, self._clear)  # (k, n)
@@ -282,13 +284,13 @@ class SafetyMonitor:
         least = float(self._static_clearances(stop[:1], skip=False, out=self._stop_clear[:1]).min())
         # Half a cell into the sensed cells is no contact: they are coarser than the
         # obstacles (the static world's paths pass a cell's corner).
-        slack = 0.5 * self._frame[2]
-        if least >= 0.5 * self.buffer - slack:
+        slack = self.tuning.stop_slack * self._frame[2]
+        if least >= self._handback - slack:
             return None  # clear whatever the vehicle's own clearance (most steps: no second lookup)
         self._here[0, 0] = p
         # Already inside a sensed cell (they are coarser than the obstacle): then only going deeper counts.
         here = float(self._static_clearances(self._here, skip=False, out=self._here_clear)[0, 0])
-        if least >= min(0.5 * self.buffer if evading else 0.0, here) - slack:
+        if least >= min(self._handback if evading else 0.0, here) - slack:
             return None
         # The moves flown over the horizon (a side-step round a corner must be
         # held to clear it), the nearest the command among those that keep clear;

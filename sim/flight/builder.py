@@ -157,11 +157,12 @@ class Mission:
     def _make_world(self, renders: bool, egl: bool | None) -> None:
         """EGL attached to the client first when frames are rendered, the scene and the vehicle."""
         spec = self.spec
-        self._egl = False
+        #: Whether the EGL renderer is attached to this mission's client (frames drawn with it).
+        self.uses_egl = False
         if renders:
             # The EGL plugin draws only bodies created after it loads.
-            self._egl = attach_egl(self.client) if egl is not False else False
-            if egl is True and not self._egl:
+            self.uses_egl = attach_egl(self.client) if egl is not False else False
+            if egl is True and not self.uses_egl:
                 raise RuntimeError("EGL rendering was required but the eglRenderer plugin could not be loaded")
         self.scene = Scene(spec, self.client)
         v = spec.vehicle
@@ -215,7 +216,7 @@ class Mission:
                                     egl=self._options["egl"])
         if frames:
             try:
-                frame_maker = FrameMaker(self.client, size, camera, egl=self._egl, fps=self.fps)
+                frame_maker = FrameMaker(self.client, size, camera, egl=self.uses_egl, fps=self.fps)
             except BaseException:
                 if recorder is not None:
                     recorder.close()

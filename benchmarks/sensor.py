@@ -68,17 +68,17 @@ def plot_scan(sensor, scene, position: Sequence[float], path: Path, title: str) 
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=0.8,
                                ec="0.6" if low else "k", ls=":" if low else "-"))
     for m in spec.movers:
-        c = threats.mover_position(m, t)
+        c = threats.KINDS["mover"].pose(m, spec, t)
         ax.add_patch(Rectangle((c[0] - m.size[0] / 2, c[1] - m.size[1] / 2), *m.size, fill=False, lw=1.0, ec="navy"))
     for m in spec.missiles:
-        c = threats.missile_position(m, t)
+        c = threats.KINDS["missile"].pose(m, spec, t)
         ax.add_patch(Circle(c[:2], m.radius, fill=False, lw=1.2, ec="red"))
         pts = m.path.array
         if m.path.mode == "loop":
             pts = np.vstack([pts, pts[:1]])
         ax.plot(pts[:, 0], pts[:, 1], lw=0.6, ls="--", c="red", alpha=0.5)
     for r in spec.radars:
-        up = threats.radar_active(r, t)
+        up = threats.KINDS["radar"].active(r, t)
         ax.add_patch(Circle(r.position, r.radius, fill=False, lw=1.2 if up else 0.7,
                             ls="-" if up else "--", ec="darkorange", alpha=1.0 if up else 0.6))
     ax.add_patch(Circle(position[:2], sensor.range, fill=False, lw=1.0, ec="tab:blue", ls="-."))

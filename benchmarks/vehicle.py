@@ -29,13 +29,14 @@ from controllers.pid import PID
 from controllers.tuning import Gains, LoopReport, analyse, design_gains, step_figures
 from sim.decide.autopilot import Autopilot
 from sim.world.vehicle import Vehicle, make_world
+from worlds.tuning import ControlTuning
 
-#: Default design: 2 rad/s, damping 0.8, PD (see controllers/tuning.py).
-BANDWIDTH = 2.0
-DAMPING = 0.8
-#: Per-axis output limit of the PID [m/s^2]; below the vehicle's tilt limit
-#: (g tan 35 deg = 6.9 m/s^2) so that the PID's anti-windup sees the saturation.
-ACCEL_LIMIT = 6.0
+#: The flight's design (worlds/tuning.py's ControlTuning): bandwidth rad/s, damping, PD, and the
+#: per-axis output limit of the PID [m/s^2], below the vehicle's tilt limit (g tan 35 deg =
+#: 6.9 m/s^2) so that the PID's anti-windup sees the saturation.
+BANDWIDTH = ControlTuning().bandwidth
+DAMPING = ControlTuning().damping
+ACCEL_LIMIT = ControlTuning().accel_cap
 
 
 @dataclass

@@ -1,4 +1,5 @@
-"""Shared fixtures: MovingAI map loading and small random problems."""
+"""Shared fixtures and helpers: MovingAI maps, small random problems, planners iterated until
+they hold a path, and the checks of a closed-loop flight's safe arrival."""
 
 from __future__ import annotations
 
@@ -11,6 +12,18 @@ from planning.changes import random_grid
 from planning.grid import Grid
 
 DATA = Path(__file__).parent / "data"
+
+
+def iterate_until_found(planner, at_least: int, cap: int, check=None) -> int:
+    """Iterate ``planner`` at least ``at_least`` times and on until it holds a path, at most
+    ``cap`` times; ``check(length)`` sees every iteration's length. Returns the iterations run."""
+    for i in range(1, cap + 1):
+        length = planner.iterate()
+        if check is not None:
+            check(length)
+        if i >= at_least and planner.best is not None:
+            return i
+    return cap
 
 
 def load_movingai_map(path: Path) -> Grid:
@@ -46,3 +59,29 @@ def arena_scenarios():
 def grid20() -> Grid:
     rng = np.random.default_rng(7)
     return random_grid(20, 20, 0.25, rng, protected=[(0, 0), (19, 19)], solvable=True)
+
+
+# -- closed-loop flights -------------------------------------------------------
+
+def counted_clearance(log) -> np.ndarray:
+    """The logged clearances, with each ambush (a radar switching on around the
+    vehicle) masked from its start until the vehicle is first clear of it."""
+    c = log.clearance.astype(float).copy()
+    for t, name, _ in log.ambushes:
+        j = log.names.index(name)
+        k = int(np.searchsorted(log.t, t - 0.01))  # logged times are rounded to 1e-4 s
+        clear = np.flatnonzero(c[k:, j] > 0)
+        end = k + (clear[0] if len(clear) else len(c) - k)
+        c[k:end, j] = np.inf
+    return c
+
+
+def assert_safe_arrival(result, log) -> None:
+    """The flight arrived and never touched anything (ambushes masked), as its result and its log say."""
+    assert result.arrived, result.reason
+    assert result.flight_time == pytest.approx(float(log.t[-1]))  # the books and the log agree
+    assert np.isfinite(log.clearance).any()
+    c = counted_clearance(log)
+    assert float(c.min()) > 0.0, f"touched {log.names[int(np.argmin(c.min(axis=0)))]}"
+    assert result.min_clearance > 0.0
+    assert result.min_clearance == pytest.approx(float(c.min()), abs=1e-5)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -12,10 +14,17 @@ from planning.api import make_planner, solve
 from planning.changes import dynamic_sequence, random_grid
 from planning.grid import Grid, is_valid_path
 from planning.search import astar
+from conftest import iterate_until_found
 
 BASELINES = ["pso", "qlearning", "rrt"]
 #: Iterations per property example; enough for Q-learning to find paths often.
 ITERS = {"pso": 5, "qlearning": 25, "rrt": 3}
+#: Iterations after which a planner without a path on a solvable grid fails the test.
+CAP = {"pso": 100, "qlearning": 400, "rrt": 100}
+#: Whether a planner can take a corner cut that the grid allows: RRT's straight segments
+#: never touch an occupied cell (planning/_rrt_kernels.py), so on a corner-cutting grid whose
+#: only ways cut a corner it finds nothing (68 of 295 such random grids; none solvable without the cut).
+TAKES_CORNER_CUTS = {"pso": True, "qlearning": True, "rrt": False}
 
 
 @st.composite
@@ -39,12 +48,15 @@ def test_paths_valid_and_not_below_optimum(name, problem):
     opt = astar(grid, start, goal)[1]
     planner = make_planner(name, seed=seed % 1000)
     planner.reset(grid, start, goal)
-    for _ in range(ITERS[name]):
-        length = planner.iterate()
+
+    def not_below_optimum(length):
         assert length == float("inf") or length >= opt - 1e-9
-    if planner.best is not None:
-        assert is_valid_path(grid, planner.best, start, goal)
-        assert planner.best_length >= opt - 1e-9
+
+    iterate_until_found(planner, ITERS[name], CAP[name], not_below_optimum)
+    solvable = TAKES_CORNER_CUTS[name] or math.isfinite(astar(Grid(grid.occupied), start, goal)[1])
+    assert (planner.best is not None) == solvable, f"{name}: a path {planner.best_length} on a grid solvable: {solvable}"
+    assert planner.best is None or (is_valid_path(grid, planner.best, start, goal)
+                                    and planner.best_length >= opt - 1e-9)
 
 
 @pytest.mark.parametrize("name", BASELINES)
@@ -81,10 +93,9 @@ def test_dynamic_keeps_valid_paths(name):
     planner.reset(g0, (0, 0), (14, 14))
     for grid, _ in dynamic_sequence(g0, 4, rng, protected=[(0, 0), (14, 14)]):
         planner.iterate(grid)
-        for _ in range(ITERS[name]):
-            planner.iterate()
-        if planner.best is not None:
-            assert is_valid_path(grid, planner.best, (0, 0), (14, 14))
+        iterate_until_found(planner, ITERS[name], CAP[name])
+        assert planner.best is not None, f"{name} found no path on a solvable period's grid"
+        assert is_valid_path(grid, planner.best, (0, 0), (14, 14))
 
 
 def test_qlearning_keeps_its_table_across_a_change():

@@ -3,6 +3,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import iterate_until_found
 from planning import _colony_kernels as K
 from planning.api import make_planner, solve
 from planning.colony import ColonyConfig, diffusion_factor, heuristic
@@ -143,8 +144,8 @@ def test_pheromone_is_kept_when_the_grid_changes(grid20):
     # One more pass: evaporation (and deposits) of the old field, not a fresh tau0 field.
     assert not np.allclose(p.pheromone, 1.0)
     assert np.corrcoef(tau.ravel(), p.pheromone.ravel())[0, 1] > 0.5
-    if p.best is not None:
-        assert is_valid_path(new, p.best, (0, 0), (19, 19))
+    iterate_until_found(p, 1, 50)
+    assert p.best is not None and is_valid_path(new, p.best, (0, 0), (19, 19))
 
 
 def test_pdaco_stays_close_to_the_optimum_on_20x20():

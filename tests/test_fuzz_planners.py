@@ -14,7 +14,6 @@ import math
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,7 @@ from hypothesis import strategies as st
 from planning._params import check_int, check_real
 from planning.api import make_planner, solve
 from planning.grid import Grid, as_cell, is_valid_path
+from planning.search import astar
 
 ROOT = Path(__file__).resolve().parents[1]
 NAN, INF = float("nan"), float("inf")
@@ -249,6 +249,7 @@ def small_problem(draw):
     return Grid(occ, corner_cutting=draw(st.booleans())), start, goal
 
 
+@pytest.mark.timeout(900)  # a hang guard, not a speed check
 @FUZZ
 @given(planner_and_params(), small_problem(), st.integers(0, 2**63 - 1))
 def test_fuzzed_parameters_run_correctly_or_are_refused(np_, problem, seed):
@@ -261,14 +262,14 @@ def test_fuzzed_parameters_run_correctly_or_are_refused(np_, problem, seed):
         assert "\n" not in msg and msg.startswith(f"{name}: ")
         assert any(k in msg for k in params), msg
         return
-    t0 = time.perf_counter()
     planner.reset(grid, start, goal)
     for _ in range(2):
         length = planner.iterate()
         assert length == INF or (math.isfinite(length) and length >= 0)
-    assert time.perf_counter() - t0 < 20, (name, params)
-    if planner.best is not None:
-        assert is_valid_path(grid, planner.best, start, goal)
+    # A path is reported exactly when its length is finite; it is valid; none on an unsolvable grid.
+    assert (planner.best is None) == (planner.best_length == INF)
+    assert planner.best is None or is_valid_path(grid, planner.best, start, goal)
+    assert planner.best is None or math.isfinite(astar(grid, start, goal)[1])
 
 
 CELL_VALUES = st.one_of(

@@ -14,6 +14,7 @@ import pytest
 
 from sim import run
 from sim.flight import Mission
+from conftest import assert_safe_arrival
 from worlds import available, load
 
 DATA = Path(__file__).parent / "data" / "worlds"
@@ -22,30 +23,6 @@ DATA = Path(__file__).parent / "data" / "worlds"
 def fly(world: str, planner: str | None = None, seed: int | None = None, **kw):
     with Mission(load(world), planner=planner, seed=seed, **kw) as m:
         return m.run()
-
-
-def counted_clearance(log) -> np.ndarray:
-    """The logged clearances, with each ambush (a radar switching on around the
-    vehicle) masked from its start until the vehicle is first clear of it."""
-    c = log.clearance.astype(float).copy()
-    for t, name, _ in log.ambushes:
-        j = log.names.index(name)
-        k = int(np.searchsorted(log.t, t - 0.01))  # logged times are rounded to 1e-4 s
-        clear = np.flatnonzero(c[k:, j] > 0)
-        end = k + (clear[0] if len(clear) else len(c) - k)
-        c[k:end, j] = np.inf
-    return c
-
-
-def assert_safe_arrival(result, log):
-    assert result.arrived, result.reason
-    if result.world in available():
-        assert result.flight_time <= load(result.world).mission.time_limit
-    assert np.isfinite(log.clearance).any()
-    c = counted_clearance(log)
-    assert float(c.min()) > 0.0, f"touched {log.names[int(np.argmin(c.min(axis=0)))]}"
-    assert result.min_clearance > 0.0
-    assert result.min_clearance == pytest.approx(float(c.min()), abs=1e-5)
 
 
 def test_battlefield_flight_with_pdaco_arrives_without_collision():

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import pytest
 
+from conftest import assert_safe_arrival
 from sim.flight import Mission
-from test_mission import assert_safe_arrival
 from worlds import load
 
 

@@ -65,9 +65,9 @@ def test_bodies_and_update(scene):
     for t in (0.0, 2.5, 7.0):
         scene.update(t)
         pos, _ = c.getBasePositionAndOrientation(scene.body_of("m"))
-        np.testing.assert_allclose(pos, threats.missile_position(scene.spec.missiles[0], t), atol=1e-9)
+        np.testing.assert_allclose(pos, threats.KINDS["missile"].pose(scene.spec.missiles[0], scene.spec, t), atol=1e-9)
         pos, _ = c.getBasePositionAndOrientation(scene.body_of("truck"))
-        np.testing.assert_allclose(pos, threats.mover_position(scene.spec.movers[0], t), atol=1e-9)
+        np.testing.assert_allclose(pos, threats.KINDS["mover"].pose(scene.spec.movers[0], scene.spec, t), atol=1e-9)
     with pytest.raises(KeyError, match="no obstacle named 'x'"):
         scene.body_of("x")
 
@@ -91,7 +91,7 @@ def test_clearances_match_geometry(scene):
     assert d[0] == pytest.approx(2.0 - 0.25, abs=1e-3)
     # truck box x in [4, 6], y in [14, 16], z in [0, 4]; the sphere centre is at z = 4
     assert d[1] == pytest.approx(math.hypot(10.0 - 6.0, 14.0 - 13.0) - 0.25, abs=1e-3)
-    assert d[2] == pytest.approx(math.dist((10, 13, 4), threats.missile_position(scene.spec.missiles[0], 0)) - 1.25,
+    assert d[2] == pytest.approx(math.dist((10, 13, 4), threats.KINDS["missile"].pose(scene.spec.missiles[0], scene.spec, 0)) - 1.25,
                                  abs=1e-3)
     assert d[3] == math.inf  # radar down
     scene.update(4.0)
@@ -127,4 +127,4 @@ def test_battlefield_builds():
         assert len(s.obstacles) == len(w.boxes) + len(w.missiles) + len(w.radars)
         s.update(20.0)
         assert s.active.sum() == len(w.boxes) + len(w.missiles) + sum(
-            threats.radar_active(r, 20.0) for r in w.radars)
+            threats.KINDS["radar"].active(r, 20.0) for r in w.radars)

@@ -135,7 +135,7 @@ def test_default_inflation_blocks_every_touched_cell_on_the_battlefield():
         boxes = [b.bounds for b in spec.boxes if b.height > spec.altitude[0]]
         from sim.world import threats
 
-        disks = [tuple(threats.missile_position(m, 0.0)[:2]) + (m.radius,) for m in spec.missiles]
+        disks = [tuple(threats.KINDS["missile"].pose(m, spec, 0.0)[:2]) + (m.radius,) for m in spec.missiles]
         anyo, _, dist = _exact(frame, boxes, disks, 0.5)
         assert not (anyo & ~occ).any()
         assert (dist[occ] <= s.inflation + 0.05).all()

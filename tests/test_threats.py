@@ -11,12 +11,13 @@ from hypothesis import given, settings, strategies as st
 from sim.world import threats
 from worlds.spec import PathSpec, RadarSpec, loads
 
+RADAR = threats.KINDS["radar"]
 SQUARE = PathSpec(((0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)), speed=2.0, mode="loop")
 LINE = PathSpec(((0.0, 0.0), (6.0, 0.0), (6.0, 4.0)), speed=1.0, mode="pingpong")
 
 
 def test_loop_visits_waypoints_and_closes():
-    p = threats.path_position
+    p = PathSpec.position
     np.testing.assert_allclose(p(SQUARE, 0.0), [0, 0])
     np.testing.assert_allclose(p(SQUARE, 5.0), [10, 0])
     np.testing.assert_allclose(p(SQUARE, 7.5), [10, 5])
@@ -26,7 +27,7 @@ def test_loop_visits_waypoints_and_closes():
 
 
 def test_pingpong_turns_at_both_ends():
-    p = threats.path_position
+    p = PathSpec.position
     np.testing.assert_allclose(p(LINE, 10.0), [6, 4])
     np.testing.assert_allclose(p(LINE, 12.0), [6, 2])
     np.testing.assert_allclose(p(LINE, 17.0), [3, 0])
@@ -35,12 +36,12 @@ def test_pingpong_turns_at_both_ends():
 
 
 def test_negative_time_holds_first_point_and_arrays_match_scalars():
-    np.testing.assert_allclose(threats.path_position(SQUARE, -3.0), [0, 0])
+    np.testing.assert_allclose(SQUARE.position(-3.0), [0, 0])
     ts = np.linspace(0, 50, 101)
-    arr = threats.path_position(LINE, ts)
+    arr = LINE.position(ts)
     assert arr.shape == (101, 2)
     for t, row in zip(ts[::10], arr[::10]):
-        np.testing.assert_allclose(threats.path_position(LINE, t), row)
+        np.testing.assert_allclose(LINE.position(t), row)
 
 
 @settings(max_examples=60, deadline=None)
@@ -57,7 +58,7 @@ def test_constant_speed_bound(pts, speed, mode, t):
         return
     path = PathSpec(tuple(pts), speed, mode)
     dt = 1e-3
-    a, b = threats.path_position(path, t), threats.path_position(path, t + dt)
+    a, b = path.position(t), path.position(t + dt)
     assert np.linalg.norm(b - a) <= speed * dt * (1 + 1e-6) + 1e-9
     lo, hi = arr.min(axis=0), arr.max(axis=0)
     assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
@@ -65,10 +66,10 @@ def test_constant_speed_bound(pts, speed, mode, t):
 
 def test_radar_window_is_half_open():
     r = RadarSpec("r", (0.0, 0.0), 1.0, appear=2.0, disappear=5.0)
-    assert not threats.radar_active(r, 1.999)
-    assert threats.radar_active(r, 2.0) and threats.radar_active(r, 4.999)
-    assert not threats.radar_active(r, 5.0)
-    assert threats.radar_active(RadarSpec("s", (0.0, 0.0), 1.0), 1e9)
+    assert not RADAR.active(r, 1.999)
+    assert RADAR.active(r, 2.0) and RADAR.active(r, 4.999)
+    assert not RADAR.active(r, 5.0)
+    assert RADAR.active(RadarSpec("s", (0.0, 0.0), 1.0), 1e9)
 
 
 def test_missile_altitude_and_states():
@@ -98,13 +99,13 @@ radius = 2.0
 appear = 3.0
 disappear = 6.0
 """)
-    np.testing.assert_allclose(threats.missile_position(w.missiles[0], 2.5), [10, 10, 4])
-    np.testing.assert_allclose(threats.mover_position(w.movers[0], 1.0), [10, 4, 4])
+    np.testing.assert_allclose(threats.KINDS["missile"].pose(w.missiles[0], w, 2.5), [10, 10, 4])
+    np.testing.assert_allclose(threats.KINDS["mover"].pose(w.movers[0], w, 1.0), [10, 4, 4])
     states = {s.name: s for s in threats.threat_states(w, 4.0)}
     assert states["m"].kind == "missile" and states["v"].kind == "mover" and states["r"].active
     assert not threats.threat_states(w, 7.0)[-1].active
-    assert threats.radar_events(w) == [(3.0, "r", True), (6.0, "r", False)]
-    np.testing.assert_array_equal(threats.active_radars(w, 3.5), [True])
+    assert [RADAR.active(r, 3.5) for r in w.radars] == [True]
+    assert [RADAR.active(r, 6.0) for r in w.radars] == [False]
 
 
 def test_only_a_still_kind_that_is_no_box_may_be_transparent():

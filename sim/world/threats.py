@@ -29,7 +29,6 @@ from worlds.schema import (
     MissileSpec,
     MoverSpec,
     NoFlySpec,
-    PathSpec,
     RadarSpec,
     WorldSpec,
 )
@@ -132,24 +131,6 @@ def bodies(spec: WorldSpec) -> Iterator[tuple[ThreatKind, Any]]:
             yield kind, item
 
 
-def path_position(path: PathSpec, t: float | np.ndarray) -> np.ndarray:
-    """Position on ``path`` at time(s) ``t``.
-
-    Parameters
-    ----------
-    path : PathSpec
-        Waypoints (n, 2) in metres, speed m/s, mode.
-    t : float or ndarray, shape (m,)
-        Seconds; negative times hold the first point.
-
-    Returns
-    -------
-    ndarray
-        Shape (2,) for a scalar ``t``, (m, 2) for an array; metres.
-    """
-    return path.position(t)
-
-
 @dataclass(frozen=True)
 class OnPath:
     """A pose that follows the spec's ``path`` at the height ``z(spec, world)`` (m).
@@ -205,35 +186,6 @@ register(ThreatKind(
     active=None, moves=True, solid=False, sensed_as_box=False, colour=(0.6, 0.2, 0.8, 0.4),
     panel_radius=lambda z: z.radius,
 ))
-
-
-def missile_position(missile: MissileSpec, t: float) -> np.ndarray:
-    """(3,) centre of the missile's kill sphere at time ``t``, metres."""
-    x, y = path_position(missile.path, t)
-    return np.array([x, y, missile.altitude])
-
-
-def mover_position(mover: MoverSpec, t: float) -> np.ndarray:
-    """(3,) centre of the drifting box at time ``t`` (z is half its height), metres."""
-    x, y = path_position(mover.path, t)
-    return np.array([x, y, mover.height / 2.0])
-
-
-def radar_active(radar: RadarSpec, t: float) -> bool:
-    """Whether the radar is up at time ``t``: ``appear <= t < disappear``."""
-    return _scheduled(radar, t)
-
-
-def active_radars(spec: WorldSpec, t: float) -> np.ndarray:
-    """(n_radars,) bool: which of ``spec.radars`` are up at time ``t``."""
-    return np.array([radar_active(r, t) for r in spec.radars], dtype=bool)
-
-
-def radar_events(spec: WorldSpec) -> list[tuple[float, str, bool]]:
-    """Sorted (time s, radar name, appears?) of every pop-up and vanish."""
-    ev = [(r.appear, r.name, True) for r in spec.radars if r.appear > 0]
-    ev += [(r.disappear, r.name, False) for r in spec.radars if np.isfinite(r.disappear)]
-    return sorted(ev)
 
 
 @dataclass(frozen=True)

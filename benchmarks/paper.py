@@ -1,11 +1,12 @@
-"""The paper's experiments from one command: Table 1, Fig. 7, Fig. 9 and a summary.
+"""The paper's experiments from one command: Table 1, Figs. 7, 8 and 9 and a summary.
 
 ::
 
     python -m benchmarks.paper [--seeds N] [--out results/] [--quick] [--jobs J]
 
 Writes ``table1.md`` (ms per iteration beside the paper's), ``fig7.png``
-(static convergence at 20 x 20), ``fig9.png`` (change periods) and
+(static convergence at 20 x 20), ``fig9.png`` (change periods), ``fig8.png`` and
+``fig8.json`` (each planner's path on four changing stages; benchmarks/fig8.py) and
 ``summary.md`` (gap to the A* optimum per period with 95 % intervals over
 seeds, a paired PDACO-versus-ACO comparison with a Wilcoxon test, and the
 static paths pruned by line of sight against the Theta* any-angle length).
@@ -35,6 +36,7 @@ from typing import Sequence
 
 import numpy as np
 
+from benchmarks import fig8 as fig8_
 from benchmarks._progress import Progress
 from benchmarks.common import PAPER_SIZES, PAPER_TABLE1, gap_pct, mean_interval, run_tasks, seeded_changes, seeded_map
 from benchmarks.timing import ms_per_iteration
@@ -447,7 +449,9 @@ def run(cfg: Config, out: Path) -> dict[str, Path]:
     dynamic = run_tasks(dy, cfg.jobs, "fig9  ")
     fig7(static, cfg, files["fig7"])
     fig9(dynamic, cfg, files["fig9"])
-    text = summary(static, dynamic, cfg)
+    f8, f8_text = fig8_.write(out, n=cfg.static_size, iterations=cfg.period, density=cfg.density)
+    files.update(f8)
+    text = summary(static, dynamic, cfg) + f8_text
     files["summary"].write_text(text)
     print(text)
     return files

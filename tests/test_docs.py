@@ -63,7 +63,7 @@ def test_the_readme_is_a_front_page():
     assert "<!-- runs -->" in text and "docs/results/" in text and "FLIGHT_VERSION" in text
 
 
-@pytest.mark.parametrize("doc", ["README.md", "CHANGELOG.md", "docs/paper.md", "docs/flight.md",
+@pytest.mark.parametrize("doc", ["README.md", "CHANGELOG.md", "docs/paper.md", "docs/flight.md", "docs/sweeps.md",
                                  *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs" / "results").glob("*.md"))])
 def test_links_lead_to_files(doc):
     page = ROOT / doc

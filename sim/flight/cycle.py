@@ -86,10 +86,11 @@ class SensePlan:
         occ = self.perception.look(position, self.watch_range)
         return self.policy.watch(occ, self.perception.crossing, position)
 
-    def replan(self, t: float, position: np.ndarray, trigger: str = "", velocity: np.ndarray | None = None) -> Replan:
+    def replan(self, t: float, position: np.ndarray, trigger: Reason | None = None,
+               velocity: np.ndarray | None = None) -> Replan:
         """Scan, plan and decide at ``t`` (s), the vehicle at ``position`` (m) flying ``velocity`` (m/s;
-        None: unknown); ``trigger`` says why ("", "watch", "evade", "evading"). Returns the log's record."""
-        why = Reason(trigger) if trigger else None
+        None: unknown); ``trigger`` says why (None: the sensing period; watch, evade or evading).
+        Returns the log's record."""
         occ = self.sense(t, position)
         held = self.perception.held(occ)
         blocked = self.policy.plan.blocked(held, position)
@@ -97,9 +98,9 @@ class SensePlan:
         occ[start] = held[start] = False  # escaping a predicted volume beats standing in it
         self.grid = Grid(occ)
         if self.replanner is None:
-            return self._fly_route(t, position, why)
+            return self._fly_route(t, position, trigger)
         turn = self.replanner.turn(self.grid, start, self.goal_cell)
-        situation = Situation(t, position, velocity, why, occ, self.grid, held, self.perception.crossing, start,
+        situation = Situation(t, position, velocity, trigger, occ, self.grid, held, self.perception.crossing, start,
                               blocked, self.perception.threats)
         verdict = self.policy.decide(situation, Proposal(turn.cells, turn.length))
         self._command(verdict.command, position)

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from sim.decide.policy import Decision, Reason
 from sim.flight.metrics import evading_samples, route_reversals
 from sim.video.frames import FrameClock
 from sim.flight.log import LogWriter, MissionLog
@@ -164,13 +165,13 @@ class Flight:
         elif k >= self._next_scan:
             # A long evasion too: the layer flies the safe move nearest the
             # plan's command, so the plan must learn where the threat went.
-            self._replan(t, pos, "evading" if self._evading else "")
+            self._replan(t, pos, Reason.EVADING if self._evading else None)
         elif k % self._steps_per_watch == 0 and not self._evading and m.cycle.watch(pos):
             # A newly occupied cell on the way: scan and replan now, and
             # start a new sensing period from here.
-            self._replan(t, pos, "watch")
+            self._replan(t, pos, Reason.WATCH)
 
-    def _replan(self, t: float, pos: np.ndarray, trigger: str = "") -> None:
+    def _replan(self, t: float, pos: np.ndarray, trigger: Reason | None = None) -> None:
         vel = self.mission.vehicle.read_state()[1].copy()  # the state ``pos`` was read with
         self.log.replans.append(self.mission.cycle.replan(t, pos.copy(), trigger, vel))
         self._next_scan = self.k + self._steps_per_scan
@@ -192,7 +193,7 @@ class Flight:
             self._evading = False
             self.log.evades[-1][1] = round(t, 4)
             m.autopilot.hold(pos, vel)  # on at the speed it has: braking in a truck's lane is no refuge
-            self._replan(t, pos, "evade")
+            self._replan(t, pos, Reason.EVADE)
             sp = m.autopilot.setpoint(pos, vel)
         if velocity is not None:
             return sp, m.velocity_hold.command(pos, vel, velocity, self._u)
@@ -229,7 +230,7 @@ class Flight:
         elif self.k + 1 == self.n_steps:
             why = self.log.replans[-1].reason if self.log.replans else ""
             self.outcome = "timeout"
-            self.reason = f"time limit of {self.limit:g} s reached" + (" with no path to the goal" if why == "no path" else "")
+            self.reason = f"time limit of {self.limit:g} s reached" + (" with no path to the goal" if why == Reason.NO_PATH else "")
         self.done = bool(self.outcome)
 
     # -- the outcome ------------------------------------------------------------
@@ -250,7 +251,7 @@ class Flight:
             max_period_planning=max((r.seconds for r in log.replans), default=0.0), frames=self.frames,
             ambushes=len(log.ambushes), outcome=self.outcome, reversals=route_reversals(log.position, self.dt),
             plan_reversals=route_reversals(log.position, self.dt, exclude=evading_samples(log.t, log.evades)),
-            evades=len(log.evades), kept=decisions.count("kept"), switched=decisions.count("switched"),
-            blocked=decisions.count("blocked"), nominal=m.nominal, cut=sum(r.cut for r in log.replans),
+            evades=len(log.evades), kept=decisions.count(Decision.KEPT), switched=decisions.count(Decision.SWITCHED),
+            blocked=decisions.count(Decision.BLOCKED), nominal=m.nominal, cut=sum(r.cut for r in log.replans),
         )
         return result, log

@@ -43,25 +43,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import partial
 from typing import Sequence
 
 import numpy as np
-import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from planning.grid import Grid
 from sim.world import threats
 from sim.sensing._sensor_kernels import inflate
+# EDGE and MAX_BATCH stay importable from here, where they were defined before.
+from sim.sensing.broadphase import EDGE, Broadphase  # noqa: F401
+from sim.sensing.rays import MAX_BATCH, cast_down  # noqa: F401
 from sim.world.frame import GridFrame
 from sim.world.scene import MOVING_GROUP, STILL_GROUP, ZONE_GROUP, Scene
 from worlds.spec import SensorSpec, WorldSpec
-
-#: pybullet refuses batches larger than this many rays.
-MAX_BATCH = 16384
-#: Samples deeper than this inside a box body's bounding box are hits
-#: without a ray (metres; more than Bullet's 0.04 m collision margin).
-EDGE = 0.05
 
 
 class Sensor:
@@ -137,15 +132,6 @@ class Sensor:
             self._moving_mask = MOVING_GROUP
             # Transparent volumes need rays of their own (sim/world/scene.py's ZONE_GROUP).
             self._zones = any(threats.KINDS[o.kind].transparent for o in scene.obstacles)
-            obstacles = scene.obstacles
-            self._is_box = np.array([o.sensed_as_box for o in obstacles], dtype=bool)
-            self._moves = np.array([o.moves for o in obstacles], dtype=bool)
-            self._moving_index = np.flatnonzero(self._moves)
-            self._lo = np.zeros((len(obstacles), 3))
-            self._hi = np.zeros((len(obstacles), 3))
-            self._active = np.zeros(len(obstacles), dtype=bool)
-            self._bounds_switches = -1
-            self._aabb = partial(pybullet.getAABB, physicsClientId=scene.client._client)
         else:
             if spec is None:
                 raise ValueError("a Sensor on a bare BulletClient needs the WorldSpec: Sensor(client, spec)")
@@ -168,10 +154,16 @@ class Sensor:
             raise ValueError(f"dropout must be a fraction in [0, 1), got {self.dropout}")
         self.rng = np.random.default_rng(spec.mission.seed if rng is None else rng)
         self.corner_cutting = bool(corner_cutting)
-        self._exclude = set(int(b) for b in exclude)
+        exclude = tuple(int(b) for b in exclude)  # body ids, checked here: before the lay-out
         self.exact_boxes = bool(exact_boxes)
+        self._lay_out(spec, exclude)
+        self.reset()
 
+    def _lay_out(self, spec: WorldSpec, exclude: Sequence[int]) -> None:
+        """Build, once, what every scan reuses: the samples' and cells' coordinates (m), the
+        flight band (m), the inflation levels and the broadphase over the bodies' bounding boxes."""
         rows, cols = self.frame.shape
+        k = self.samples
         self.h = self.frame.cell / k
         x0, y0 = self.frame.origin
         # Ray end points of every sample, built once; a scan picks rows of them.
@@ -187,7 +179,8 @@ class Sensor:
         # reach[m]: the farthest y level within the radius of a sample at x level m.
         self._reach = np.array([max(ns) for _, ns in self._levels], dtype=np.int64)
         self._pad_cells = max(1, math.ceil(self._levels[-1][0] / k)) if self._levels else 1
-        self.reset()
+        self._broadphase = Broadphase(self.scene, self.client, exclude, self.frame.origin, self.h,
+                                      (self._z_bottom, self._z_top))
 
     # -- state ------------------------------------------------------------
     def reset(self) -> None:
@@ -278,7 +271,7 @@ class Sensor:
             if self.dropout > 0:
                 seen &= self.rng.random(seen.shape) >= self.dropout
             fwin = (r0 * k, r1 * k, c0 * k, c1 * k)
-            near_moving, near_still, inside = self._culled(fwin)
+            near_moving, near_still, inside = self._broadphase.cull(fwin, self.exact_boxes)
             hits = seen & inside  # boxes: never transparent
             want = seen & ~inside
             ii, jj = np.nonzero(want & near_moving)
@@ -298,69 +291,6 @@ class Sensor:
             self._rasterize(window)
         return Grid(self.occupied, corner_cutting=self.corner_cutting)
 
-    def _culled(self, fwin: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Bullet's broadphase answer for the samples of a fine window.
-
-        Returns ``(near_moving, near_still, inside)``: samples inside the
-        bounding box of some moving body and of some still one (they need a
-        ray), and samples deeper than :data:`EDGE` inside the bounding box
-        of an axis-aligned box body, which equals the box, so the ray's
-        answer is known to be a hit (with ``exact_boxes``). On a bare
-        client every body counts as moving.
-        """
-        i0, i1, j0, j1 = fwin
-        near = {True: np.zeros((i1 - i0, j1 - j0), dtype=bool), False: np.zeros((i1 - i0, j1 - j0), dtype=bool)}
-        inside = np.zeros((i1 - i0, j1 - j0), dtype=bool)
-        x0, y0 = self.frame.origin
-        h = self.h
-
-        def span(lo: float, hi: float, origin: float, a: int, b: int) -> tuple[int, int]:
-            # Sample j sits at origin + (j + 0.5) h: the indices inside [lo, hi].
-            return (max(a, math.ceil((lo - origin) / h - 0.5)), min(b, math.floor((hi - origin) / h - 0.5) + 1))
-
-        lo, hi, is_box, moves = self._bounds()
-        # Only bodies in the band whose box comes near the window (a sample
-        # spacing of slack: span() is the exact test).
-        xa, xb = x0 + (j0 - 0.5) * h, x0 + (j1 + 0.5) * h
-        ya, yb = y0 + (i0 - 0.5) * h, y0 + (i1 + 0.5) * h
-        keep = ((hi[:, 2] > self._z_bottom) & (lo[:, 2] < self._z_top) & (hi[:, 0] >= xa) & (lo[:, 0] <= xb)
-                & (hi[:, 1] >= ya) & (lo[:, 1] <= yb))
-        for b in np.flatnonzero(keep):
-            (lx, ly, _), (hx, hy, _) = lo[b], hi[b]
-            ja, jb = span(lx, hx, x0, j0, j1)
-            ia, ib = span(ly, hy, y0, i0, i1)
-            if ja < jb and ia < ib:
-                near[bool(moves[b])][ia - i0:ib - i0, ja - j0:jb - j0] = True
-                if is_box[b] and self.exact_boxes:
-                    ja, jb = span(lx + EDGE, hx - EDGE, x0, j0, j1)
-                    ia, ib = span(ly + EDGE, hy - EDGE, y0, i0, i1)
-                    if ja < jb and ia < ib:
-                        inside[ia - i0:ib - i0, ja - j0:jb - j0] = True
-        return near[True], near[False], inside
-
-    def _bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Bounding boxes (lo, hi: (n, 3) m) of the obstacles that exist now, whether each is an
-        axis-aligned box and whether it moves. Still bodies' boxes are read once per switch of
-        the scene (Scene.switches), moving ones' at every call; a bare client's, every call."""
-        if self.scene is None:
-            c = self.client
-            ids = [c.getBodyUniqueId(i) for i in range(c.getNumBodies())]
-            ids = [b for b in ids if b not in self._exclude]
-            boxes = [c.getAABB(b) for b in ids]
-            lo = np.array([b[0] for b in boxes], dtype=float).reshape(-1, 3)
-            hi = np.array([b[1] for b in boxes], dtype=float).reshape(-1, 3)
-            return lo, hi, np.zeros(len(ids), dtype=bool), np.ones(len(ids), dtype=bool)
-        sc = self.scene
-        if self._bounds_switches != sc.switches:
-            self._active = sc.active
-            for i in np.flatnonzero(self._active & ~self._moves):
-                self._lo[i], self._hi[i] = self._aabb(sc.obstacles[i].body_id)
-            self._bounds_switches = sc.switches
-        for i in self._moving_index:
-            self._lo[i], self._hi[i] = self._aabb(sc.obstacles[i].body_id)
-        a = self._active
-        return self._lo[a], self._hi[a], self._is_box[a], self._moves[a]
-
     def _still_hits(self, fwin: tuple[int, int, int, int], ii: np.ndarray,
                     jj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(n,) bool each: whether the ray at samples (ii, jj) of the fine window meets an opaque
@@ -379,21 +309,10 @@ class Sensor:
         return self._still_hit[gi, gj], self._zone_hit[gi, gj]
 
     def _cast(self, x: np.ndarray, y: np.ndarray, mask: int) -> np.ndarray:
-        """(n,) bool: whether the vertical ray at each (x, y) meets a body of collision group ``mask`` above z_min."""
-        n = len(x)
-        self.rays_cast += n
-        frm = np.empty((n, 3))
-        frm[:, 0], frm[:, 1], frm[:, 2] = x, y, self._z_top
-        to = frm.copy()
-        to[:, 2] = self._z_bottom
-        # pybullet silently returns nothing for numpy arrays: it needs lists.
-        frm_l, to_l = frm.tolist(), to.tolist()
-        out = np.empty(n, dtype=bool)
-        for a in range(0, n, MAX_BATCH):
-            res = self.client.rayTestBatch(frm_l[a:a + MAX_BATCH], to_l[a:a + MAX_BATCH], numThreads=1,
-                                           collisionFilterMask=mask)
-            out[a:a + len(res)] = np.fromiter((r[0] >= 0 for r in res), dtype=bool, count=len(res))
-        return out
+        """(n,) bool: whether the vertical ray at each (x, y) (m) through the band meets a body of
+        collision group ``mask``; counted in :attr:`rays_cast`."""
+        self.rays_cast += len(x)
+        return cast_down(self.client, x, y, self._z_top, self._z_bottom, mask)
 
     # -- rasterization ----------------------------------------------------
     def _inflation_levels(self) -> list[tuple[int, list[int]]]:

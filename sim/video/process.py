@@ -193,47 +193,27 @@ class VideoProcess:
         sink: Callable[[np.ndarray], None] | None = None,
     ):
         self.path, self.fps, (w, h) = check_recording(path, fps, size, camera, quality, preset)
-        for name, v in (("workers", workers), ("queue_frames", queue_frames)):
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be a whole number >= 1, got {v!r}")
+        _check_count("workers", workers)
+        _check_count("queue_frames", queue_frames)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.frames = self.written = 0
         self.backend = ""
         self.startup_seconds = float("nan")
-        self._last_occ: np.ndarray | None = None
-        self._last_tau: np.ndarray | None = None
-        self._last_path: np.ndarray | None = None
-        self._path_sent = False
-        self._flown_sent = 0
-        self._flown_last: np.ndarray | None = None
+        self._nothing_sent()
         self._closed = False
         self._t0 = time.time()  # wall clock: the processes report when they were ready on the same clock
         self._processes: list[Any] = []
         self._frames: list[Any] = []
         shape = (h, w + h, 3)
-        self._shm = SharedMemory(create=True, size=workers * SLOTS * h * (w + h) * 3)
         ctx = mp.get_context("spawn")
-        self._slots = ctx.BoundedSemaphore(queue_frames)  # frames sent and not yet encoded
-        # Free ring slots per render process; held here until the processes have them (spawn
-        # rebuilds a semaphore by name, which is gone once the last reference to it is).
-        self._free = free = [ctx.BoundedSemaphore(SLOTS) for _ in range(workers)]
-        self._results, results_out = ctx.Pipe(duplex=False)  # the encoder writes, the flight reads
+        results_out = self._open_ring(ctx, workers, queue_frames, shape)
         try:
             settings = dict(fps=self.fps, size=(w, h), camera=camera, egl=egl)
             spec_bytes = _dump_spec(spec)
-            news = []
             with _main_module_hidden(), _child_environment():
-                for k in range(workers):
-                    frames_in, frames_out = ctx.Pipe(duplex=False)  # the flight writes, process k reads
-                    news_in, news_out = ctx.Pipe(duplex=False)  # process k writes, the encoder reads
-                    self._start(ctx, _serve, f"pdaco-video-{k}", (k, workers, spec_bytes, frame, look, settings,
-                                                                  frames_in, news_out, free[k], self._shm.name, shape))
-                    frames_in.close()  # each end lives in one process only: EOF means the other is gone
-                    news_out.close()
-                    self._frames.append(frames_out)
-                    news.append(news_in)
+                news = self._start_renderers(ctx, spec_bytes, frame, look, settings, shape)
                 self._start(ctx, _encode, "pdaco-video-encoder",
-                            (news, free, self._slots, results_out, self._shm.name, shape, str(self.path),
+                            (news, self._free, self._slots, results_out, self._shm.name, shape, str(self.path),
                              str(partial_path(self.path)), self.fps, quality, preset, sink, self._t0))
                 for conn in news:
                     conn.close()
@@ -242,6 +222,35 @@ class VideoProcess:
             self._terminate()
             self._release()
             raise
+
+    def _open_ring(self, ctx: Any, workers: int, queue_frames: int, shape: tuple[int, int, int]) -> Any:
+        """Make the shared-memory ring (``SLOTS`` frames of ``shape`` uint8 per render process),
+        its semaphores and the encoder's results pipe; returns the pipe's end for the encoder."""
+        height, width, _ = shape
+        self._shm = SharedMemory(create=True, size=workers * SLOTS * height * width * 3)
+        self._slots = ctx.BoundedSemaphore(queue_frames)  # frames sent and not yet encoded
+        # Free ring slots per render process; held here until the processes have them (spawn
+        # rebuilds a semaphore by name, which is gone once the last reference to it is).
+        self._free = [ctx.BoundedSemaphore(SLOTS) for _ in range(workers)]
+        self._results, results_out = ctx.Pipe(duplex=False)  # the encoder writes, the flight reads
+        return results_out
+
+    def _start_renderers(self, ctx: Any, spec_bytes: bytes, frame: GridFrame, look: VehicleLook,
+                         settings: dict[str, Any], shape: tuple[int, int, int]) -> list[Any]:
+        """Start a render process per ring part (``self._free``); returns the ends the encoder
+        reads their news from, in process order."""
+        workers = len(self._free)
+        news = []
+        for k in range(workers):
+            frames_in, frames_out = ctx.Pipe(duplex=False)  # the flight writes, process k reads
+            news_in, news_out = ctx.Pipe(duplex=False)  # process k writes, the encoder reads
+            self._start(ctx, _serve, f"pdaco-video-{k}", (k, workers, spec_bytes, frame, look, settings,
+                                                          frames_in, news_out, self._free[k], self._shm.name, shape))
+            frames_in.close()  # each end lives in one process only: EOF means the other is gone
+            news_out.close()
+            self._frames.append(frames_out)
+            news.append(news_in)
+        return news
 
     def _start(self, ctx: Any, target: Callable[..., None], name: str, args: tuple) -> None:
         proc = ctx.Process(target=target, name=f"{name}:{self.path.name}", args=args, daemon=True)
@@ -300,6 +309,15 @@ class VideoProcess:
             self._check()
         self._send(pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL))
         self.frames += 1
+
+    def _nothing_sent(self) -> None:
+        """The memory of what the render processes hold already (the deltas below): nothing yet."""
+        self._last_occ: np.ndarray | None = None
+        self._last_tau: np.ndarray | None = None
+        self._last_path: np.ndarray | None = None
+        self._path_sent = False
+        self._flown_sent = 0
+        self._flown_last: np.ndarray | None = None
 
     def _layers_delta(self, layers: tuple[np.ndarray, np.ndarray | None]) -> tuple[np.ndarray, np.ndarray | None] | None:
         occ, tau = layers
@@ -444,6 +462,12 @@ class VideoProcess:
                 self.close()
 
 
+def _check_count(name: str, v: object) -> None:
+    """Raise ValueError unless ``v`` is a whole number >= 1 (a bool is not)."""
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise ValueError(f"{name} must be a whole number >= 1, got {v!r}")
+
+
 def _floats(v: Sequence[float], n: int) -> tuple[float, ...]:
     out = tuple(float(x) for x in v)
     if len(out) != n:
@@ -468,6 +492,64 @@ def _teller(conn: Any) -> Callable[..., None]:
     return tell
 
 
+def _slot_view(shm: SharedMemory, shape: tuple[int, int, int], k: int, slot: int) -> np.ndarray:
+    """The (H, W + H, 3) uint8 frame in slot ``slot`` of render process ``k``'s part of the ring
+    (a view of the shared memory: none may outlive it)."""
+    nbytes = shape[0] * shape[1] * shape[2]
+    return np.ndarray(shape, np.uint8, buffer=shm.buf, offset=(k * SLOTS + slot) * nbytes)
+
+
+class _Inbox:
+    """The encoder's side of the render processes' news pipes.
+
+    Parameters
+    ----------
+    news : list of Connection
+        Render process ``k``'s news, at ``k``.
+    tell : callable
+        Sends the flight its news (:func:`_teller`).
+
+    Attributes
+    ----------
+    waiting : list of deque of (int, int)
+        Per render process, its drawn frames not yet encoded: (frame index, slot), in order.
+    listening : list of Connection
+        The pipes of render processes that have not said they are done.
+    """
+
+    def __init__(self, news: list[Any], tell: Callable[..., None]):
+        self.news = news
+        self.tell = tell
+        self.waiting: list[collections.deque] = [collections.deque() for _ in range(len(news))]
+        self.listening = list(news)
+        self.ready = 0
+        self.last_news = time.perf_counter()
+
+    def take(self, timeout: float) -> None:
+        """Read what the render processes said within ``timeout`` s; raise RuntimeError on a
+        failure, a process gone without a word, or :data:`STALL_SECONDS` without any news."""
+        n = len(self.news)
+        for conn in connection.wait(self.listening, timeout=timeout):
+            j = self.news.index(conn)
+            try:
+                what = conn.recv()
+            except EOFError:
+                raise RuntimeError(f"render process {j} ended without a word (killed?)") from None
+            self.last_news = time.perf_counter()
+            if what[0] == "closed":
+                self.listening.remove(conn)  # its frames came before this
+            elif what[0] == "frame":
+                self.waiting[j].append(what[1:])
+            elif what[0] == "ready":
+                self.ready += 1
+                if self.ready == n:
+                    self.tell("ready", what[1], what[2])
+            elif what[0] == "error":
+                raise RuntimeError(f"render process {j} failed: {what[1]} (its traceback ends: {what[2]})")
+        if time.perf_counter() - self.last_news > STALL_SECONDS:
+            raise RuntimeError(f"the render processes sent nothing for {STALL_SECONDS:g} s")
+
+
 def _encode(news: list[Any], free: list[Any], slots: Any, results: Any, shm_name: str, shape: tuple[int, int, int],
             path: str, partial: str, fps: int, quality: float, preset: str,
             sink: Callable[[np.ndarray], None] | None, t0: float) -> None:
@@ -481,50 +563,25 @@ def _encode(news: list[Any], free: list[Any], slots: Any, results: Any, shm_name
     _tell = _teller(results)
     signal.signal(signal.SIGTERM, _stop_on_signal)
     n = len(news)
-    nbytes = shape[0] * shape[1] * shape[2]
-    waiting: list[collections.deque] = [collections.deque() for _ in range(n)]
-    listening = list(news)  # the pipes of render processes that have not said they are done
-    ready, written = 0, 0
+    written = 0
     writer = shm = None
     try:
         shm = SharedMemory(name=shm_name)  # the flight's process owns (and unlinks) it; one resource tracker
         writer = VideoWriter(Path(partial), fps, quality, preset)
-        last_news = time.perf_counter()
+        inbox = _Inbox(news, _tell)
         while True:
             k = written % n
-            if waiting[k]:
-                i, slot = waiting[k].popleft()
+            if inbox.waiting[k]:
+                i, slot = inbox.waiting[k].popleft()
                 assert i == written, (i, written)
-                frame = np.ndarray(shape, np.uint8, buffer=shm.buf, offset=(k * SLOTS + slot) * nbytes)
-                if sink is not None:
-                    sink(frame)
-                writer.append(frame)
-                del frame  # no view of the shared memory may outlive it
+                _write_slot(writer, shm, shape, k, slot, sink)
                 free[k].release()
                 slots.release()
                 written += 1
                 continue
-            if not listening:
+            if not inbox.listening:
                 break  # every render process is done and its frames are written
-            for conn in connection.wait(listening, timeout=1.0):
-                j = news.index(conn)
-                try:
-                    what = conn.recv()
-                except EOFError:
-                    raise RuntimeError(f"render process {j} ended without a word (killed?)") from None
-                last_news = time.perf_counter()
-                if what[0] == "closed":
-                    listening.remove(conn)  # its frames came before this
-                elif what[0] == "frame":
-                    waiting[j].append(what[1:])
-                elif what[0] == "ready":
-                    ready += 1
-                    if ready == n:
-                        _tell("ready", what[1], what[2])
-                elif what[0] == "error":
-                    raise RuntimeError(f"render process {j} failed: {what[1]} (its traceback ends: {what[2]})")
-            if time.perf_counter() - last_news > STALL_SECONDS:
-                raise RuntimeError(f"the render processes sent nothing for {STALL_SECONDS:g} s")
+            inbox.take(timeout=1.0)
         writer.close()
         writer = None
         os.replace(partial, path)
@@ -532,16 +589,32 @@ def _encode(news: list[Any], free: list[Any], slots: Any, results: Any, shm_name
     except BaseException as err:  # noqa: BLE001 - reported to the flight, which raises
         _tell("error", f"{type(err).__name__}: {err}" if not isinstance(err, RuntimeError) else str(err))
     finally:
-        with contextlib.suppress(BaseException):
-            if writer is not None:
-                writer.close()  # what was encoded plays
-                if written:
-                    os.replace(partial, path)
-        with contextlib.suppress(OSError):
-            os.unlink(partial)
+        _finish_file(writer, written, partial, path)
         with contextlib.suppress(BaseException):
             if shm is not None:
                 shm.close()
+
+
+def _write_slot(writer: VideoWriter, shm: SharedMemory, shape: tuple[int, int, int], k: int, slot: int,
+                sink: Callable[[np.ndarray], None] | None) -> None:
+    """Hand the frame in slot ``slot`` of render process ``k`` to ``sink`` (if any), then to ffmpeg."""
+    frame = _slot_view(shm, shape, k, slot)
+    if sink is not None:
+        sink(frame)
+    writer.append(frame)
+    del frame  # no view of the shared memory may outlive it
+
+
+def _finish_file(writer: VideoWriter | None, written: int, partial: str, path: str) -> None:
+    """After a failure (``writer`` still open): close it and, if any frame was written, move what
+    was encoded onto ``path`` (it plays); in any case, leave no ``partial`` file behind."""
+    with contextlib.suppress(BaseException):
+        if writer is not None:
+            writer.close()  # what was encoded plays
+            if written:
+                os.replace(partial, path)
+    with contextlib.suppress(OSError):
+        os.unlink(partial)
 
 
 # -- a render process ----------------------------------------------------------------
@@ -553,7 +626,6 @@ def _serve(k: int, n: int, spec_bytes: bytes, frame: GridFrame, look: VehicleLoo
     signal.signal(signal.SIGTERM, _stop_on_signal)
     parent = mp.parent_process()
     replay = shm = None
-    nbytes = shape[0] * shape[1] * shape[2]
     try:
         from sim.video.replay import Replay  # here, so that a failing import is reported, not lost
 
@@ -577,7 +649,7 @@ def _serve(k: int, n: int, spec_bytes: bytes, frame: GridFrame, look: VehicleLoo
                     if parent is not None and not parent.is_alive():
                         raise SystemExit("the flight is gone")
                 slot = drawn % SLOTS
-                out = np.ndarray(shape, np.uint8, buffer=shm.buf, offset=(k * SLOTS + slot) * nbytes)
+                out = _slot_view(shm, shape, k, slot)
                 replay.frame(msg, out=out)
                 del out
                 _tell("frame", i, slot)

@@ -42,7 +42,6 @@ box edges and over missiles, radars and other round kinds.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np

@@ -67,7 +67,7 @@ try:
     result, _ = m.run(seconds)
 finally:
     m.close()
-print("FRAMES", result.frames, m.video.frame_maker._renderer.backend, m.recorder.backend)
+print("FRAMES", result.frames, m.video.frame_maker.backend, m.recorder.backend)
 """
 
 

@@ -128,6 +128,11 @@ class FrameMaker:
         self._frame = np.zeros((self.height, self.width + self.height, 3), np.uint8)
         self._panel = np.zeros((self.height, self.height, 3), np.uint8)
 
+    @property
+    def backend(self) -> str:
+        """The renderer drawing the 3-D view ("egl" or "tiny")."""
+        return self._renderer.backend
+
     def frame(self, vehicle_pos: Sequence[float], vehicle_vel: Sequence[float], panel: MapPanel,
               world_center: Sequence[float] | None = None, world_extent: float | None = None) -> np.ndarray:
         """The (H, W + H, 3) uint8 frame: the 3-D view with ``panel`` on its right (a new array)."""

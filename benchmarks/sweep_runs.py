@@ -23,11 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
-import importlib.metadata
-import json
 import math
-import os
 import re
 import time
 from dataclasses import dataclass
@@ -35,40 +31,28 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import seeded_changes, seeded_map, warm_up
+from benchmarks.runner.identity import file_sha256, planner_settings, run_hash
+from benchmarks.runner.provenance import flight_version, project_version
 from planning.api import canonical_name, make_planner, planner_class, solve
 from planning.grid import Grid
 from planning.search import astar
 
 #: Change periods of a dynamic scenario when the form does not say (the paper's Fig. 9).
 DEFAULT_PERIODS = 8
-#: Columns of a result row, in CSV order.
-COLUMNS: tuple[str, ...] = (
-    "scenario", "planner", "seed", "iterations", "kind", "unit", "success", "length", "optimum",
-    "gap_pct", "plan_seconds", "iteration_ms", "arrived", "reason", "min_clearance", "flight_time",
-    "replans", "wall_seconds", "error", "name", "params", "world_sha256", "version", "run_id",
+#: The measured columns of a run's result (:func:`run`).
+RESULT_COLUMNS: tuple[str, ...] = (
+    "iterations", "unit", "success", "length", "optimum", "gap_pct", "plan_seconds", "iteration_ms", "arrived",
+    "reason", "min_clearance", "flight_time", "replans", "wall_seconds", "error",
 )
 #: The columns that measure time on the machine that ran the row; the rest is deterministic.
-TIMING_COLUMNS: frozenset[str] = frozenset({"plan_seconds", "iteration_ms", "wall_seconds"})
+TIMING_COLUMNS: frozenset[str] = frozenset({"plan_seconds", "iteration_ms", "wall_seconds", "date"})
 #: The columns that name a run for a reader (label, not definition): see :attr:`RunSpec.key`.
 KEY_COLUMNS: tuple[str, ...] = ("scenario", "planner", "seed", "iterations")
-#: The columns that record what a row was computed from; ``run_id`` hashes all of it
-#: (:attr:`RunSpec.run_id`), and a sweep started again skips the run_ids already written.
-DEFINITION_COLUMNS: tuple[str, ...] = ("name", "params", "world_sha256", "version", "run_id")
 #: Largest grid scenario in cells (a colony keeps two int32 arrays of ants x cells).
 MAX_CELLS = 1_000_000
 #: Most change periods of a dynamic scenario.
 MAX_PERIODS = 1_000
 
-
-def project_version() -> str:
-    """The installed version of this project (part of every run's definition)."""
-    try:
-        return importlib.metadata.version("pdaco-testbed")
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
-
-
-PROJECT_VERSION = project_version()
 
 _SIZE = re.compile(r"^(\d+)x(\d+)$")
 
@@ -185,30 +169,28 @@ class RunSpec:
     def definition(self) -> dict[str, Any]:
         """What the row is computed from besides seed and iterations: the
         parsed scenario, the world file's SHA-256 (flights), the planner's
-        registry name and full parameters (defaults included), and the
-        project version. Raises ValueError for a bad scenario, world or planner."""
+        registry name and full parameters (defaults included), the project
+        version and the flight version. Raises ValueError for a bad scenario,
+        world or planner."""
         sc = parse_scenario(self.scenario)
         return {
             "scenario": {k: v for k, v in dataclasses.asdict(sc).items() if k != "text"},
             "world_sha256": world_sha256(sc.world) if sc.kind == "world" else "",
             "name": self.planner_name,
             "params": effective_params(sc, self.planner_name, dict(self.params), self.iterations),
-            "version": PROJECT_VERSION,
+            "version": project_version(),
+            "flight_version": flight_version(),
         }
 
     @functools.cached_property
     def run_id(self) -> str:
         """16 hex digits hashing :attr:`definition`, seed and iterations: two
         specs with the same run_id give the same row (timing aside)."""
-        text = json.dumps({**self.definition, "seed": self.seed, "iterations": self.iterations},
-                          sort_keys=True, default=repr)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return run_hash({**self.definition, "seed": self.seed, "iterations": self.iterations})
 
-    def definition_columns(self) -> dict[str, str]:
-        """The row's :data:`DEFINITION_COLUMNS`, as the CSV spells them."""
-        d = self.definition
-        return {"name": d["name"], "params": json.dumps(d["params"], sort_keys=True, default=repr),
-                "world_sha256": d["world_sha256"], "version": d["version"], "run_id": self.run_id}
+    def run(self) -> dict[str, Any]:
+        """The run's result (:func:`run`)."""
+        return run(self)
 
 
 def world_file(world: str) -> Path:
@@ -221,24 +203,12 @@ def world_file(world: str) -> Path:
     return path
 
 
-@functools.lru_cache(maxsize=256)
-def _sha256_of(path: str, mtime_ns: int, size: int) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
 def world_sha256(world: str) -> str:
     """SHA-256 of the world's file after checking that it loads (a WorldError, a ValueError, if not)."""
     import worlds
 
     worlds.load(world)
-    path = world_file(world)
-    st = os.stat(path)
-    return _sha256_of(str(path.resolve()), st.st_mtime_ns, st.st_size)
-
-
-def full_params(name: str, params: dict[str, Any]) -> dict[str, Any]:
-    """The planner's declared parameters, checked, with its defaults filled in (by building it)."""
-    return dict(sorted(make_planner(name, seed=0, **params).params.items()))
+    return file_sha256(world_file(world))
 
 
 def effective_params(sc: Scenario, name: str, params: dict[str, Any], iterations: int) -> dict[str, Any]:
@@ -246,7 +216,7 @@ def effective_params(sc: Scenario, name: str, params: dict[str, Any], iterations
     which its hash covers, so none here)."""
     if sc.kind == "world":
         return dict(params)
-    return full_params(name, with_period(sc, name, params, iterations))
+    return planner_settings(name, with_period(sc, name, params, iterations))
 
 
 def with_period(sc: Scenario, name: str, params: dict[str, Any], iterations: int) -> dict[str, Any]:
@@ -275,11 +245,20 @@ def _gap(length: float, optimum: float) -> float:
     return float("nan")
 
 
-def _row(spec: RunSpec, kind: str, unit: str) -> dict[str, Any]:
-    row: dict[str, Any] = {c: "" for c in COLUMNS}
-    row.update(scenario=spec.scenario, planner=spec.planner, seed=spec.seed, iterations=spec.iterations,
-               kind=kind, unit=unit, success=False)
+def _row(spec: RunSpec, unit: str) -> dict[str, Any]:
+    row: dict[str, Any] = {c: None for c in RESULT_COLUMNS}
+    row.update(iterations=spec.iterations, unit=unit, success=False, error="", progress=[])
     return row
+
+
+def _progress(seconds: Any, lengths: Any) -> list[dict[str, Any]]:
+    """The run's time series: cumulative planning seconds and the best length after each iteration
+    (times made strictly increasing: they are the points' key)."""
+    out, t = [], -math.inf
+    for i, (s, b) in enumerate(zip(seconds, lengths), start=1):
+        t = max(float(s), math.nextafter(t, math.inf))
+        out.append({"time": t, "iteration": i, "best_length": float(b)})
+    return out
 
 
 def _run_grid(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
@@ -290,9 +269,13 @@ def _run_grid(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     res = solve(spec.planner_name, grid, (0, 0), goal, iterations=spec.iterations, seed=spec.seed,
                 **dict(spec.params))
     secs = float(res.iteration_seconds.sum())
+    import numpy as np
+
+    # A gap only for a valid path: an invalid one can be shorter than the optimum.
     row.update(success=bool(res.success), length=float(res.length), optimum=float(optimum),
-               gap_pct=_gap(res.length, optimum), plan_seconds=secs,
-               iteration_ms=1e3 * secs / len(res.iteration_seconds))
+               gap_pct=_gap(res.length, optimum) if res.success else math.nan, plan_seconds=secs,
+               iteration_ms=1e3 * secs / len(res.iteration_seconds),
+               progress=_progress(np.cumsum(res.iteration_seconds), res.best_lengths))
 
 
 def _run_dynamic(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
@@ -306,18 +289,22 @@ def _run_dynamic(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     planner = make_planner(spec.planner_name, seed=spec.seed, **params)
     planner.reset(g0, (0, 0), goal)
     total, optimum, secs, ok = 0.0, 0.0, 0.0, True
+    times, bests = [], []
     for g in seq:
         for t in range(spec.iterations):
             t0 = time.perf_counter()
             planner.iterate(g if t == 0 else None)
             secs += time.perf_counter() - t0
+            times.append(secs)
+            bests.append(planner.best_length)
         ok &= planner.best is not None
         total += planner.best_length
         optimum += astar(g, (0, 0), goal)[1]
     # Lengths are sums over periods of the best path at each period's end,
     # so the gap is the total excess over the sum of the periods' optima.
-    row.update(success=bool(ok), length=float(total), optimum=float(optimum), gap_pct=_gap(total, optimum),
-               plan_seconds=secs, iteration_ms=1e3 * secs / (spec.iterations * sc.periods))
+    row.update(success=bool(ok), length=float(total), optimum=float(optimum),
+               gap_pct=_gap(total, optimum) if ok else math.nan, plan_seconds=secs,
+               iteration_ms=1e3 * secs / (spec.iterations * sc.periods), progress=_progress(times, bests))
 
 
 def flight_optimum(spec: Any) -> float:
@@ -340,15 +327,15 @@ def flight_optimum(spec: Any) -> float:
 
 def _run_world(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
     import worlds
-    from sim.flight import Mission
+
+    from benchmarks.runner.flight_task import fly_world
 
     world = worlds.load(sc.world)
     optimum = flight_optimum(world)
     if spec.params:
         raise ValueError(f"{spec.planner}: planner parameters of flights come from the world file, "
                          "not the sweep; make a world file variant instead")
-    with Mission(world, planner=spec.planner_name, seed=spec.seed, iterations=spec.iterations) as mission:
-        res, _ = mission.run()
+    res = fly_world(world, spec.planner_name, spec.seed, spec.iterations)
     row.update(success=bool(res.arrived), length=float(res.distance), optimum=optimum,
                gap_pct=_gap(res.distance, optimum) if res.arrived else float("nan"),
                plan_seconds=float(res.planning_seconds),
@@ -368,14 +355,15 @@ def world_iterations(world: str, planner: str) -> int:
 
 
 def run(spec: RunSpec) -> dict[str, Any]:
-    """Run one spec and return its row (keys :data:`COLUMNS`).
+    """Run one spec and return its result (keys :data:`RESULT_COLUMNS` and ``progress``,
+    a list of points ``time``, ``iteration``, ``best_length``).
 
     Never raises for a failing run: the error's type and message go to the
     ``error`` column, ``success`` is False, and the sweep carries on.
     """
     wall0 = time.perf_counter()
     kind = spec.scenario.split(":", 1)[0].lower()
-    row = _row(spec, kind, "m" if kind == "world" else "cells")
+    row = _row(spec, "m" if kind == "world" else "cells")
     try:
         sc = parse_scenario(spec.scenario)
         canonical_name(spec.planner_name)  # ValueError naming the known ones
@@ -388,13 +376,3 @@ def run(spec: RunSpec) -> dict[str, Any]:
         row.update(success=False, error=f"{type(err).__name__}: {err}")
     row["wall_seconds"] = time.perf_counter() - wall0
     return row
-
-
-def run_single_threaded(spec: RunSpec) -> dict[str, Any]:
-    """:func:`run` with numba on one thread, for worker processes and cluster
-    workers that already fill the cores (nested numba threads only contend).
-    ``numba.set_num_threads`` is per thread, so it is set in the calling one."""
-    import numba
-
-    numba.set_num_threads(1)
-    return run(spec)

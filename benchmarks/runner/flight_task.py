@@ -1,0 +1,139 @@
+"""The flight task: the one place the benchmarks fly a :class:`sim.flight.Mission`.
+
+:class:`FlightRun` is everything one arena flight depends on; :func:`fly`
+flies it and returns its measured columns (never raising for a failing
+flight: the error goes to its ``error`` column and the outcome is "error").
+:func:`fly_world` is the sweep's flight (a ``world:NAME`` scenario).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from benchmarks.runner.identity import file_sha256, planner_settings, run_hash, settings_json
+from benchmarks.runner.provenance import flight_version, project_version
+
+__all__ = ["OUTCOMES", "MEASURED", "FlightRun", "world_planner_kwargs", "fly", "fly_world"]
+
+#: What a flight ends in ("error": it raised).
+OUTCOMES: tuple[str, ...] = ("arrived", "collision", "timeout", "error")
+#: The measured columns of a flight, in the order results list them.
+MEASURED: tuple[str, ...] = (
+    "outcome", "arrived", "reason", "flight_time", "distance", "min_clearance", "min_clearance_to",
+    "ambushes", "replans", "reversals", "plan_reversals", "evades", "kept", "switched", "blocked",
+    "iterations", "planning_seconds", "wall_seconds", "planning_share", "max_period_planning",
+)
+
+
+@dataclass(frozen=True)
+class FlightRun:
+    """One arena flight: world (and its file's bytes), planner and full parameters, seed, options, versions.
+
+    ``version`` and ``flight_version`` are the submitting process's: a worker
+    running other code refuses the flight rather than file it under them.
+    """
+
+    world: str
+    world_file: str
+    world_sha256: str
+    planner: str
+    planner_params: str
+    seed: int
+    dropout: float
+    nominal: bool = False
+    max_time: float | None = None
+    version: str = ""
+    flight_version: int = 0
+
+    @property
+    def run_id(self) -> str:
+        """16 hex digits of everything above but the file's path (its bytes are in the hash)."""
+        return run_hash({"kind": "flight", **{k: v for k, v in self.__dict__.items() if k != "world_file"}})
+
+    def run(self) -> dict[str, Any]:
+        return fly(self)
+
+    @classmethod
+    def make(cls, world: str, planner: str, seed: int, dropout: float, nominal: bool = False,
+             max_time: float | None = None) -> "FlightRun":
+        """The flight of ``planner`` in ``world`` (a name or a TOML path) at ``seed``.
+
+        Raises
+        ------
+        ValueError, TypeError, OSError
+            For a world that does not load or planner parameters the planner refuses.
+        """
+        import worlds
+        from pathlib import Path
+
+        spec = worlds.load(world)
+        path = Path(spec.source)
+        if not path.is_file():
+            raise ValueError(f"world {world!r}: its file {spec.source} is not a file")
+        params = settings_json(planner_settings(planner, world_planner_kwargs(spec, planner)))
+        return cls(world, str(path.resolve()), file_sha256(path), planner, params, int(seed), float(dropout),
+                   bool(nominal), None if max_time is None else float(max_time), project_version(), flight_version())
+
+
+def world_planner_kwargs(spec: Any, name: str) -> dict[str, Any]:
+    """The keyword arguments a mission hands ``make_planner``: the world's
+    ``[planner.params]`` apply to the world's own planner only (whatever its spelling)."""
+    from planning.api import canonical_name
+
+    return dict(spec.planner.params) if canonical_name(name) == canonical_name(spec.planner.name) else {}
+
+
+def fly(flight: FlightRun) -> dict[str, Any]:
+    """Fly one flight and return its :data:`MEASURED` columns and ``error`` ("" when none)."""
+    wall0 = time.perf_counter()
+    row: dict[str, Any] = {c: None for c in MEASURED}
+    row["error"] = ""
+    try:
+        import worlds
+        from sim.flight import Mission
+
+        if flight.flight_version != flight_version() or flight.version != project_version():
+            raise RuntimeError(f"this worker runs project {project_version()} (flight version {flight_version()}), "
+                               f"not the {flight.version} (flight version {flight.flight_version}) the run "
+                               "was started with; install the same code on every worker")
+        if file_sha256(flight.world_file) != flight.world_sha256:
+            raise RuntimeError(f"{flight.world_file} changed since the run started; run it again")
+        spec = worlds.load(flight.world_file)
+        with Mission(spec, planner=flight.planner, seed=flight.seed, dropout=flight.dropout,
+                     nominal=flight.nominal) as mission:
+            flown = settings_json(dict(mission.planner.params))
+            if flown != flight.planner_params:
+                raise RuntimeError(f"the mission's planner has parameters {flown}, "
+                                   f"not the {flight.planner_params} the run recorded")
+            res, _ = mission.run(max_time=flight.max_time)
+            iterations = mission.iterations
+        if res.nominal != flight.nominal:
+            raise RuntimeError(f"the mission flew nominal={res.nominal}, not the nominal={flight.nominal} asked for")
+        row.update(
+            outcome=str(res.outcome), arrived=bool(res.arrived), reason=res.reason,
+            flight_time=float(res.flight_time), distance=float(res.distance),
+            min_clearance=float(res.min_clearance), min_clearance_to=res.min_clearance_to,
+            ambushes=int(res.ambushes), replans=int(res.replans), reversals=int(res.reversals),
+            plan_reversals=int(res.plan_reversals), evades=int(res.evades), kept=int(res.kept),
+            switched=int(res.switched), blocked=int(res.blocked), iterations=int(iterations),
+            planning_seconds=float(res.planning_seconds), wall_seconds=float(res.wall_seconds),
+            planning_share=float(res.planning_share), max_period_planning=float(res.max_period_planning),
+        )
+    # Any exception of one flight must become a row, not end the others.
+    except Exception as err:  # noqa: BLE001
+        row.update(outcome="error", arrived=False, error=f"{type(err).__name__}: {err}")
+        if row["wall_seconds"] is None:
+            row["wall_seconds"] = time.perf_counter() - wall0
+    return row
+
+
+def fly_world(world: Any, planner: str, seed: int, iterations: int) -> Any:
+    """The sweep's flight: ``planner`` in the loaded ``world`` at ``seed`` (nominal
+    values, default dropout), ``iterations`` per sensing period; its MissionResult."""
+    from sim.flight import Mission
+
+    with Mission(world, planner=planner, seed=seed, iterations=iterations) as mission:
+        res, _ = mission.run()
+    return res

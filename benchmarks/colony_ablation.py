@@ -134,18 +134,19 @@ def warm_up(variants: dict[str, tuple[str, dict]]) -> None:
             common.warm_up(name, tuple(sorted(params.items())))
 
 
+_WARM: set[str] = set()
+
+
 def _task(args: tuple) -> dict:
     regime, label, name, params, n, seed, iterations, periods = args
+    if label not in _WARM:  # once per process: compile outside the timings
+        warm_up({label: VARIANTS[label]})
+        _WARM.add(label)
     if regime == "static":
         r = static_run(name, params, n, seed, iterations)
     else:
         r = dynamic_run(name, params, n, seed, periods)
     return {"regime": regime, "variant": label, "n": n, "seed": seed, "gap": r["gap"], "ms": r["ms"]}
-
-
-def _worker_init() -> None:
-    common.single_numba_thread()
-    warm_up(VARIANTS)
 
 
 def _params_for(params: dict, regime: str, iterations: int) -> dict:
@@ -211,8 +212,7 @@ def main(argv: Sequence[str] | None = None) -> int:
              if regime == "static" or VARIANTS[v][1].get("period") != "run"]
     if a.jobs == 1:
         warm_up({v: VARIANTS[v] for v in labels})
-    rows: list[dict] = run_tasks([(_task, (t,)) for t in tasks], a.jobs, "ablation", chunksize=4,
-                                 initializer=_worker_init)
+    rows: list[dict] = run_tasks([(_task, (t,)) for t in tasks], a.jobs, "ablation")
     a.out.mkdir(parents=True, exist_ok=True)
     with open(a.out / "colony_ablation.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=["regime", "variant", "n", "seed", "gap", "ms"])

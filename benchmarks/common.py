@@ -11,27 +11,24 @@ intervals, the paper's Table 1, the JIT warm-up and a process pool.
   never gets a negative bound, as a t interval of a skewed sample can.
 - :data:`PAPER_TABLE1`: the paper's ms per iteration (its Table 1).
 - :func:`warm_up` (planning.warmup's), :func:`run_tasks`: compile the kernels outside the
-  timings; run tasks in order in spawned worker processes with numba on one thread.
+  timings; run tasks in order through the runner's executors (benchmarks/runner: its
+  worker set-up, numba on one thread, workers that end with their parent).
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing
-import os
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from benchmarks._progress import Progress
 from planning.changes import dynamic_sequence, random_grid
 from planning.grid import Grid
 from planning.warmup import warm_up
 
 __all__ = [
     "PAPER_TABLE1", "PAPER_SIZES", "map_rng", "seeded_map", "seeded_changes", "seeds_for", "gap_pct",
-    "bootstrap_interval", "mean_interval", "wilson", "warm_up", "single_numba_thread", "run_tasks",
+    "bootstrap_interval", "mean_interval", "wilson", "warm_up", "run_tasks",
 ]
 
 #: The paper's Table 1: ms per iteration at 10, 20, 50 and 100 cells square (MATLAB, hardware not stated).
@@ -178,44 +175,15 @@ def wilson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float, floa
 
 
 # -- running ------------------------------------------------------------------------
-def single_numba_thread() -> None:
-    """Worker set-up: numba on one thread (the workers already fill the cores;
-    nested threads would only contend)."""
-    os.environ["NUMBA_NUM_THREADS"] = "1"
-    import numba
-
-    # numba may have been imported (with the machine's thread count) before
-    # the environment was set: read it again, or its first compile fails.
-    numba.config.reload_config()
-    numba.set_num_threads(1)
-
-
-def _call(task: tuple[Callable, tuple]) -> Any:
-    fn, args = task
-    return fn(*args)
-
-
-def run_tasks(tasks: Sequence[tuple[Callable, tuple]], jobs: int, label: str, chunksize: int = 1,
-              initializer: Callable[[], None] = single_numba_thread) -> list:
+def run_tasks(tasks: Sequence[tuple[Callable, tuple]], jobs: int, label: str) -> list:
     """Results of ``fn(*args)`` for each (fn, args) of ``tasks``, in the order of
     the list whatever ``jobs``, with a progress bar on stderr.
 
-    ``jobs`` > 1 runs them in that many spawned processes (spawn, not fork:
-    the parent's numba OpenMP runtime must not be forked), each set up by
-    ``initializer``; ``fn`` must then be importable (top level of a module).
+    ``jobs`` > 1 runs them in that many worker processes
+    (:func:`benchmarks.runner.executors.run_ordered`); ``fn`` must then be
+    importable (top level of a module).
     """
-    if isinstance(jobs, bool) or int(jobs) != jobs or jobs < 1:
-        raise ValueError(f"jobs must be a whole number of at least 1, got {jobs!r}")
-    out: list = []
-    with Progress(len(tasks), label) as bar:
-        if jobs == 1:
-            for t in tasks:
-                out.append(_call(t))
-                bar.update()
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=int(jobs), mp_context=ctx, initializer=initializer) as pool:
-                for r in pool.map(_call, tasks, chunksize=chunksize):
-                    out.append(r)
-                    bar.update()
-    return out
+    from benchmarks.runner.executors import run_ordered
+    from benchmarks.runner.tasks import Call
+
+    return run_ordered([Call(fn, tuple(args)) for fn, args in tasks], jobs, label)

@@ -36,6 +36,8 @@ from typing import Sequence
 import numpy as np
 
 from benchmarks._progress import Progress
+from benchmarks.runner.cli import Parser
+from benchmarks.runner.errors import RunnerError
 from benchmarks.common import PAPER_SIZES, PAPER_TABLE1, gap_pct, mean_interval, run_tasks, seeded_changes, seeded_map
 from benchmarks.timing import ms_per_iteration
 from planning.api import colour_of, label_of, make_planner, planner_class
@@ -412,17 +414,8 @@ def summary(static: list[dict], dynamic: list[dict], cfg: Config) -> str:
 
 
 # -- CLI ----------------------------------------------------------------------------------
-class _BadArgs(Exception):
-    """A command-line error, reported as one line."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse would print usage and exit
-        raise _BadArgs(message)
-
-
 def _parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="python -m benchmarks.paper", description=__doc__.split("\n")[0])
+    ap = Parser(prog="python -m benchmarks.paper", description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=10, help="maps (and change sequences) per experiment (default 10)")
     ap.add_argument("--out", default="results", help="output folder (default results/)")
     ap.add_argument("--quick", action="store_true", help="a run of under a minute (few seeds, small sizes)")
@@ -458,7 +451,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = _parser()
     try:
         args = ap.parse_args(argv)
-    except _BadArgs as err:
+    except RunnerError as err:
         print(f"paper: {err} (see --help)", file=sys.stderr)
         return 2
     if args.seeds < 1:

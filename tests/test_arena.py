@@ -1,4 +1,4 @@
-"""benchmarks.arena: a quick arena end to end, resuming, the summary's pairing, bad input."""
+"""benchmarks.arena: a quick arena end to end, resuming from the database, the summary's pairing, bad input."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ import datetime
 import hashlib
 import json
 import math
+import shutil
+import sqlite3
 from pathlib import Path
 
 import numpy as np
@@ -26,9 +28,16 @@ def _read(path: Path) -> list[dict[str, str]]:
 def _stable(rows: list[dict[str, str]]) -> list[dict[str, str]]:
     """Rows without the columns that depend on the machine or the moment, by key."""
     # The checkout may change between two calls (commits during a test run): provenance is not the flight.
-    skip = arena.VOLATILE_COLUMNS | {"commit", "dirty", "version"}
+    skip = arena.VOLATILE_COLUMNS | {"commit", "dirty", "version", "run_id"}
     out = [{k: v for k, v in r.items() if k not in skip} for r in rows]
     return sorted(out, key=lambda r: tuple(r[k] for k in arena.KEY_COLUMNS))
+
+
+def _drop_runs(db: Path, n: int) -> None:
+    """Delete the last ``n`` runs written (as if the arena had been killed before them)."""
+    with sqlite3.connect(db) as c:
+        c.execute("PRAGMA foreign_keys = ON")
+        c.execute("DELETE FROM runs WHERE ordinal > (SELECT MAX(ordinal) FROM runs) - ?", (n,))
 
 
 # -- end to end -------------------------------------------------------------------------
@@ -49,10 +58,12 @@ def short_run(tmp_path_factory):
 def test_quick_arena_writes_one_row_per_flight_with_provenance(short_run):
     code, out = short_run
     assert code == 0
+    assert out.with_suffix(".db").read_bytes()[:16] == b"SQLite format 3\x00"
     rows = _read(out)
     assert len(rows) == 2 * 2 * 2
     assert {(r["world"], r["planner"], r["seed"]) for r in rows} == {
         (w, p, s) for w in ("static", "convoy") for p in ("pdaco", "astar") for s in ("3", "4")}
+    assert len({r["run_id"] for r in rows}) == 8 and all(len(r["run_id"]) == 16 for r in rows)
     for r in rows:
         assert r["error"] == "", r["error"]
         assert r["outcome"] in ("arrived", "collision", "timeout")
@@ -63,13 +74,13 @@ def test_quick_arena_writes_one_row_per_flight_with_provenance(short_run):
         assert Path(r["world_file"]) == world_file.resolve()
         assert r["world_sha256"] == hashlib.sha256(world_file.read_bytes()).hexdigest()
         assert r["python"].count(".") == 2 and r["numpy"] == np.__version__
-        assert r["host"] and r["version"] not in ("",)
+        assert r["host"] and r["version"] and r["flight_version"] == "1"
         assert datetime.datetime.fromisoformat(r["date"]).tzinfo is not None
-        assert r["commit"] == "None" or len(r["commit"]) == 40
-        assert r["dirty"] in (("None",) if r["commit"] == "None" else ("True", "False"))
+        assert r["commit"] == "" or len(r["commit"]) == 40
+        assert r["dirty"] in (("",) if r["commit"] == "" else ("True", "False"))
         assert float(r["flight_time"]) > 0 and float(r["distance"]) > 0
         assert 0 <= float(r["planning_share"]) <= 1
-        assert int(r["backtracks"]) >= 0
+        assert int(r["reversals"]) >= int(r["plan_reversals"]) >= 0
     params = {r["planner"]: json.loads(r["planner_params"]) for r in rows}
     # The colony's full configuration, defaults included, not just what the world file sets.
     assert {"n_ants", "alpha", "beta", "rho", "c", "diffusion"} <= set(params["pdaco"])
@@ -77,9 +88,9 @@ def test_quick_arena_writes_one_row_per_flight_with_provenance(short_run):
     assert int(next(r for r in rows if r["planner"] == "astar")["iterations"]) == 1
 
 
-def test_quick_arena_summary_and_plot(short_run):
+def test_quick_arena_summary_and_plot_are_named_after_the_database(short_run):
     _, out = short_run
-    text = (out.parent / arena.SUMMARY_NAME).read_text()
+    text = (out.parent / "flights_summary.md").read_text()
     table = [line for line in text.splitlines() if line.startswith("| ") and "---" not in line][1:]
     assert [tuple(c.strip() for c in line.split("|")[1:3]) for line in table] == [
         ("static", "pdaco"), ("static", "astar"), ("convoy", "pdaco"), ("convoy", "astar")]
@@ -88,25 +99,25 @@ def test_quick_arena_summary_and_plot(short_run):
         assert cells[2] == "2"  # flights
         if cells[1] == "astar":
             assert cells[8] == "1 (reference)"
-    png = out.parent / arena.PLOT_NAME
+    png = out.parent / "flights.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not (out.parent / "summary.md").exists() and not (out.parent / "arena.png").exists()
 
 
 def test_an_interrupted_arena_resumes_the_missing_flights_and_gets_the_same_rows(short_run, tmp_path, capsys):
     _, out = short_run
-    full = out.read_text().splitlines(keepends=True)
     resumed = tmp_path / "flights.csv"
-    # Three flights lost, the last line cut half-way (a kill while writing).
-    resumed.write_text("".join(full[:-3]) + full[-3][: len(full[-3]) // 2])
+    shutil.copy(out.with_suffix(".db"), resumed.with_suffix(".db"))
+    _drop_runs(resumed.with_suffix(".db"), 3)  # three flights lost to a kill
     assert arena.main(SHORT + ["--out", str(resumed)]) == 0
     again = _read(resumed)
-    assert len(again) == len(full) - 1
-    # A flight is a function of its key: same outcome, times, distance and clearance in another process.
+    assert len(again) == 8
+    # A flight is a function of its spec: same outcome, times, distance and clearance in another process.
     assert _stable(again) == _stable(_read(out))
     # Rows already there are not flown again: they keep their dates.
-    dates = {tuple(r[k] for k in arena.KEY_COLUMNS): r["date"] for r in _read(out)}
-    kept = [r for r in again[: len(full) - 4]]
-    assert all(r["date"] == dates[tuple(r[k] for k in arena.KEY_COLUMNS)] for r in kept)
+    dates = {r["run_id"]: r["date"] for r in _read(out)}
+    assert {r["run_id"] for r in again} == set(dates)
+    assert [r["date"] for r in again[:5]] == [dates[r["run_id"]] for r in again[:5]]
     # And a third call flies nothing.
     before = resumed.read_bytes()
     assert arena.main(SHORT + ["--out", str(resumed), "--no-plot"]) == 0
@@ -134,7 +145,8 @@ def test_full_flights_in_the_pool_pair_every_arrival_with_astar(tmp_path):
                 assert s["time_ratio"].median == pytest.approx(float(np.median(ratios)))
     # A flight flown again in another worker is the same flight.
     out2 = tmp_path / "again.csv"
-    out2.write_text("".join(out.read_text().splitlines(keepends=True)[:5]))
+    shutil.copy(out.with_suffix(".db"), out2.with_suffix(".db"))
+    _drop_runs(out2.with_suffix(".db"), 4)
     assert arena.main(FULL + ["--out", str(out2), "--no-plot"]) == 0
     assert _stable(_read(out2)) == _stable(rows)
 
@@ -143,9 +155,9 @@ def test_full_flights_in_the_pool_pair_every_arrival_with_astar(tmp_path):
 def _row(planner: str, seed: int, outcome: str = "arrived", t: float = 10.0, d: float = 50.0, **kw) -> dict:
     r = {c: "" for c in arena.COLUMNS}
     r.update(world="w", world_sha256="abc", planner=planner, planner_params="{}", seed=str(seed), dropout="0.1",
-             nominal="False", max_time="None", scenario_drawn="True", outcome=outcome,
+             nominal="False", max_time="", outcome=outcome,
              arrived=str(outcome == "arrived"), flight_time=repr(t), distance=repr(d), min_clearance="0.5",
-             ambushes="0", backtracks="0", planning_seconds="1.0", wall_seconds="4.0")
+             ambushes="0", reversals="0", planning_seconds="1.0", wall_seconds="4.0")
     r.update({k: str(v) for k, v in kw.items()})
     return r
 
@@ -175,56 +187,10 @@ def test_summary_leaves_errors_out_of_the_rates_and_reads_reversals():
     (s,) = arena.summarize(rows)
     assert s["flights"] == 3 and s["flown"] == 2 and s["errors"] == 1
     assert s["arrived"][1][0] == 1.0
-    assert s["reversals_from"] == "reversals" and s["reversals_max"] == 3 and s["reversals_mean"] == 2.0
+    assert s["reversals_max"] == 3 and s["reversals_mean"] == 2.0
     assert s["planning_share"] == pytest.approx(0.25)
     assert s["time_ratio"].n == 0  # no A* in the rows
-    # Without the mission's count the arena's backtrack count stands in, marked.
-    (s,) = arena.summarize([_row("pdaco", 0, backtracks=2)])
-    assert s["reversals_from"] == "backtracks" and s["reversals_max"] == 2
-    assert "2 / 2.00*" in arena.summary_markdown([s])
-
-
-# -- pieces ----------------------------------------------------------------------------------
-def test_backtracks_count_turns_of_the_progress_towards_the_goal():
-    x = np.concatenate([np.linspace(0, 30, 31), np.linspace(30, 15, 16), np.linspace(15, 50, 36)])
-    path = np.column_stack([x, np.zeros_like(x)])
-    assert arena.backtracks(path, (0, 0), (50, 0)) == 2
-    # Wobbles under the hysteresis and detours sideways are not reversals.
-    wobble = np.column_stack([np.linspace(0, 50, 200) + 2 * np.sin(np.arange(200)), 10 * np.sin(np.arange(200) / 9)])
-    assert arena.backtracks(wobble, (0, 0), (50, 0)) == 0
-    assert arena.backtracks(path[:1], (0, 0), (50, 0)) == 0
-
-
-def test_full_params_from_config_signature_or_params():
-    from planning.api import make_planner
-
-    pd = arena.full_params(make_planner("pdaco", seed=0, c=1.0), {"c": 1.0})
-    assert pd["c"] == 1.0 and "n_ants" in pd and pd["diffusion"] is True
-    rrt = arena.full_params(make_planner("rrt", seed=0, n_trees=3), {"n_trees": 3})
-    assert rrt["n_trees"] == 3 and "goal_bias" in rrt and "seed" not in rrt
-
-    class WithParams:
-        params = {"k": np.int64(2), "v": (1.0, 2.0)}
-
-    assert arena.full_params(WithParams()) == {"k": 2, "v": [1.0, 2.0]}
-    assert arena.params_json({"b": 1, "a": None}) == '{"a":null,"b":1}'
-
-
-def test_outcome_and_provenance_helpers(tmp_path):
-    class R:
-        arrived, reason = False, "collision with lane3_b at t = 18.37 s"
-
-    assert arena.outcome_of(R()) == "collision"
-    R.reason = "time limit of 60 s reached"
-    assert arena.outcome_of(R()) == "timeout"
-    R.outcome = "arrived"
-    assert arena.outcome_of(R()) == "arrived"
-    assert arena.git_commit(tmp_path) is None and arena.git_dirty(tmp_path) is None
-    f = tmp_path / "w.toml"
-    f.write_bytes(b"abc")
-    assert arena.file_sha256(f) == hashlib.sha256(b"abc").hexdigest()
-    p = arena.provenance()
-    assert set(p) == {"version", "commit", "dirty", "host", "python", "numpy"}
+    assert "3 / 2.00 |" in arena.summary_markdown([s])
 
 
 # -- bad input -----------------------------------------------------------------------------
@@ -236,13 +202,14 @@ def test_outcome_and_provenance_helpers(tmp_path):
     (["--max-time", "-1"], "--max-time"),
     (["--jobs", "0"], "--jobs"),
     (["--frobnicate"], "unrecognized"),
+    (["--scheduler", "tcp://x:1"], "--executor dask"),
 ])
 def test_bad_input_is_one_line_and_exit_2_before_any_file(tmp_path, capsys, args, words):
     out = tmp_path / "sub" / "flights.csv"
     assert arena.main(args + ["--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and words in err[0]
-    assert not out.exists()
+    assert not out.exists() and not out.with_suffix(".db").exists()
 
 
 def test_bad_output_paths(tmp_path, capsys):
@@ -253,5 +220,15 @@ def test_bad_output_paths(tmp_path, capsys):
     assert arena.main(["--out", str(other), "--worlds", "static", "--seeds", "1"]) == 2
     assert "other columns" in capsys.readouterr().err
     assert other.read_text() == "a,b\n1,2\n"
+    # A CSV of the arena before the database: its rows are not in any database, so it is not overwritten.
+    old = tmp_path / "old.csv"
+    header = next(iter(arena.ARENA.older))
+    old.write_text(",".join(header) + "\n" + ",".join("x" * len(header)) + "\n")
+    assert arena.main(["--out", str(old), "--worlds", "static", "--seeds", "1"]) == 2
+    assert "before the results database" in capsys.readouterr().err
     assert arena.main(["--summary-only", "--out", str(tmp_path / "none.csv")]) == 2
     assert "run the arena first" in capsys.readouterr().err
+    notdb = tmp_path / "notdb.db"
+    notdb.write_bytes(b"just text\n")
+    assert arena.main(["--out", str(notdb), "--worlds", "static", "--seeds", "1"]) == 2
+    assert "not a results database" in capsys.readouterr().err and notdb.read_bytes() == b"just text\n"

@@ -23,6 +23,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from benchmarks import sweep
+from benchmarks.runner.kinds import SWEEP
+from benchmarks.runner.run import read
 
 ROOT = Path(__file__).resolve().parents[1]
 FUZZ = settings(max_examples=40, deadline=None,
@@ -139,11 +141,20 @@ BAD_RESULTS: list[tuple[bytes, str]] = [
     (b"\xef\xbb\xbf" + HEADER.encode() + b"\n", "other columns"),  # a BOM from a spreadsheet
     ("scenario,planner\n".encode("utf-16"), "not UTF-8"),
     ((",".join(sweep.COLUMNS[:19]) + "\n").encode(), "older sweep"),
-    ((HEADER + "\n1,2,3\n").encode(), "line 2 has 3 fields"),
-    ((HEADER + '\n"a\nb",' + "x," * 23 + "\n").encode(), "fields"),
-    ((HEADER + "\n" + "," * (len(sweep.COLUMNS)) + "\n").encode(), "fields"),
+    # Rows of an export whose database is not beside it: they would be lost.
+    ((HEADER + "\n1,2,3\n").encode(), "no database"),
+    ((HEADER + '\n"a\nb",' + "x," * 23 + "\n").encode(), "no database"),
+    ((HEADER + "\n" + "," * (len(sweep.COLUMNS)) + "\n").encode(), "no database"),
     ((HEADER.replace("run_id", "run") + "\n").encode(), "other columns"),
     (b"\x00" * 64, "other columns"),
+]
+
+
+#: Databases (contents of --out r.db) that must be refused and left byte for byte.
+BAD_DATABASES: list[tuple[bytes, str]] = [
+    (b"scenario,planner\n1,2\n", "not a results database"),
+    (bytes(range(256)) * 8, "not a results database"),
+    (b"SQLite format 3\x00" + b"\x00" * 84, "not a results database"),
 ]
 
 
@@ -189,7 +200,7 @@ def count_bad_inputs() -> dict[str, int]:
     """Distinct bad inputs by boundary, for the issue's tally."""
     return {"sweep file": len({b for b, _ in BAD_FILES}),
             "sweep CLI": len({json.dumps(o, sort_keys=True) for o, _ in BAD_ARGV}),
-            "results file": len({b for b, _ in BAD_RESULTS})}
+            "results file": len({b for b, _ in BAD_RESULTS}) + len({b for b, _ in BAD_DATABASES})}
 
 
 def test_the_suite_tries_enough_distinct_bad_inputs():
@@ -218,6 +229,14 @@ def test_a_results_file_not_ours_is_refused_and_left_byte_for_byte(playground, c
     (playground / "r.csv").write_bytes(data)
     before = _snapshot(playground)
     _refused(capsys, sweep.main(_argv({})), words)
+    assert _snapshot(playground) == before
+
+
+@pytest.mark.parametrize("data, words", BAD_DATABASES, ids=lambda x: repr(x)[:30] if isinstance(x, bytes) else None)
+def test_a_database_not_ours_is_refused_and_left_byte_for_byte(playground, capsys, data, words):
+    (playground / "r.db").write_bytes(data)
+    before = _snapshot(playground)
+    _refused(capsys, sweep.main(_argv({"--out": ["r.db"]})), words)
     assert _snapshot(playground) == before
 
 
@@ -263,7 +282,7 @@ def command_lines(draw):
 @FUZZ
 @given(command_lines())
 def test_fuzzed_command_lines_run_correctly_or_exit_2(playground, capsys, over):
-    for p in ("r.csv", "r_summary.md", "sub"):
+    for p in ("r.csv", "r.CSV", "r.db", "r", "r_summary.md", "sub"):
         if (playground / p).is_file():
             (playground / p).unlink()
     before = _snapshot(playground)
@@ -275,7 +294,10 @@ def test_fuzzed_command_lines_run_correctly_or_exit_2(playground, capsys, over):
         return
     assert rc == 0, out.err
     csv_path = Path(over["--out"][0])
-    rows = list(csv.DictReader(open(csv_path, newline="")))
+    if csv_path.suffix.lower() == ".csv":
+        rows = list(csv.DictReader(open(csv_path, newline="")))
+    else:  # the database itself
+        rows = read(SWEEP, csv_path)
     assert rows and all(len(r) == len(sweep.COLUMNS) and len(r["run_id"]) == 16 for r in rows)
     for r in rows:
         assert r["success"] in ("True", "False")
@@ -283,7 +305,7 @@ def test_fuzzed_command_lines_run_correctly_or_exit_2(playground, capsys, over):
             assert math.isfinite(float(r["length"])) and float(r["gap_pct"]) >= -1e-9
     # Only the results, the summary and their folder are new; nothing else changed.
     stem = csv_path.with_suffix("") if csv_path.suffix else csv_path
-    mine = {str(csv_path), f"{stem}_summary.md", *(str(p) for p in csv_path.parents if str(p) != ".")}
+    mine = {str(csv_path), f"{stem}.db", f"{stem}_summary.md", *(str(p) for p in csv_path.parents if str(p) != ".")}
     after = _snapshot(playground)
     assert {k: v for k, v in after.items() if k not in mine} == {k: v for k, v in before.items() if k not in mine}
 
@@ -360,9 +382,9 @@ def test_fuzzed_sweep_files_run_correctly_or_exit_2(playground, capsys, body):
         named = tomllib.loads(body).get("out")
     except tomllib.TOMLDecodeError:
         named = None
-    allowed = ("r.csv", "r_summary.md", "results")
-    if isinstance(named, str) and named and "/" not in named:
-        allowed += (named, Path(named).stem + "_summary.md")
+    allowed = ("r.csv", "r.db", "r_summary.md", "results")
+    if isinstance(named, str) and named and "/" not in named and "\0" not in named:
+        allowed += (named, Path(named).stem + "_summary.md", Path(named).stem + ".db")
     for p in allowed:
         path = playground / p
         if path.is_file():

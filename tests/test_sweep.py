@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import os
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -14,6 +15,8 @@ from pathlib import Path
 import pytest
 
 from benchmarks import sweep
+from benchmarks.runner.database import ResultsDB
+from benchmarks.runner.kinds import SWEEP
 from benchmarks.sweep_runs import KEY_COLUMNS, TIMING_COLUMNS, RunSpec, parse_scenario, run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,8 +62,19 @@ def test_dask_cluster_gives_the_rows_of_local_processes(tmp_path):
     assert _deterministic(_read(tmp_path / "dask.csv")) == _deterministic(dask_rows)
 
 
+def _db_rows(db: Path) -> list[tuple]:
+    """(run_id, seed, date) of every run in the database, in the order written (a reader: no lock)."""
+    if not db.exists():
+        return []
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5) as c:
+            return c.execute("SELECT run_id, seed, date FROM runs ORDER BY ordinal").fetchall()
+    except sqlite3.OperationalError:  # the tables are not made yet
+        return []
+
+
 def test_a_killed_sweep_resumes_with_every_run_once(tmp_path):
-    out = tmp_path / "sweep.csv"
+    out = tmp_path / "sweep.db"
     seeds = 20
     cmd = [sys.executable, "-m", "benchmarks.sweep", "--scenarios", "grid:40x40:0.25", "--planners", "pdaco",
            "--seeds", str(seeds), "--iterations", "600", "--jobs", "1", "--out", str(out), "--quiet", "--no-plot"]
@@ -70,33 +84,36 @@ def test_a_killed_sweep_resumes_with_every_run_once(tmp_path):
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and proc.poll() is None:
-            if out.exists() and len(out.read_text().splitlines()) >= 1 + 2:
+            if len(_db_rows(out)) >= 2:
                 break
             time.sleep(0.02)
         assert proc.poll() is None, "the sweep ended before it could be killed"
         os.killpg(proc.pid, signal.SIGKILL)
     finally:
         proc.wait(timeout=30)
-    before = _read(out)
+    before = _db_rows(out)
     assert 2 <= len(before) < seeds
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=180)
     assert done.returncode == 0, done.stderr
-    rows = _read(out)
-    counts = Counter(tuple(r[k] for k in KEY_COLUMNS) for r in rows)
+    rows = _db_rows(out)
+    counts = Counter(r[0] for r in rows)
     assert set(counts.values()) == {1}
-    assert sorted(int(k[2]) for k in counts) == list(range(seeds))
-    # The rows written before the kill were kept, not rerun.
+    assert sorted(r[1] for r in rows) == list(range(seeds))
+    # The runs written before the kill were kept, not rerun.
     assert rows[: len(before)] == before
 
 
-def test_a_cut_last_line_is_dropped_and_rerun(tmp_path):
+def test_a_lost_csv_export_is_written_again_from_the_database(tmp_path):
     out = tmp_path / "sweep.csv"
     specs = sweep.expand(_cfg(scenarios=["grid:12x12:0.25"], planners=[sweep.parse_planner("aco")]))
     sweep.run_sweep(specs, out, executor="inline", progress=False)
     text = out.read_text()
-    out.write_text(text[: len(text) - 20])  # as a kill in the middle of a write would leave it
+    out.write_text(text[: len(text) - 20])  # a cut export is not the results: the database is
     rows = sweep.run_sweep(specs, out, executor="inline", progress=False)
-    assert len(_read(out)) == len(rows) == len(specs)
+    assert out.read_text() == text and len(rows) == len(specs)
+    out.unlink()
+    sweep.run_sweep(specs, out, executor="inline", progress=False)
+    assert out.read_text() == text
 
 
 def test_a_run_that_raises_is_a_failed_row_and_the_sweep_goes_on(tmp_path, capsys):
@@ -113,7 +130,7 @@ def test_a_run_that_raises_is_a_failed_row_and_the_sweep_goes_on(tmp_path, capsy
     assert len(rows) == 2 * 2 * 2
     ok = rows[("grid:10x10:0.2", "aco", "0")]
     assert ok["success"] == "True" and ok["error"] == ""
-    assert '"n_ants": 3' in rows[("grid:10x10:0.2", "few", "1")]["params"]
+    assert '"n_ants":3' in rows[("grid:10x10:0.2", "few", "1")]["params"]
     unsolvable = rows[("grid:10x10:0.97", "aco", "0")]
     assert unsolvable["success"] == "False" and unsolvable["error"].startswith("UnsolvableError:")
     assert (tmp_path / "r_summary.md").read_text().count("| grid:10x10:") == 4
@@ -137,6 +154,10 @@ def test_unknown_or_nested_planner_parameters_exit_2_before_any_run(tmp_path, ca
 def test_a_failed_run_is_done_and_rows_are_pure():
     spec = RunSpec("grid:10x10:0.2", "aco", 3, 5)
     a, b = run(spec), run(spec)
+    # The time series: its times are wall seconds, its best lengths a function of the spec.
+    pa, pb = a.pop("progress"), b.pop("progress")
+    assert [(p["iteration"], p["best_length"]) for p in pa] == [(p["iteration"], p["best_length"]) for p in pb]
+    assert [p["iteration"] for p in pa] == [1, 2, 3, 4, 5] and all(x["time"] < y["time"] for x, y in zip(pa, pa[1:]))
     assert {k: v for k, v in a.items() if k not in TIMING_COLUMNS} == {k: v for k, v in b.items()
                                                                        if k not in TIMING_COLUMNS}
     bad = run(RunSpec("grid:10x10:0.2", "aco", 3, 0))
@@ -251,7 +272,7 @@ def test_changed_parameters_under_the_same_label_are_refused_not_reused(tmp_path
     # A fresh file gets the new definition.
     assert sweep.main(["--file", str(f), *argv[:-1], str(tmp_path / "new.csv")]) == 0
     rows = _read(tmp_path / "new.csv")
-    assert all('"n_ants": 1' in r["params"] and '"beta": 0.0' in r["params"] for r in rows)
+    assert all('"n_ants":1' in r["params"] and '"beta":0.0' in r["params"] for r in rows)
 
 
 def test_the_run_id_covers_defaults_world_file_and_version(tmp_path, monkeypatch):
@@ -271,17 +292,20 @@ def test_the_run_id_covers_defaults_world_file_and_version(tmp_path, monkeypatch
         fh.write("\n# an edit\n")
     w2 = RunSpec(f"world:{world}", "astar", 0, 1)
     assert w1.run_id != w2.run_id and w1.definition["world_sha256"] != w2.definition["world_sha256"]
-    monkeypatch.setattr(sr, "PROJECT_VERSION", "9.9.9")
+    monkeypatch.setattr(sr, "project_version", lambda: "9.9.9")
+    assert RunSpec("grid:10x10:0.2", "pdaco", 0, 5).run_id != a.run_id
+    monkeypatch.undo()
+    monkeypatch.setattr(sr, "flight_version", lambda: 2)
     assert RunSpec("grid:10x10:0.2", "pdaco", 0, 5).run_id != a.run_id
 
 
 def test_a_changed_world_file_under_an_old_csv_is_refused(tmp_path):
     world = tmp_path / "w.toml"
     world.write_text((ROOT / "worlds" / "static.toml").read_text())
-    out = tmp_path / "f.csv"
+    out = tmp_path / "f.db"
     (old,) = sweep.expand(_cfg(scenarios=[f"world:{world}"], planners=[sweep.parse_planner("astar")], seeds=(0,)))
-    with sweep.ResultsFile(out) as results:  # a row as a finished flight leaves it (no flight flown here)
-        results.append({**run(RunSpec("grid:10x10:0.2", "astar", 0, 1)), "scenario": old.scenario}, old)
+    with ResultsDB(out, SWEEP.layout) as db:  # a row as a finished flight leaves it (no flight flown here)
+        db.write(SWEEP.record(old, run(RunSpec("grid:10x10:0.2", "astar", 0, 1))))
     before = out.read_bytes()
     with open(world, "a") as fh:
         fh.write("\n# moved a building\n")
@@ -294,13 +318,13 @@ def test_a_changed_world_file_under_an_old_csv_is_refused(tmp_path):
 def test_failed_rows_count_as_done_unless_retry_failed(tmp_path):
     out = tmp_path / "r.csv"
     specs = sweep.expand(_cfg(scenarios=["grid:10x10:0.2"], planners=[sweep.parse_planner("astar")], seeds=(0, 1)))
-    with sweep.ResultsFile(out) as results:  # seed 0 failed once (say the machine ran out of memory)
-        results.append({**run(specs[0]), "success": False, "error": "MemoryError: "}, specs[0])
+    with ResultsDB(out.with_suffix(".db"), SWEEP.layout) as db:  # seed 0 failed once (say, out of memory)
+        db.write(SWEEP.record(specs[0], {**run(specs[0]), "success": False, "error": "MemoryError: "}))
     rows = sweep.run_sweep(specs, out, executor="inline", progress=False)
     assert [r["error"] for r in rows] == ["MemoryError: ", ""]
     rows = sweep.run_sweep(specs, out, executor="inline", progress=False, retry_failed=True)
     assert [r["error"] for r in rows] == ["", ""] and all(r["success"] == "True" for r in rows)
-    assert len(_read(out)) == 3  # the failed row is kept; the rerun comes after it
+    assert len(_read(out)) == 2  # the rerun replaced the failed row (its primary key): no duplicate
     assert sweep.main(_grid_argv(out, "--planners", "astar", "--retry-failed")) == 0
 
 
@@ -309,8 +333,10 @@ def test_a_results_file_not_ours_is_never_modified(tmp_path, capsys):
         "binary.csv": bytes(range(256)) * 4,
         "foreign.csv": b"a,b\n1,2\n3,4",  # no final newline: its last line must survive
         "header-only-other.csv": b"x",
-        "old.csv": (",".join(COLUMNS_OLD) + "\n").encode(),
-        "ragged.csv": (",".join(sweep.COLUMNS) + "\n" + "1,2,3\n").encode(),
+        "old.csv": (",".join(SWEEP.BEFORE[:19]) + "\n").encode(),
+        "main.csv": (",".join(SWEEP.BEFORE) + "\n" + "1,2,3\n").encode(),
+        "ragged.csv": (",".join(sweep.COLUMNS) + "\n" + "1,2,3\n").encode(),  # rows, but no database beside
+        "text.db": b"scenario,planner\n",
     }
     for name, data in cases.items():
         f = tmp_path / name
@@ -320,26 +346,6 @@ def test_a_results_file_not_ours_is_never_modified(tmp_path, capsys):
         assert err.count("\n") == 1 and "left as it is" in err, (name, err)
         assert f.read_bytes() == data, name
         assert not (tmp_path / f"{f.stem}_summary.md").exists()
-
-
-COLUMNS_OLD = sweep.COLUMNS[: len(sweep.COLUMNS) - len(sweep.DEFINITION_COLUMNS)]
-
-
-def test_a_whole_last_row_without_newline_is_kept_and_booleans_read_tolerantly(tmp_path):
-    out = tmp_path / "r.csv"
-    specs = sweep.expand(_cfg(scenarios=["grid:10x10:0.2"], planners=[sweep.parse_planner("astar")], seeds=(0, 1)))
-    sweep.run_sweep(specs, out, executor="inline", progress=False)
-    # A hand edit: success spelt true / TRUE, and the final newline lost.
-    text = out.read_text().replace(",True,", ",true,", 1)
-    text = text[::-1].replace(",eurT,", ",EURT,", 1)[::-1].rstrip("\n")
-    out.write_text(text)
-    rows = sweep.run_sweep(specs, out, executor="inline", progress=False)  # nothing to rerun
-    assert out.read_text() == text
-    assert [r["success"] for r in rows] == ["true", "TRUE"]
-    assert sweep.summarize(rows)[0]["success"] == 1.0
-    more = sweep.expand(_cfg(scenarios=["grid:10x10:0.2"], planners=[sweep.parse_planner("astar")], seeds=(0, 1, 2)))
-    sweep.run_sweep(more, out, executor="inline", progress=False)
-    assert out.read_text().startswith(text + "\n") and len(_read(out)) == 3
 
 
 @pytest.mark.parametrize("seeds", ["0-999999999999", "999999999999", "0-100000", "0,1,99999999999999999999999"])

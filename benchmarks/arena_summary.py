@@ -13,7 +13,6 @@ paired flight-time ratios per planner per world. Statistics:
 
 from __future__ import annotations
 
-import io
 import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -21,9 +20,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from benchmarks.arena_stats import bootstrap_interval, describe_ratios, paired_ratios, wilson
-from benchmarks.runner.errors import RunnerError
+from benchmarks.runner.paths import write_figure, write_text
 from benchmarks.runner.flight_task import OUTCOMES
-from outputs import atomic_write_bytes, atomic_write_text
 
 __all__ = ["REFERENCE", "BOOTSTRAP_SEED", "summarize", "summary_markdown", "summary_notes", "write_summary", "plot"]
 
@@ -183,10 +181,7 @@ def write_summary(rows: Sequence[Mapping[str, str]], path: str | Path, command: 
     """Write the summary (how it was made and how to read it) to ``path`` and return the table."""
     table = summary_markdown(summarize(rows))
     text = "# Flight arena\n\n" + (f"`{command}`\n\n" if command else "") + summary_notes(rows) + "\n\n" + table
-    try:
-        atomic_write_text(path, text, "summary")
-    except ValueError as err:
-        raise RunnerError(str(err)) from None
+    write_text(path, text, "summary")
     return table
 
 
@@ -217,10 +212,7 @@ def plot(rows: Sequence[Mapping[str, str]], path: str | Path) -> Path:
     counts = sorted({len(v) for v in seeds.values()})
     per = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
     fig.suptitle(f"Flight arena: {len(rows)} flights, {per} scenario seeds per world and planner", fontsize=10)
-    buf = io.BytesIO()
-    fig.savefig(buf, dpi=120, format="png")
-    plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue(), what="plot")
+    return write_figure(fig, path)
 
 
 def _plot_arrival(ax, stats: list[dict], worlds_: list[str], planners: list[str], colour: dict[str, str]) -> None:

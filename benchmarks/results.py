@@ -24,7 +24,8 @@ from benchmarks.runner.cli import Parser, command_line, report
 from benchmarks.runner.database import ResultsDB, kind_of
 from benchmarks.runner.errors import RunnerError
 from benchmarks.runner.kinds import ARENA, SWEEP
-from outputs import atomic_write_text, check_output_path
+from benchmarks.runner.paths import write_text
+from outputs import check_output_path
 
 __all__ = ["provenance_header", "results_page", "main"]
 
@@ -95,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if out is None:
             print(page, end="")
         else:
-            atomic_write_text(out, page, what="results page")
+            write_text(out, page, "results page")
             print(f"results page {out}")
     except ValueError as err:  # RunnerError is one
         return report(err)

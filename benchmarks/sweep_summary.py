@@ -10,14 +10,12 @@
 
 from __future__ import annotations
 
-import io
 import math
 from pathlib import Path
 from typing import Any, Sequence
 
 from benchmarks import common
-from benchmarks.runner.errors import RunnerError
-from outputs import atomic_write_bytes, atomic_write_text
+from benchmarks.runner.paths import write_figure, write_text
 from planning.api import colour_of, label_of
 
 __all__ = ["CONFIDENCE", "summarize", "summary_markdown", "summary_notes", "write_summary", "plot", "mean_interval"]
@@ -105,10 +103,7 @@ def write_summary(rows: Sequence[dict[str, str]], path: str | Path, command: str
     """Write the summary Markdown (with how it was read) and return the table."""
     table = summary_markdown(summarize(rows))
     text = "# Sweep summary\n\n" + (f"`{command}`\n\n" if command else "") + summary_notes(rows) + "\n\n" + table
-    try:
-        atomic_write_text(path, text, what="summary")
-    except ValueError as err:
-        raise RunnerError(str(err)) from None
+    write_text(path, text, "summary")
     return table
 
 
@@ -166,9 +161,4 @@ def plot(rows: Sequence[dict[str, str]], path: str | Path) -> Path:
     n = max((s["runs"] for s in stats), default=0)
     fig.suptitle(f"Sweep: {len(rows)} runs (up to {n} seeds per box; failed runs and runs without a path left out)",
                  fontsize=10)
-    path = Path(path)
-    buf = io.BytesIO()
-    fig.savefig(buf, dpi=120, format="png")
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue(), what="plot")
-    return path
+    return write_figure(fig, path)

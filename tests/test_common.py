@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks import colony_ablation, common, diffusion_sweep, iteration_time, paper, sweep
+from benchmarks import colony_ablation, common, diffusion_sweep, iteration_time, paper, sweep_summary
 from benchmarks._progress import Progress
 from benchmarks.sweep_runs import parse_scenario, scenario_map
 
@@ -43,7 +43,7 @@ def test_a_positive_quantity_never_gets_a_negative_bound(seed):
     for n in (2, 3, 5, 8):
         x = _skewed_positive(rng, n)
         assert x.mean() - 2.0 * x.std(ddof=1) / math.sqrt(n) < 0  # what a t interval would print
-        for lo in (common.mean_interval(x)[1], sweep.mean_interval(list(x))[1], paper.mean_ci(x)[1],
+        for lo in (common.mean_interval(x)[1], sweep_summary.mean_interval(list(x))[1], paper.mean_ci(x)[1],
                    common.bootstrap_interval(x, "median")[1]):
             assert lo >= x.min() > 0
 

@@ -66,7 +66,11 @@ def test_the_database_is_in_omps_benchmark_schema(tiny_db):
         assert _columns(c, "runs")[:3] == ["id", "experimentid", "plannerid"]
         assert {"outcome", "arrived", "flight_time", "distance", "min_clearance", "replans", "evades",
                 "reversals", "planning_seconds", "wall_seconds", "commit", "flight_version"} <= set(_columns(c, "runs"))
-        assert _columns(c, "progress")[:2] == ["runid", "time"]
+        assert _columns(c, "progress") == ["runid", "time", "x", "y", "speed", "distance", "clearance"]
+        # Every flight has its time series: a point a second of flight, the last at its end.
+        series = c.execute("SELECT r.flight_time, MAX(g.time), COUNT(*) FROM progress g JOIN runs r ON g.runid = r.id "
+                           "GROUP BY g.runid").fetchall()
+        assert len(series) == 4 and all(t == pytest.approx(last) and n >= 2 for t, last, n in series)
         assert c.execute("SELECT name, runcount, timelimit FROM experiments").fetchall() == [("static", 4, 2.0)]
         assert c.execute("SELECT value, description FROM enums WHERE name = 'outcome' ORDER BY value").fetchall() \
             == list(enumerate(("arrived", "collision", "timeout", "error")))

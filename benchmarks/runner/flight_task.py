@@ -15,7 +15,11 @@ from typing import Any
 from benchmarks.runner.identity import file_sha256, planner_settings, run_hash, settings_json
 from benchmarks.runner.provenance import flight_version, project_version
 
-__all__ = ["OUTCOMES", "MEASURED", "FlightRun", "world_planner_kwargs", "fly", "fly_world"]
+__all__ = ["OUTCOMES", "MEASURED", "PROGRESS_SECONDS", "FlightRun", "world_planner_kwargs", "fly", "fly_world",
+           "flight_progress"]
+
+#: Seconds of flight between two points of a flight's time series (``progress``).
+PROGRESS_SECONDS = 1.0
 
 #: What a flight ends in ("error": it raised).
 OUTCOMES: tuple[str, ...] = ("arrived", "collision", "timeout", "error")
@@ -107,8 +111,9 @@ def fly(flight: FlightRun) -> dict[str, Any]:
             if flown != flight.planner_params:
                 raise RuntimeError(f"the mission's planner has parameters {flown}, "
                                    f"not the {flight.planner_params} the run recorded")
-            res, _ = mission.run(max_time=flight.max_time)
+            res, log = mission.run(max_time=flight.max_time)
             iterations = mission.iterations
+        row["progress"] = flight_progress(log)
         if res.nominal != flight.nominal:
             raise RuntimeError(f"the mission flew nominal={res.nominal}, not the nominal={flight.nominal} asked for")
         row.update(
@@ -127,6 +132,25 @@ def fly(flight: FlightRun) -> dict[str, Any]:
         if row["wall_seconds"] is None:
             row["wall_seconds"] = time.perf_counter() - wall0
     return row
+
+
+def flight_progress(log: Any, every: float = PROGRESS_SECONDS) -> list[dict[str, Any]]:
+    """The flight's time series, a point every ``every`` seconds and the last one: time,
+    position (x, y), speed, distance flown so far and the least clearance at that moment."""
+    import numpy as np
+
+    t = np.asarray(log.t, dtype=float)
+    if len(t) == 0:
+        return []
+    pos = np.asarray(log.position, dtype=float)
+    flown = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pos, axis=0), axis=1))])
+    clear = np.asarray(log.clearance, dtype=float)
+    least = clear.min(axis=1) if clear.ndim == 2 and clear.shape[1] else np.full(len(t), np.inf)
+    idx = np.unique(np.append(np.searchsorted(t, np.arange(t[0], t[-1], every)), len(t) - 1))
+    speed = np.linalg.norm(np.asarray(log.velocity, dtype=float)[:, :2], axis=1)
+    return [{"time": float(t[i]), "x": float(pos[i, 0]), "y": float(pos[i, 1]), "speed": float(speed[i]),
+             "distance": float(flown[i]), "clearance": float(least[i]) if np.isfinite(least[i]) else None}
+            for i in idx]
 
 
 def fly_world(world: Any, planner: str, seed: int, iterations: int) -> Any:

@@ -36,6 +36,7 @@ class ArenaKind:
         experiment=_cols("world:TEXT world_file:TEXT world_sha256:TEXT dropout:REAL nominal:BOOLEAN max_time:REAL "
                          "flight_version:INTEGER"),
         runs=MEASURED_TYPES + PROVENANCE + (Column("error", "TEXT"),),
+        progress=_cols("x:REAL y:REAL speed:REAL distance:REAL clearance:REAL"),
         enums={"outcome": OUTCOMES},
     )
     #: The columns that name a flight in the export.
@@ -52,8 +53,10 @@ class ArenaKind:
         experiment = {"name": spec.world, "timelimit": spec.max_time, "world": spec.world,
                       "world_file": spec.world_file, "world_sha256": spec.world_sha256, "dropout": spec.dropout,
                       "nominal": spec.nominal, "max_time": spec.max_time, "flight_version": spec.flight_version}
+        values = dict(result)
+        progress = values.pop("progress", None) or ()
         return Record(spec.run_id, spec.seed, experiment, (spec.planner, spec.planner_params, spec.planner),
-                      dict(result))
+                      values, progress)
 
     def flat(self, row: Mapping[str, Any]) -> dict[str, Any]:
         out = {c: row.get(c) for c in self.columns}

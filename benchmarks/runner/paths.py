@@ -15,9 +15,9 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 from benchmarks.runner.errors import RunnerError
-from outputs import atomic_write_text, check_output_path
+from outputs import atomic_write_bytes, atomic_write_text, check_output_path
 
-__all__ = ["Outputs", "outputs_for", "cell", "check_export", "write_export"]
+__all__ = ["Outputs", "outputs_for", "cell", "check_export", "write_export", "write_text", "write_figure"]
 
 
 @dataclass(frozen=True)
@@ -110,5 +110,28 @@ def write_export(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str,
         w.writerow([cell(r.get(c)) for c in columns])
     try:
         return atomic_write_text(path, buf.getvalue(), what="CSV export")
+    except ValueError as err:
+        raise RunnerError(str(err)) from None
+
+
+def write_text(path: str | Path, text: str, what: str) -> Path:
+    """Write a summary or a page atomically; a RunnerError saying why it cannot be."""
+    try:
+        return atomic_write_text(path, text, what=what)
+    except ValueError as err:
+        raise RunnerError(str(err)) from None
+
+
+def write_figure(fig: Any, path: str | Path) -> Path:
+    """Save a matplotlib figure as PNG atomically and close it."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=120, format="png")
+    plt.close(fig)
+    try:
+        return atomic_write_bytes(path, buf.getvalue(), what="plot")
     except ValueError as err:
         raise RunnerError(str(err)) from None

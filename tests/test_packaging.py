@@ -23,7 +23,7 @@ def _names(requirements):
 
 def test_entry_points_name_callables():
     scripts = PROJECT["scripts"]
-    assert set(scripts) == {"pdaco-fly", "pdaco-sweep", "pdaco-arena", "pdaco-paper"}
+    assert set(scripts) == {"pdaco-fly", "pdaco-sweep", "pdaco-arena", "pdaco-paper", "pdaco-results"}
     for target in scripts.values():
         module, func = target.split(":")
         assert callable(getattr(importlib.import_module(module), func)), target

@@ -258,6 +258,42 @@ def test_a_killed_arena_leaves_no_orphans_and_resumes_without_losing_or_duplicat
         assert sorted(int(r["seed"]) for r in csv.DictReader(f)) == list(range(seeds))
 
 
+def test_ctrl_c_writes_the_flights_under_way_and_exits_130(tmp_path):
+    db = tmp_path / "flights.db"
+    seeds = 12
+    cmd = [sys.executable, "-m", "benchmarks.arena", "--worlds", "static", "--planners", "astar",
+           "--seeds", f"0-{seeds - 1}", "--max-time", "6", "--jobs", "2", "--out", str(db), "--quiet", "--no-plot"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    workers: set[int] = set()
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and proc.poll() is None:
+            workers |= _children(proc.pid)
+            if len(_runs(db)) >= 1:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the arena ended before it could be interrupted"
+        at_signal = len(_runs(db))
+        proc.send_signal(signal.SIGINT)  # Ctrl-C: to the arena; its workers ignore it
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=30)
+    assert proc.returncode == 130, err
+    assert "interrupted: finished flights are in" in err and "run the same command to resume" in err
+    after = _runs(db)
+    assert at_signal <= len(after) < seeds and len({r[0] for r in after}) == len(after)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(_alive(p) for p in workers):
+        time.sleep(0.1)
+    assert not [p for p in workers if _alive(p)]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    rows = _runs(db)
+    assert sorted(r[1] for r in rows) == list(range(seeds)) and rows[: len(after)] == after
+
+
 def test_the_watchdog_ends_a_worker_whose_parent_is_gone():
     # A child that starts a grandchild running the watchdog, then dies: the grandchild must end.
     code = ("import os, sys, subprocess, time\n"

@@ -310,14 +310,15 @@ class ResultsDB:
                                       [(name, i, v) for i, v in enumerate(values)])
 
     # -- reading ----------------------------------------------------------------
-    def done(self, retry_failed: bool = False) -> set[str]:
-        """Run ids not to run again: every run's, or with ``retry_failed`` those without an error."""
-        q = "SELECT run_id FROM runs" + (" WHERE error IS NULL" if retry_failed else "")
-        return {r[0] for r in self.conn.execute(q)}
+    def done(self, run_id: str, retry_failed: bool = False) -> bool:
+        """Whether the run is not to run again (a primary-key lookup): it is in the
+        database, and with ``retry_failed`` it has no error."""
+        hit = self.conn.execute("SELECT error FROM runs WHERE id = ?", (row_id(run_id),)).fetchone()
+        return hit is not None and not (retry_failed and hit[0] is not None)
 
     def has(self, run_id: str) -> bool:
         """Whether the run is in the database (a primary-key lookup)."""
-        return self.conn.execute("SELECT 1 FROM runs WHERE id = ?", (row_id(run_id),)).fetchone() is not None
+        return self.done(run_id)
 
     def rows(self, run_ids: Sequence[str] | None = None) -> list[dict[str, Any]]:
         """Runs as flat records (decoded values), in the order written, or of ``run_ids`` in their order.
@@ -357,7 +358,7 @@ class ResultsDB:
         lay = self.layout
         values = [_encode(c, rec.values.get(c.name), lay.enums) for c in lay.runs]
         exp_values = [_encode(c, rec.experiment.get(c.name), lay.enums) for c in lay.experiment]
-        exp_id = row_id(run_hash({"kind": lay.kind, "name": rec.experiment["name"],
+        exp_id = row_id(run_hash({"kind": lay.kind, "name": rec.experiment["name"], "version": project_version(),
                                   **{c.name: v for c, v in zip(lay.experiment, exp_values)}}))
         label, settings, planner = rec.planner
         plan_id = row_id(run_hash({"name": label, "settings": settings, "planner": planner}))

@@ -106,8 +106,12 @@ def run(kind: RunKind, specs: Sequence[Any], out: Outputs, executor: str = "loca
     with ResultsDB(out.db, kind.layout, what=what) as db:
         if check is not None:
             check(db, specs)
-        done = db.done(retry_failed)
-        todo = [s for s in specs if s.run_id not in done]
+        # One run per run id (two spellings of one definition run once), in the order given.
+        todo, seen = [], set()
+        for s in specs:
+            if s.run_id not in seen and not db.done(s.run_id, retry_failed):
+                todo.append(s)
+            seen.add(s.run_id)
         counts: Counter[str] = Counter()
         stream = sys.stderr if progress else open(os.devnull, "w")
         try:

@@ -14,7 +14,6 @@ run kind's notes and summary table (``benchmarks/arena_summary.py``,
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Mapping, Sequence
 

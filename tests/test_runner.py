@@ -20,7 +20,7 @@ import pytest
 
 from benchmarks import arena, results, sweep
 from benchmarks.runner import identity, provenance
-from benchmarks.runner.database import OMPL_EXPERIMENT_COLUMNS, Record, ResultsDB
+from benchmarks.runner.database import OMPL_EXPERIMENT_COLUMNS, ResultsDB
 from benchmarks.runner.errors import RunnerError
 from benchmarks.runner.kinds import ARENA
 from benchmarks.runner.tasks import Call, check_importable

@@ -52,8 +52,6 @@ def test_a_runnable_block_runs(doc, code):
 #: A commit hash: 7 to 40 hex digits (at least one of them a digit), standing alone.
 HASH = re.compile(r"(?<![0-9A-Za-z_])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}(?![0-9A-Za-z_])")
 LINK = re.compile(r"\]\(([^)\s#]+)(?:#[^)]*)?\)")
-#: Pages another branch writes (the results database's page comes with the runner).
-PENDING = {"docs/benchmark_database.md"}
 
 
 def test_the_readme_is_a_front_page():
@@ -71,6 +69,4 @@ def test_links_lead_to_files(doc):
         if "://" in target:
             continue
         path = (page.parent / target).resolve()
-        if str(path.relative_to(ROOT)) in PENDING:
-            continue
         assert path.exists(), f"{doc} links to {target}, which does not exist"

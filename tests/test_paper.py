@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from benchmarks import paper
-from benchmarks._progress import Progress
+from benchmarks.progress import Progress
 
 
 @pytest.fixture(scope="module")

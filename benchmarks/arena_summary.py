@@ -20,7 +20,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from benchmarks.arena_stats import bootstrap_interval, describe_ratios, paired_ratios, wilson
-from benchmarks.runner.paths import write_figure, write_text
+from benchmarks.runner.paths import write_figure, write_summary_page
 from benchmarks.runner.flight_task import OUTCOMES
 
 __all__ = ["REFERENCE", "BOOTSTRAP_SEED", "summarize", "summary_markdown", "summary_notes", "write_summary", "plot"]
@@ -179,10 +179,7 @@ def summary_notes(rows: Sequence[Mapping[str, str]]) -> str:
 
 def write_summary(rows: Sequence[Mapping[str, str]], path: str | Path, command: str = "") -> str:
     """Write the summary (how it was made and how to read it) to ``path`` and return the table."""
-    table = summary_markdown(summarize(rows))
-    text = "# Flight arena\n\n" + (f"`{command}`\n\n" if command else "") + summary_notes(rows) + "\n\n" + table
-    write_text(path, text, "summary")
-    return table
+    return write_summary_page(path, "Flight arena", command, summary_notes(rows), summary_markdown(summarize(rows)))
 
 
 def plot(rows: Sequence[Mapping[str, str]], path: str | Path) -> Path:

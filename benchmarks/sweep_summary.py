@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from benchmarks import common
-from benchmarks.runner.paths import write_figure, write_text
+from benchmarks.runner.paths import write_figure, write_summary_page
 from planning.api import colour_of, label_of
 
 __all__ = ["CONFIDENCE", "summarize", "summary_markdown", "summary_notes", "write_summary", "plot", "mean_interval"]
@@ -101,10 +101,7 @@ def summary_notes(rows: Sequence[dict[str, str]]) -> str:
 
 def write_summary(rows: Sequence[dict[str, str]], path: str | Path, command: str = "") -> str:
     """Write the summary Markdown (with how it was read) and return the table."""
-    table = summary_markdown(summarize(rows))
-    text = "# Sweep summary\n\n" + (f"`{command}`\n\n" if command else "") + summary_notes(rows) + "\n\n" + table
-    write_text(path, text, "summary")
-    return table
+    return write_summary_page(path, "Sweep summary", command, summary_notes(rows), summary_markdown(summarize(rows)))
 
 
 def plot(rows: Sequence[dict[str, str]], path: str | Path) -> Path:

@@ -122,6 +122,13 @@ def write_text(path: str | Path, text: str, what: str) -> Path:
         raise RunnerError(str(err)) from None
 
 
+def write_summary_page(path: str | Path, title: str, command: str, notes: str, table: str) -> str:
+    """Write a run kind's summary page (title, the command, how to read it, the table); return the table."""
+    head = f"# {title}\n\n" + (f"`{command}`\n\n" if command else "")
+    write_text(path, head + notes + "\n\n" + table, "summary")
+    return table
+
+
 def write_figure(fig: Any, path: str | Path) -> Path:
     """Save a matplotlib figure as PNG atomically and close it."""
     import io

@@ -4,17 +4,42 @@ Flies a world closed-loop (sense -> plan -> follow), writes the video
 ``videos/<world>.mp4`` and the flight log ``videos/<world>.json``, and ends
 with a short summary. ``--seed`` draws one scenario from the world's
 ``[scenario]`` ranges (and seeds the planner and the sensor); ``--nominal``
-flies the file's values. ``--replay LOG.json`` flies a logged flight again.
-``--planner`` takes a registered name or ``package.module:Class`` from
-``PYTHONPATH``; ``--planner NAME --help-planner`` prints what the planner
-declares (kind, parameters with types, ranges and defaults) and exits.
-Exit code 0 on arrival, 1 on a failed mission, 2 on bad input.
+flies the file's values. ``--replay LOG.json`` flies a logged flight again;
+the log is untrusted data: every field is checked as a world file's key is
+(sim/flight/replay_log.py), its world text against its SHA-256, and a
+planner it names as ``package.module:Class`` is imported only with
+``--allow-import``. ``--planner`` takes a registered name or
+``package.module:Class`` from ``PYTHONPATH``; ``--planner NAME
+--help-planner`` prints what the planner declares (kind, parameters with
+types, ranges and defaults) and exits.
+
+No output overwrites an input: ``--log`` and ``--record`` (and the video's
+partial file) may not name the world file, the replayed log or each other.
+The video is written to ``NAME.partial.mp4`` and replaces ``NAME.mp4`` only
+when the flight finished; an interrupted or failed flight leaves it partial,
+beside the old video. Ctrl-C (SIGINT) or SIGTERM during the flight ends it
+after the current control period: the log of the flight so far is written
+(outcome ``interrupted``), one line on stderr says what was kept.
+
+Exit status:
+
+- 0: arrived;
+- 1: the mission failed (collision or timeout);
+- 2: bad input or a refused output (one line on stderr, nothing flown), or
+  the log or the video could not be written after the flight;
+- 3: the planner raised (outcome ``error``);
+- 74: standard output could not be written (one line on stderr; the log was
+  written before);
+- 130 (SIGINT) or 143 (SIGTERM), 128 + the signal: interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
+import signal
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
@@ -22,6 +47,10 @@ from typing import TYPE_CHECKING, Any, TextIO
 from planning.api import known_names, planner_class
 from outputs.files import atomic_write_text, check_output_path
 from sim.flight import Mission, MissionResult
+from sim.flight.log import MissionLog
+from sim.flight.replay_log import MAX_REPLAN_BUDGET, ReplayLog, read_replay_log, world_hash
+from sim.flight.stop import Interrupted, StopRequest, exit_status
+from sim.video.process import VideoProcessError, partial_path
 from sim.world.vehicle import CONTROL_HZ
 from worlds import WorldError, available, load, loads
 from worlds.spec import MAX_TIME
@@ -29,6 +58,8 @@ from worlds.spec import MAX_TIME
 if TYPE_CHECKING:
     from tqdm import tqdm
 
+#: The exit status when standard output cannot be written (sysexits.h's EX_IOERR).
+STDOUT_LOST = 74
 #: Wall seconds between redraws of the bar on a stream that is not a terminal.
 PLAIN_INTERVAL = 10.0
 
@@ -87,7 +118,10 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--seed", default=None, help="scenario seed, a non-negative integer: draws the world's random "
                                                  "parts and seeds the planner and sensor (default: the world's)")
     ap.add_argument("--nominal", action="store_true", help="fly the world file's values (no scenario draw)")
-    ap.add_argument("--replay", type=Path, default=None, help="fly the flight of this JSON log again")
+    ap.add_argument("--replay", type=Path, default=None, help="fly the flight of this JSON log again (every field "
+                                                              "checked first, like a world file)")
+    ap.add_argument("--allow-import", action="store_true",
+                    help="with --replay: allow a logged planner named package.module:Class (imports that module)")
     ap.add_argument("--record", type=Path, default=None, help="MP4 path (default videos/<world>.mp4)")
     ap.add_argument("--log", type=Path, default=None, help="JSON log path (default: beside the video)")
     ap.add_argument("--no-video", action="store_true", help="fly headless, write only the log")
@@ -95,7 +129,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
                                                      "(default: the world's)")
     ap.add_argument("--dropout", default=None, help="fraction of sensor rays lost per scan, in [0, 1)")
     ap.add_argument("--replan-budget", default=None,
-                    help="wall seconds a replan may iterate, in (0, 60]; the rest of its iterations are skipped "
+                    help=f"wall seconds a replan may iterate, in (0, {MAX_REPLAN_BUDGET:g}]; the rest of its iterations are skipped "
                          "and the replan is logged cut (default: none, every iteration runs)")
     ap.add_argument("--camera", default="chase", choices=("chase", "overview"), help="3-D view of the video")
     ap.add_argument("--fps", default="24", help=f"video frames per simulated second (1-{CONTROL_HZ})")
@@ -130,20 +164,8 @@ def _real(flag: str, text: str | None, lo: float, hi: float, lo_open: bool = Fal
     return v
 
 
-def _read_log(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(f"--replay {path}: not a readable JSON flight log ({e})") from None
-    need = ("world_text", "world_source", "inputs", "scenario", "result", "max_time")
-    if not isinstance(data, dict) or any(k not in data for k in need):
-        raise ValueError(f"--replay {path}: not a flight log of sim.run with replay data "
-                         f"(needs {', '.join(need)}); logs written before replay existed cannot be replayed")
-    return data
-
-
-def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | None, str, dict | None]:
-    """(spec, Mission keyword arguments, max_time, world text, replayed log) from the flags."""
+def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | None, str, str, ReplayLog | None]:
+    """(spec, Mission keyword arguments, max_time, world text, world source, replayed log) from the flags."""
     if a.replay is not None:
         given = [f for f, v in (("--world", a.world), ("--planner", a.planner), ("--seed", a.seed),
                                 ("--dropout", a.dropout), ("--max-time", a.max_time),
@@ -152,20 +174,21 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
             given.append("--nominal")
         if given:
             raise ValueError(f"--replay takes the world, planner, seed and settings from the log; drop {', '.join(given)}")
-        old = _read_log(a.replay)
-        spec = loads(old["world_text"], source=old["world_source"])
-        inp = old["inputs"]
-        kw = dict(planner=inp["planner"], seed=inp["seed"], dropout=inp["dropout"],
-                  iterations=inp["iterations"], nominal=inp["nominal"], replan_budget=inp.get("replan_budget"))
-        return spec, kw, old["max_time"], old["world_text"], old
+        old = read_replay_log(a.replay, allow_import=a.allow_import)
+        for note in old.notes:
+            print(f"note: --replay {a.replay}: {note}", file=sys.stderr)
+        return old.spec, old.mission_kwargs(), old.max_time, old.world_text, old.world_source, old
+    if a.allow_import:
+        raise ValueError("--allow-import is for --replay (a planner named package.module:Class in a log); "
+                         "--planner takes such a name without it")
     spec = load(a.world or "battlefield")
     text = Path(spec.source).read_text(encoding="utf-8")
     if a.planner is not None:
         planner_class(a.planner)  # an unknown name or a reference that does not import: one line, exit 2
     kw = dict(planner=a.planner, seed=_integer("--seed", a.seed, 0, 2**63 - 1),
               dropout=_real("--dropout", a.dropout, 0.0, 1.0, hi_open=True), nominal=a.nominal,
-              replan_budget=_real("--replan-budget", a.replan_budget, 0.0, 60.0, lo_open=True))
-    return spec, kw, _real("--max-time", a.max_time, 0.0, MAX_TIME, lo_open=True), text, None
+              replan_budget=_real("--replan-budget", a.replan_budget, 0.0, MAX_REPLAN_BUDGET, lo_open=True))
+    return spec, kw, _real("--max-time", a.max_time, 0.0, MAX_TIME, lo_open=True), text, spec.source, None
 
 
 def help_planner(name: str | None) -> str:
@@ -180,55 +203,130 @@ def help_planner(name: str | None) -> str:
     return "\n".join(lines + ["details: --planner NAME --help-planner"])
 
 
+class _StdoutLost(Exception):
+    """Standard output cannot be written (a full disk, /dev/full, a closed pipe)."""
+
+
+def _say(text: str) -> None:
+    """Print ``text`` on stdout now (flushed), or raise :class:`_StdoutLost`."""
+    try:
+        print(text)
+        sys.stdout.flush()
+    except (OSError, ValueError) as err:
+        raise _StdoutLost(getattr(err, "strerror", None) or str(err)) from None
+
+
 def main(argv: list[str] | None = None) -> int:
     a = parse(argv)
-    if a.help_planner:
-        try:
-            print(help_planner(a.planner))
-        except ValueError as err:
-            print(f"error: {err}", file=sys.stderr)
-            return 2
-        return 0
     try:
-        spec, kw, max_time, text, old = _missions_args(a)
+        if a.help_planner:
+            try:
+                text = help_planner(a.planner)
+            except ValueError as err:
+                print(f"error: {err}", file=sys.stderr)
+                return 2
+            _say(text)
+            return 0
+        request = StopRequest()
+        with request.installed():
+            return _run(a, request)
+    except _StdoutLost as err:
+        print(f"error: standard output cannot be written ({err}); the log, if any, was written first",
+              file=sys.stderr)
+        _silence_stdout()
+        return STDOUT_LOST
+
+
+def _silence_stdout() -> None:
+    """Point file descriptor 1 at /dev/null, so that what is left in stdout's buffer goes nowhere at exit
+    (instead of an "Exception ignored" traceback)."""
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def _run(a: argparse.Namespace, request: StopRequest) -> int:
+    """Set up, fly, write the log, report; SIGINT and SIGTERM go to ``request``."""
+    try:
+        spec, kw, max_time, text, source, old = _missions_args(a)
         fps = _integer("--fps", a.fps, 1, CONTROL_HZ)
         size = _size(a.size)
-        video, log_path = _outputs(a, spec.name, replaying=old is not None)
+        inputs = [("--replay", a.replay)] if old is not None else [("--world", Path(spec.source))]
+        video, log_path = _outputs(a, spec.name, old is not None, inputs)
         if not a.quiet:
             # Building the world and loading the planner's numba kernels takes
             # seconds (and a first run compiles them): say so instead of sitting silent.
             print(f"preparing {spec.name} (scene, sensor, planner kernels)...", file=sys.stderr, flush=True)
         mission = Mission(spec, record=video, fps=fps, size=size, camera=a.camera, **kw)
+    except Interrupted as stop:
+        print(f"interrupted ({request.name}) during the set-up: nothing was flown and nothing written",
+              file=sys.stderr)
+        return exit_status(stop.signum)
     except (WorldError, ValueError, OSError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     bar = None if a.quiet else Progress(f"{mission.spec.name}/{mission.planner_name}")
-    with mission:
-        if old is not None and json.loads(json.dumps(mission.meta["scenario"])) != old["scenario"]:
-            print("error: --replay: this version of the project draws a different scenario from the logged "
-                  "seed; the log cannot be flown again as it was", file=sys.stderr)
-            return 2
-        result, log = mission.run(max_time, progress=bar)
-    if bar is not None:
-        bar.done()
-    meta = mission.meta | {"world_source": spec.source, "world_text": text,
+    request.raising = False  # from here a signal stops the flight between two control periods
+    result, log, video_error = _fly(mission, max_time, bar, request)
+    meta = mission.meta | {"world_source": source, "world_text": text, "world_sha256": world_hash(text),
                            "max_time": max_time if max_time is not None else mission.spec.mission.time_limit}
     if log_path is not None:
         try:
             atomic_write_text(log_path, json.dumps(log.to_json(result, meta)), what="--log")
         except (ValueError, OSError) as err:
             # The flight is done: say so, and where the log could not go.
-            print(result.summary())
+            if result.outcome != "interrupted":
+                _say(result.summary())
             print(f"error: the log could not be written: {err}", file=sys.stderr)
             return 2
-    print(result.summary())
-    where = [f"video {video} ({result.frames} frames)"] if video is not None else []
+    if result.outcome == "interrupted":
+        print(_interrupted_line(request, result, log_path, video, mission), file=sys.stderr)
+        return exit_status(request.signum or signal.SIGINT)
+    _say(result.summary())
+    where = [f"video {video} ({result.frames} frames)"] if video is not None and video_error is None else []
     where += [f"log {log_path}"] if log_path is not None else []
     if where:
-        print("  " + ", ".join(where))
+        _say("  " + ", ".join(where))
     if old is not None:
-        print(_replay_verdict(old["result"], result))
+        _say(_replay_verdict(old, result))
+    if video_error is not None:
+        print(f"error: {video_error}", file=sys.stderr)
+        return 2
     return 0 if result.arrived else 1
+
+
+def _fly(mission: Mission, max_time: float | None, bar: Progress | None,
+         request: StopRequest) -> tuple[MissionResult, MissionLog, str | None]:
+    """Fly ``mission`` and close it: (result, log, the video's error or None). An interrupted flight's
+    video stays in its partial file; an exception leaves it there too, and propagates."""
+    try:
+        result, log = mission.run(max_time, progress=bar, stop=request)
+    except BaseException:
+        with contextlib.suppress(Exception):
+            mission.close(finished=False)
+        raise
+    finally:
+        if bar is not None:
+            bar.done()
+    try:
+        mission.close(finished=result.outcome != "interrupted")
+    except VideoProcessError as err:
+        return result, log, str(err)
+    return result, log, None
+
+
+def _interrupted_line(request: StopRequest, result: MissionResult, log_path: Path | None, video: Path | None,
+                      mission: Mission) -> str:
+    """The one line of an interrupted flight: when, and what was kept on disk."""
+    kept = [f"log {log_path} (outcome interrupted)"] if log_path is not None else ["no log (--replay without --log)"]
+    if video is not None:
+        partial = mission.recorder.kept if mission.recorder is not None else None
+        kept.append(f"the video so far in {partial}, {video} left as it was" if partial is not None
+                    else f"no video frame, {video} left as it was")
+    return f"interrupted ({request.name}) at t = {result.flight_time:.2f} s of the flight: " + "; ".join(kept)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -242,29 +340,50 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def _outputs(a: argparse.Namespace, world: str, replaying: bool) -> tuple[Path | None, Path | None]:
-    """(video path or None, log path or None), checked before anything is flown."""
+def _same_file(p: Path, q: Path) -> bool:
+    """Whether two paths name one file: equal once resolved, or the same file on disk (a hard link)."""
+    try:
+        if p.resolve() == q.resolve():
+            return True
+        return p.exists() and q.exists() and os.path.samefile(p, q)
+    except (OSError, RuntimeError):  # a symlink loop: the output check refuses it
+        return False
+
+
+def _outputs(a: argparse.Namespace, world: str, replaying: bool,
+             inputs: list[tuple[str, Path]]) -> tuple[Path | None, Path | None]:
+    """(video path or None, log path or None), checked before anything is flown: each is writable,
+    and neither is an input (``inputs``: (flag, path)), the other output or the video's partial file."""
     if a.no_video and a.record is not None:
         raise ValueError("--record and --no-video contradict each other; give one")
     video = None
     if not a.no_video and not (replaying and a.record is None):
-        video = check_output_path(a.record or Path("videos") / f"{world}.mp4", "--record")
+        video = a.record or Path("videos") / f"{world}.mp4"
     log_path = a.log
     if log_path is None and not replaying:
         log_path = video.with_suffix(".json") if video else Path("videos") / f"{world}.json"
+    outputs = [(f, p) for f, p in (("--record", video), ("--log", log_path)) if p is not None]
+    if video is not None:
+        outputs.append(("the partial video of --record", partial_path(Path(video))))
+    for i, (flag, p) in enumerate(outputs):
+        for other, q in inputs + outputs[:i]:
+            if _same_file(Path(p), Path(q)):
+                raise ValueError(f"{flag} {p} is the file of {other} {q}; writing it would destroy it: "
+                                 "give another path")
+    if video is not None:
+        video = check_output_path(video, "--record")
+        check_output_path(partial_path(video), "--record's partial video")
     if log_path is not None:
         log_path = check_output_path(log_path, "--log")
-        if video is not None and log_path.resolve() == video.resolve():
-            raise ValueError(f"--log and --record name the same file {log_path}")
     return video, log_path
 
 
-def _replay_verdict(was: dict[str, Any], result: MissionResult) -> str:
+def _replay_verdict(was: ReplayLog, result: MissionResult) -> str:
     """One line: does the flight flown again match the logged one?"""
-    same = (was["outcome"] == result.outcome and abs(was["flight_time"] - result.flight_time) < 1e-9
-            and abs(was["distance"] - result.distance) < 1e-6)
-    return (f"  replay {'matches' if same else 'DIFFERS FROM'} the log: {was['outcome']}, "
-            f"{was['flight_time']:.3f} s, {was['distance']:.3f} m logged; {result.outcome}, "
+    same = (was.outcome == result.outcome and abs(was.flight_time - result.flight_time) < 1e-9
+            and abs(was.distance - result.distance) < 1e-6)
+    return (f"  replay {'matches' if same else 'DIFFERS FROM'} the log: {was.outcome}, "
+            f"{was.flight_time:.3f} s, {was.distance:.3f} m logged; {result.outcome}, "
             f"{result.flight_time:.3f} s, {result.distance:.3f} m now")
 
 

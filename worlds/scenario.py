@@ -5,7 +5,12 @@ ranges its random parts are drawn from (docs/worlds.md lists the keys).
 ``draw(spec, seed)`` returns a new :class:`WorldSpec` with
 
 - start and goal moved uniformly within ``start_jitter`` / ``goal_jitter``
-  (m) of the file's points, redrawn until clear of every obstacle at t = 0;
+  (m) of the file's points, redrawn until clear of every obstacle at t = 0,
+  and the goal redrawn while it lies within ``goal_tolerance`` of the drawn
+  start (the file's own rule: the flight would end before it starts); the
+  goal's redraws for that rule are the spec's ``redraws`` and, when there
+  were any, the logged scenario's (a draw that keeps the rules uses the
+  stream as it always did, so its flight is unchanged);
 - every missile and mover with its speed times a factor from
   ``speed_scale``, a phase (the fraction of its cycle already run at t = 0)
   from ``phase`` and its whole path shifted by a uniform vector within
@@ -105,18 +110,30 @@ def _radar(spec: WorldSpec, r: RadarSpec, rng: np.random.Generator, start, goal)
     return r
 
 
-def _endpoint(spec: WorldSpec, which: str, rng: np.random.Generator, radius: float) -> tuple[float, float]:
+def _endpoint(spec: WorldSpec, which: str, rng: np.random.Generator, radius: float) -> tuple[tuple[float, float], int]:
+    """A drawn start or goal clear of every obstacle at t = 0, and how many draws were refused because
+    the goal fell within the goal tolerance of ``spec.start`` (the load-time rule; a goal only).
+
+    A draw that keeps the rules takes the stream values it always took; a refused one is redrawn
+    from the next values of the same stream, at most :data:`TRIES` draws in all.
+    """
     nominal = getattr(spec, which)
     if radius <= 0:
-        return nominal
+        return nominal, 0
     margin = spec.vehicle.radius + 0.01
+    too_near = 0
     for _ in range(TRIES):
         p = _clip(spec, np.asarray(nominal) + _disk(rng, radius), margin)
-        if not endpoint_problem(replace(spec, start=p, goal=spec.goal) if which == "start"
-                                else replace(spec, goal=p)):
-            return p
+        if endpoint_problem(replace(spec, start=p, goal=spec.goal) if which == "start" else replace(spec, goal=p)):
+            continue
+        if which == "goal" and math.dist(p, spec.start) <= spec.mission.goal_tolerance:
+            too_near += 1  # the flight would end before it starts
+            continue
+        return p, too_near
+    near = f", {too_near} of them within goal_tolerance {spec.mission.goal_tolerance:g} m of the start" \
+        if too_near else ""
     raise WorldError(f"{spec.source}: [scenario]: no clear {which} within {which}_jitter = {radius:g} m "
-                     f"of ({nominal[0]:g}, {nominal[1]:g}) in {TRIES} draws; lower the jitter")
+                     f"of ({nominal[0]:g}, {nominal[1]:g}) in {TRIES} draws{near}; lower the jitter")
 
 
 def draw(spec: WorldSpec, seed: int) -> WorldSpec:
@@ -145,10 +162,10 @@ def draw(spec: WorldSpec, seed: int) -> WorldSpec:
         boxes = tuple(replace(b, size=tuple(round(s * (1.0 + rng.uniform(-sc.box_jitter, sc.box_jitter)), 4)
                                             for s in b.size)) for b in spec.boxes)
     base = replace(spec, boxes=boxes)
-    start = _endpoint(base, "start", rng, sc.start_jitter)
+    start, _ = _endpoint(base, "start", rng, sc.start_jitter)
     base = replace(base, start=start)
-    goal = _endpoint(base, "goal", rng, sc.goal_jitter)
-    base = replace(base, goal=goal)
+    goal, redraws = _endpoint(base, "goal", rng, sc.goal_jitter)
+    base = replace(base, goal=goal, redraws=redraws)
     missiles: list[MissileSpec] = []
     movers: list[MoverSpec] = []
     threats = [(m, missiles) for m in spec.missiles] + [(m, movers) for m in spec.movers]
@@ -193,7 +210,7 @@ def describe(spec: WorldSpec) -> dict[str, Any]:
             return [clean(x) for x in v]
         return v
 
-    return clean({
+    out = {
         "seed": spec.drawn_seed,
         "start": spec.start,
         "goal": spec.goal,
@@ -201,7 +218,10 @@ def describe(spec: WorldSpec) -> dict[str, Any]:
         "movers": [asdict(m) for m in spec.movers],
         "radars": [asdict(r) for r in spec.radars],
         "boxes": [asdict(b) for b in spec.boxes] if spec.scenario.box_jitter > 0 else "nominal",
-    })
+    }
+    if spec.redraws:  # only then: the logs of draws that kept the rules stay as they were
+        out["redraws"] = spec.redraws
+    return clean(out)
 
 
 __all__ = ["draw", "describe", "streams"]

@@ -39,6 +39,14 @@ MAX_CELLS = 250_000
 MAX_BODIES = 2000
 #: Longest flight, simulated seconds.
 MAX_TIME = 3600.0
+#: Fastest threat (missile, mover, no-fly zone), m/s, drawn speed included: the speed of sound.
+#: A body this fast crosses 7 m per control period (1/48 s), a few cells of any shipped world's grid,
+#: and subsonic missiles (cruise missiles fly about 250 m/s) stay below it; faster bodies jump past
+#: the sensor's scans and the contact check between two periods.
+MAX_THREAT_SPEED = 340.0
+#: Fastest and hardest a vehicle may fly (m/s, m/s^2): racing quadrotors reach about 50 m/s and 5 g.
+MAX_VEHICLE_SPEED = 50.0
+MAX_VEHICLE_ACCEL = 50.0
 
 
 def toml_keys(cls: type) -> list[str]:
@@ -100,7 +108,10 @@ class PathSpec:
     points: tuple[tuple[float, float], ...] = key(
         "points", "waypoints [[x, y], ...], at least two, followed from the first at t = 0",
         unit="m", toml="path", inside=True)
-    speed: float = key("number", "constant speed along the path", unit="m/s", positive=True)
+    speed: float = key("number", "constant speed along the path (times the scenario's speed_scale at most "
+                                 f"{MAX_THREAT_SPEED:g})", unit="m/s", positive=True, maximum=MAX_THREAT_SPEED,
+                       reason="the speed of sound: faster bodies cross more than 7 m per control period, "
+                              "past the sensor's scans and the contact check")
     mode: str = key("string", "'loop' goes back from the last point to the first, 'pingpong' "
                               "turns around at both ends", "loop", choices=MODES)
     phase: float = 0.0
@@ -284,9 +295,13 @@ class VehicleSpec:
     radius: float = key("number", "radius of its sphere", 0.25, unit="m", positive=True, maximum=5.0)
     mass: float = key("number", "mass", 1.0, unit="kg", minimum=0.01, maximum=100.0)
     cruise_speed: float = key("number", "speed along the path, at most max_speed", 5.0, unit="m/s",
-                              positive=True, maximum=50.0)
-    max_speed: float = key("number", "speed limit", 8.0, unit="m/s", positive=True, maximum=50.0)
-    max_accel: float = key("number", "acceleration limit", 4.0, unit="m/s^2", minimum=0.1, maximum=50.0)
+                              positive=True, maximum=MAX_VEHICLE_SPEED,
+                              reason="at most max_speed, whose bound is what a racing quadrotor flies")
+    max_speed: float = key("number", "speed limit", 8.0, unit="m/s", positive=True, maximum=MAX_VEHICLE_SPEED,
+                           reason="racing quadrotors reach about 50 m/s; the default is a small survey quadrotor's")
+    max_accel: float = key("number", "acceleration limit", 4.0, unit="m/s^2", minimum=0.1,
+                           maximum=MAX_VEHICLE_ACCEL,
+                           reason="racing quadrotors pull about 5 g; the default is a small quadrotor's 0.4 g")
     altitude: float = key("number", "cruise altitude; the sphere must fit in the band", 0.0, unit="m",
                           default_doc="the middle of the flight band")
 
@@ -391,6 +406,9 @@ class WorldSpec:
     control: ControlTuning = table("control", ControlTuning, "tuning of the autopilot")
     #: the seed this spec was drawn with (None: the file's nominal values)
     drawn_seed: int | None = None
+    #: goal draws of that seed refused for lying within the goal tolerance of the drawn start
+    #: (worlds/scenario.py); 0 for a first draw that kept the rule
+    redraws: int = 0
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -32,6 +32,7 @@ from worlds.reader import Reader, WorldError
 from worlds.schema import (
     MAX_BODIES,
     MAX_CELLS,
+    MAX_THREAT_SPEED,
     MAX_TIME,
     MODES,
     NAME_PATTERN,
@@ -56,7 +57,7 @@ from worlds.schema import (
 from worlds.tuning import TrackerTuning
 
 __all__ = [
-    "MAX_BODIES", "MAX_CELLS", "MAX_TIME", "MODES", "NAME_PATTERN", "BoxSpec", "MissileSpec", "MissionSpec",
+    "MAX_BODIES", "MAX_CELLS", "MAX_DEPTH", "MAX_TEXT", "MAX_THREAT_SPEED", "MAX_TIME", "MODES", "NAME_PATTERN", "BoxSpec", "MissileSpec", "MissionSpec",
     "MoverSpec", "PathSpec", "PlannerSpec", "RadarFieldSpec", "RadarSpec", "ScenarioSpec", "SensorSpec",
     "ThreatSpec", "VehicleSpec", "WorldError", "WorldSpec", "available", "endpoint_problem", "expand_field",
     "load", "loads", "nominal_position", "pops_up_on_route", "world_dir",
@@ -103,17 +104,79 @@ def load(name_or_path: str | Path) -> WorldSpec:
     return loads(text, source=str(path))
 
 
+#: Longest world text, characters: 2000 bodies (MAX_BODIES) of about 150 characters each, twice over.
+MAX_TEXT = 600_000
+#: Deepest nesting of arrays and tables a world file may hold: no table of the schema needs more than
+#: four levels ([planner.params] with a list of lists), and tomllib parses each level by recursion.
+MAX_DEPTH = 16
+#: A UTF-8 byte-order mark, which some editors put at a file's start (TOML does not allow it).
+BOM = "\ufeff"
+
+#: The tokens of TOML text that matter to its nesting: strings and comments (skipped) and brackets.
+_NESTING = re.compile(r'''"""(?:[^\\]|\\.)*?"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|'[^'\n]*'|#[^\n]*|[\[\]{}]''', re.S)
+
+
+def nesting_depth(text: str) -> tuple[int, int]:
+    """(deepest nesting of ``[`` and ``{``, the line where it is reached) in TOML ``text``, without
+    parsing it (strings and comments skipped): what tomllib would parse by recursion."""
+    depth = deepest = 0
+    where, line, last = 1, 1, 0
+    for m in _NESTING.finditer(text):
+        tok = m.group()
+        if tok in ("[", "{"):
+            depth += 1
+            if depth > deepest:
+                line += text.count("\n", last, m.start())
+                last = m.start()
+                deepest, where = depth, line
+        elif tok in ("]", "}"):
+            depth = max(0, depth - 1)
+    return deepest, where
+
+
+def data_depth(data: Any) -> int:
+    """How deep tables and arrays nest in parsed ``data`` (a dotted key makes one level per dot), counted
+    without recursion."""
+    deepest, todo = 0, [(data, 0)]
+    while todo:
+        v, d = todo.pop()
+        if isinstance(v, dict):
+            todo += [(x, d + 1) for x in v.values()]
+        elif isinstance(v, list):
+            todo += [(x, d + 1) for x in v]
+        else:
+            continue
+        deepest = max(deepest, d)
+    return deepest
+
+
 def loads(text: str, source: str = "<string>") -> WorldSpec:
     """Parse and validate the TOML text of a world; ``source`` names it in errors.
+
+    A leading UTF-8 byte-order mark is dropped; text longer than :data:`MAX_TEXT` characters or
+    nested deeper than :data:`MAX_DEPTH` is refused before it is parsed.
 
     Raises
     ------
     WorldError
     """
+    if not isinstance(text, str):
+        raise WorldError(f"{source}: the world text must be a string, got {type(text).__name__}")
+    if len(text) > MAX_TEXT:
+        raise WorldError(f"{source}: {len(text):,} characters is more than the {MAX_TEXT:,} a world file "
+                         f"may hold ({MAX_BODIES} bodies fit in far fewer)")
+    text = text.removeprefix(BOM)
+    depth, line = nesting_depth(text)
+    if depth > MAX_DEPTH:
+        raise WorldError(f"{source}: line {line}: arrays or inline tables nested {depth} deep, more than "
+                         f"the {MAX_DEPTH} a world file may hold (no table of the schema needs more than 4)")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise WorldError(f"{source}: TOML syntax error: {e}") from None
+    if data_depth(data) > MAX_DEPTH:
+        raise WorldError(f"{source}: tables nested {data_depth(data)} deep (dotted keys), more than the "
+                         f"{MAX_DEPTH} a world file may hold (no table of the schema needs more than 4)")
     return _Parser(source).world(data)
 
 
@@ -317,6 +380,15 @@ class _Parser(Reader):
         if tol >= d:
             raise self.fail("[mission]", f"key 'goal_tolerance' {tol:g} m is not less than the "
                                          f"start-goal distance {d:g} m: the flight would end before it starts")
+        fastest = spec.scenario.speed_scale[1]
+        for name in threat_fields():
+            for x in getattr(spec, name):
+                path = getattr(x, "path", None)
+                if path is not None and path.speed * fastest > MAX_THREAT_SPEED:
+                    raise self.fail(f"[[{_table_of(name)}]] '{x.name}'",
+                                    f"key 'speed' {path.speed:g} m/s times the scenario's speed_scale up to "
+                                    f"{fastest:g} is more than {MAX_THREAT_SPEED:g} m/s (the speed of sound: "
+                                    "a faster body jumps past the scans and the contact check)")
         arrays = ("boxes",) + threat_fields()
         bodies = sum(len(getattr(spec, name)) for name in arrays)
         if bodies > MAX_BODIES:

@@ -149,7 +149,7 @@ class Mission:
             self.grid_frame = self.sensor.frame
             self._make_control(safety, route_xy)
             self._make_video(record, frames, fps, size, camera)
-            undo.callback(self.video.close)
+            undo.callback(self.video.close, False)
             if self.planner is not None:
                 warm_up(type(self.planner), self.planner.params)
             undo.pop_all()
@@ -241,12 +241,18 @@ class Mission:
             },
         }
 
-    def run(self, max_time: float | None = None,
-            progress: Callable[[float, float], None] | None = None) -> tuple[MissionResult, MissionLog]:
-        """Fly until arrival, collision or the time limit (s); ``progress(t, limit)`` about once per simulated second."""
+    def run(self, max_time: float | None = None, progress: Callable[[float, float], None] | None = None,
+            stop: Callable[[], bool] | None = None) -> tuple[MissionResult, MissionLog]:
+        """Fly until arrival, collision or the time limit (s); ``progress(t, limit)`` about once per simulated second.
+
+        ``stop()`` is asked after every control period; once it is true, the flight ends there,
+        outcome "interrupted" (sim/flight/stop.py: Ctrl-C), and its result and log are the flight so far.
+        """
         flight = Flight(self, max_time, progress)
         while not flight.step():
-            pass
+            if stop is not None and stop():
+                flight.interrupt()
+                break
         return flight.result()
 
     def rebuilt(self, seed: int) -> "Mission":
@@ -261,10 +267,14 @@ class Mission:
         pos, vel = self.vehicle.read_state()
         return self.video.render(t, pos, vel, replans, flown)
 
-    def close(self) -> None:
-        """Finish the video (the frames sent so far; raises if the video process failed) and disconnect."""
+    def close(self, finished: bool = True) -> None:
+        """Finish the video (the frames sent so far; raises if the video process failed) and disconnect.
+
+        ``finished`` False (an interrupted or failed flight): the video stays in its partial
+        file beside the target (``NAME.partial.mp4``), and an earlier video there is kept.
+        """
         try:
-            self.video.close()
+            self.video.close(finished)
         finally:
             self.scene.close()
             self._disconnect()
@@ -276,8 +286,8 @@ class Mission:
     def __enter__(self) -> "Mission":
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        self.close(finished=exc_type is None)
 
 
 def check_seed(seed: Any) -> int:

@@ -60,8 +60,8 @@ class Flight:
         Simulated seconds flown.
     done : bool
         Arrived, collided or out of time; then :meth:`result` has the outcome.
-    outcome : {"arrived", "collision", "timeout", ""}
-        "" while flying.
+    outcome : {"arrived", "collision", "timeout", "interrupted", ""}
+        "" while flying; "interrupted" after :meth:`interrupt`.
     setpoint : controllers.follower.Setpoint or None
         The follower's setpoint of the last step (its buffers: copy to keep),
         what the plan asked for even when :meth:`step` was given a velocity.
@@ -233,6 +233,12 @@ class Flight:
             self.reason = f"time limit of {self.limit:g} s reached" + (" with no path to the goal" if why == Reason.NO_PATH else "")
         self.done = bool(self.outcome)
 
+    def interrupt(self, why: str = "interrupted") -> None:
+        """End the flight where it is, between two control periods: outcome "interrupted",
+        ``why`` (and the time) its reason; :meth:`result` then returns the flight so far."""
+        if not self.done:
+            self.outcome, self.reason, self.done = "interrupted", f"{why} at t = {self.t:.2f} s", True
+
     # -- the outcome ------------------------------------------------------------
     def result(self) -> tuple[MissionResult, MissionLog]:
         """The outcome and the log of the finished flight (call once, when :attr:`done`)."""
@@ -245,7 +251,7 @@ class Flight:
         decisions = [r.decision for r in log.replans]
         result = MissionResult(
             world=m.spec.name, planner=m.planner_name, seed=m.seed, arrived=self.arrived, reason=self.reason,
-            flight_time=float(log.t[-1]), distance=mon.distance, replans=len(log.replans),
+            flight_time=float(log.t[-1]) if len(log.t) else 0.0, distance=mon.distance, replans=len(log.replans),
             min_clearance=mon.min_clearance, min_clearance_to=mon.min_clearance_to,
             planning_seconds=sum(r.seconds for r in log.replans), wall_seconds=time.perf_counter() - self._wall0,
             max_period_planning=max((r.seconds for r in log.replans), default=0.0), frames=self.frames,

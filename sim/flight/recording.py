@@ -91,11 +91,15 @@ class FlightVideo:
             raise RuntimeError("this mission renders no frames: build it with frames=True (or record=PATH)")
         return self.frame_maker.frame(pos, vel, self.panel(t, pos, replans, flown), **world_view(self.frame))
 
-    def close(self) -> None:
-        """Finish the video (the frames sent so far; raises if the video process failed) and the frame maker."""
+    def close(self, finished: bool = True) -> None:
+        """Finish the video (the frames sent so far; raises if the video process failed) and the frame maker.
+
+        ``finished`` False (the flight stopped short): the video stays in its partial file beside
+        the target, which keeps what it held (sim/video/process.py).
+        """
         try:
             if self.recorder is not None:
-                self.recorder.close()
+                self.recorder.close(finished)
         finally:
             if self.frame_maker is not None:
                 self.frame_maker.close()

@@ -53,7 +53,8 @@ class MissionResult:
     ambushes : int
         Radars that switched on around the vehicle (see sim/flight/monitor.py);
         ``min_clearance`` leaves them out until the vehicle is clear.
-    outcome : {"arrived", "collision", "timeout"}
+    outcome : {"arrived", "collision", "timeout", "interrupted"}
+        "interrupted": stopped from outside (Ctrl-C) before its end.
     reversals : int
         Times the flown route turned back on itself (sim/flight/metrics.py).
     plan_reversals : int

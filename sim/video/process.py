@@ -18,16 +18,25 @@ yet encoded; :meth:`VideoProcess.frame` waits only while that many are.
 
 Failure:
 
+- the MP4 is written to ``<name>.partial.mp4`` beside ``path`` and moved
+  onto ``path`` by :meth:`VideoProcess.close` only once ffmpeg has finished
+  it and the flight says it finished (``close(finished=True)``), so
+  ``path`` never holds a half-written or a cut-short video, and an earlier
+  video there is kept until a whole new one replaces it;
 - a render process or the encoder fails or dies: the next
   :meth:`VideoProcess.frame` or :meth:`VideoProcess.close` raises
   :class:`VideoProcessError` with its own error; the frames encoded so far
-  are in the file;
+  are in the partial file, which stays beside ``path`` (named in the
+  message; removed if it holds no frame);
+- the flight stops short (``close(finished=False)``: an interrupted or
+  failed flight): the frames sent are encoded into the partial file, which
+  stays beside ``path``;
 - the flight's process dies: the render processes read the end of their
   pipes (or see their parent gone), draw what they were sent and end; the
-  encoder writes those frames and finishes the file;
-- the MP4 is written to ``<name>.partial.mp4`` beside ``path`` and moved
-  onto ``path`` once ffmpeg has finished it, so ``path`` never holds a
-  half-written video.
+  encoder writes those frames and finishes the partial file, which stays;
+- Ctrl-C (SIGINT to the terminal's process group) is the flight's to
+  handle: the render and encoder processes start with SIGINT ignored (ffmpeg
+  runs in its own process group), so they never print a traceback of their own.
 """
 
 from __future__ import annotations
@@ -41,6 +50,7 @@ import os
 import pickle
 import signal
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -114,6 +124,21 @@ def _main_module_hidden() -> Iterator[None]:
 #: core, per process) oversubscribes them (0.8x against 1.0-1.3x real time
 #: on the battlefield here).
 CHILD_ENV = {"LP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while child processes start, so that they start with it ignored: an ignored
+    signal stays ignored across exec, and Python then installs no KeyboardInterrupt handler.
+    (In a thread other than the main one, signal dispositions cannot be changed: nothing is done.)"""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 @contextlib.contextmanager
@@ -196,6 +221,10 @@ class VideoProcess:
         _check_count("workers", workers)
         _check_count("queue_frames", queue_frames)
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        #: Where the video is written until it is finished (and where it stays if it never is).
+        self.partial = partial_path(self.path)
+        #: Where the video is now: ``path`` once finished, else the partial file or None (no frame encoded).
+        self.kept: Path | None = None
         self.frames = self.written = 0
         self.backend = ""
         self.startup_seconds = float("nan")
@@ -210,11 +239,11 @@ class VideoProcess:
         try:
             settings = dict(fps=self.fps, size=(w, h), camera=camera, egl=egl)
             spec_bytes = _dump_spec(spec)
-            with _main_module_hidden(), _child_environment():
+            with _main_module_hidden(), _child_environment(), _sigint_ignored():
                 news = self._start_renderers(ctx, spec_bytes, frame, look, settings, shape)
                 self._start(ctx, _encode, "pdaco-video-encoder",
                             (news, self._free, self._slots, results_out, self._shm.name, shape, str(self.path),
-                             str(partial_path(self.path)), self.fps, quality, preset, sink, self._t0))
+                             str(self.partial), self.fps, quality, preset, sink, self._t0))
                 for conn in news:
                     conn.close()
                 results_out.close()
@@ -394,15 +423,24 @@ class VideoProcess:
         self._closed = True
         self._terminate()
         self._release()
+        self.kept = self.partial if self.partial.exists() else None
+        where = (f"the frames encoded before the failure are in {self.partial}" if self.kept is not None
+                 else "no frame was encoded")
         raise VideoProcessError(
             f"recording {self.path} failed: {why}. Fly without a video (record=None / --no-video), or with "
-            "egl=False if the EGL renderer is the cause; the frames encoded before the failure, if any, are in "
-            f"{self.path}."
+            f"egl=False if the EGL renderer is the cause; {where}, and {self.path} was left as it was."
         )
 
     # -- the end --------------------------------------------------------------------
-    def close(self) -> None:
-        """Encode the frames still on their way, finish the MP4 at ``path``; raise if a process failed.
+    def close(self, finished: bool = True) -> None:
+        """Encode the frames still on their way and finish the MP4; raise if a process failed.
+
+        Parameters
+        ----------
+        finished : bool
+            The flight ran to its end: the finished file replaces ``path``. False (an
+            interrupted or failed flight): it stays at :attr:`partial` beside ``path``, and an
+            earlier video at ``path`` is kept. :attr:`kept` says where the video is.
 
         Idempotent.
         """
@@ -418,6 +456,7 @@ class VideoProcess:
             while time.perf_counter() < deadline:
                 news = self._wait_for_news(_POLL)
                 if news == "closed":
+                    self._keep(finished)
                     return
                 if news == "eof" or (not news and not self._processes[-1].is_alive()):
                     self._fail(f"the encoder ended (exit code {self._processes[-1].exitcode}) "
@@ -426,6 +465,21 @@ class VideoProcess:
         finally:
             self._terminate()
             self._release()
+
+    def _keep(self, finished: bool) -> None:
+        """Where the finished file goes: onto ``path`` (a finished flight), else it stays partial."""
+        if not self.partial.exists():
+            return
+        if not finished:
+            self.kept = self.partial
+            return
+        try:
+            os.replace(self.partial, self.path)
+        except OSError as err:
+            self.kept = self.partial
+            raise VideoProcessError(f"the video was finished in {self.partial} but could not be moved onto "
+                                    f"{self.path} ({err.strerror or err}); it stays in {self.partial}") from None
+        self.kept = self.path
 
     def _terminate(self) -> None:
         """End the processes (after close(), they have ended already)."""
@@ -454,12 +508,12 @@ class VideoProcess:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
-        self.close()
+        self.close(finished=exc_type is None)
 
     def __del__(self) -> None:
         if not getattr(self, "_closed", True):
             with contextlib.suppress(Exception):
-                self.close()
+                self.close(finished=False)  # never closed: the flight did not say it finished
 
 
 def _check_count(name: str, v: object) -> None:
@@ -553,7 +607,8 @@ class _Inbox:
 def _encode(news: list[Any], free: list[Any], slots: Any, results: Any, shm_name: str, shape: tuple[int, int, int],
             path: str, partial: str, fps: int, quality: float, preset: str,
             sink: Callable[[np.ndarray], None] | None, t0: float) -> None:
-    """The encoder: hand the render processes' slots to ffmpeg in frame order; move the file into place.
+    """The encoder: hand the render processes' slots to ffmpeg in frame order into ``partial``
+    (the flight moves it onto ``path`` if it finished).
 
     It ends when every render process has said it is done (after the flight's
     end, or its death) and their frames are written; a render process's
@@ -584,7 +639,6 @@ def _encode(news: list[Any], free: list[Any], slots: Any, results: Any, shm_name
             inbox.take(timeout=1.0)
         writer.close()
         writer = None
-        os.replace(partial, path)
         _tell("closed", written)
     except BaseException as err:  # noqa: BLE001 - reported to the flight, which raises
         _tell("error", f"{type(err).__name__}: {err}" if not isinstance(err, RuntimeError) else str(err))
@@ -606,15 +660,14 @@ def _write_slot(writer: VideoWriter, shm: SharedMemory, shape: tuple[int, int, i
 
 
 def _finish_file(writer: VideoWriter | None, written: int, partial: str, path: str) -> None:
-    """After a failure (``writer`` still open): close it and, if any frame was written, move what
-    was encoded onto ``path`` (it plays); in any case, leave no ``partial`` file behind."""
+    """After a failure (``writer`` still open): close it, so that what was encoded plays; the
+    ``partial`` file stays beside ``path`` (never moved onto it) if it holds a frame, else it goes."""
     with contextlib.suppress(BaseException):
         if writer is not None:
             writer.close()  # what was encoded plays
-            if written:
-                os.replace(partial, path)
-    with contextlib.suppress(OSError):
-        os.unlink(partial)
+    if not written:
+        with contextlib.suppress(OSError):
+            os.unlink(partial)
 
 
 # -- a render process ----------------------------------------------------------------

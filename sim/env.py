@@ -53,6 +53,8 @@ from sim.flight import Flight, Mission
 from sim.world.vehicle import CONTROL_HZ
 from sim.world.frame import GridFrame
 from worlds import load
+from worlds.keys import keys_of
+from worlds.schema import MissionSpec
 from worlds.spec import MAX_TIME
 
 #: The registered ids and the shipped world each flies.
@@ -64,6 +66,8 @@ ENV_IDS = {
 }
 #: Largest window half-width (cells).
 MAX_WINDOW = 100
+#: Largest scenario seed: a world's ``[mission] seed`` range (worlds/schema.py).
+MAX_SEED = int(dict(keys_of(MissionSpec))["seed"].maximum)
 
 
 def _number(name: str, value: Any, low: float, high: float = math.inf, low_open: bool = False) -> float:
@@ -74,6 +78,25 @@ def _number(name: str, value: Any, low: float, high: float = math.inf, low_open:
         span = f"{'(' if low_open else '['}{low:g}, {high:g}]"
         raise ValueError(f"{name} must be a finite number in {span}, got {value!r}")
     return float(value)
+
+
+def _action(action: Any) -> np.ndarray:
+    """``action`` as a (2,) float array: two finite real numbers (ints or floats, not bools, strings or
+    complex numbers, which numpy would convert or truncate), else a ValueError saying what it got."""
+    try:
+        a = np.asarray(action)
+    except (TypeError, ValueError):
+        a = np.asarray(None)
+    if a.dtype.kind not in "iuf":
+        raise ValueError(f"action must be 2 finite real numbers in [-1, 1], got {action!r} "
+                         f"({'a ' + a.dtype.name if a.dtype.kind != 'O' else 'not numbers'})")
+    if a.shape != (2,):
+        raise ValueError(f"action must be 2 finite real numbers in [-1, 1] (shape (2,)), got shape {a.shape}: "
+                         f"{action!r}")
+    a = a.astype(float)
+    if not np.isfinite(a).all():
+        raise ValueError(f"action must be 2 finite real numbers in [-1, 1], got {action!r}")
+    return a
 
 
 class FlightEnv(gym.Env):
@@ -154,6 +177,10 @@ class FlightEnv(gym.Env):
     # -- the episode ------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """A new flight: the scenario of ``seed`` (or of a seed drawn from the environment's generator)."""
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
+                                 or not 0 <= seed <= MAX_SEED):
+            raise ValueError(f"seed must be None or an integer in [0, 2**63 - 1] (a world's [mission] seed), "
+                             f"got {seed!r}")
         super().reset(seed=seed)
         if options is not None and not isinstance(options, dict):
             raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
@@ -169,12 +196,7 @@ class FlightEnv(gym.Env):
         """One control period flying the velocity ``action`` (normalised, see the module docstring)."""
         if self.flight is None:
             raise RuntimeError("call reset() before step()")
-        try:
-            a = np.asarray(action, dtype=float)
-        except (TypeError, ValueError):
-            a = np.full(1, np.nan)
-        if a.shape != (2,) or not np.isfinite(a).all():
-            raise ValueError(f"action must be 2 finite numbers in [-1, 1], got {action!r}")
+        a = _action(action)
         velocity = np.clip(a, -1.0, 1.0) * self.spec_world.vehicle.max_speed
         norm = math.hypot(velocity[0], velocity[1])
         if norm > self.spec_world.vehicle.max_speed:

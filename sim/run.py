@@ -270,7 +270,11 @@ def _run(a: argparse.Namespace, request: StopRequest) -> int:
         return 2
     bar = None if a.quiet else Progress(f"{mission.spec.name}/{mission.planner_name}")
     request.raising = False  # from here a signal stops the flight between two control periods
-    result, log, video_error = _fly(mission, max_time, bar, request)
+    try:
+        result, log, video_error = _fly(mission, max_time, bar, request)
+    except VideoProcessError as err:  # the video died during the flight: the flight stopped with it
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     meta = mission.meta | {"world_source": source, "world_text": text, "world_sha256": world_hash(text),
                            "max_time": max_time if max_time is not None else mission.spec.mission.time_limit}
     if log_path is not None:

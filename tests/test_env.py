@@ -155,13 +155,28 @@ def test_bad_constructor_arguments_are_refused_with_what_to_change(kw, what):
         FlightEnv(**({"world": "static"} | kw))
 
 
-@pytest.mark.parametrize("action", [np.array([np.nan, 0.0]), np.zeros(3), "north"])
+@pytest.mark.parametrize("action", [np.array([np.nan, 0.0]), np.zeros(3), "north", [1 + 1j, 0.0],
+                                    np.array([0.5 + 0j, 0.0]), ["0.5", "0.5"], [True, False], [[0.1, 0.2]],
+                                    [np.inf, 0.0], None, [0.1, None]])
 def test_a_bad_action_is_refused(action):
     env = FlightEnv("static")
     try:
         env.reset(seed=SEEDS[0])
-        with pytest.raises(ValueError, match="action"):
+        with pytest.raises(ValueError, match="action must be 2 finite real numbers"):
             env.step(action)
+        assert env.flight.k == 0  # nothing was flown
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("seed", [2**70, 2**63, -1, 1.5, True, "3"])
+def test_a_seed_outside_the_worlds_range_is_refused(seed):
+    env = FlightEnv("static")
+    try:
+        with pytest.raises(ValueError, match=r"seed must be None or an integer in \[0, 2\*\*63 - 1\]"):
+            env.reset(seed=seed)
+        env.reset(seed=2**63 - 1)  # the largest seed a world takes
+        assert env.flight.mission.seed == 2**63 - 1
     finally:
         env.close()
 

@@ -149,7 +149,7 @@ def read_replay_log(path: str | Path, allow_import: bool = False) -> ReplayLog:
     data = _load_json(path)
     r = _LogReader(f"--replay {path}")
     if not isinstance(data, dict):
-        raise r.fail("top level", f"a JSON object is needed, got {type(data).__name__}")
+        raise r.fail("top level", f"not a flight log of sim.run (a JSON object is needed, got {type(data).__name__})")
     r.need(data, "top level", "world_text", "world_source", "inputs", "scenario", "result", "max_time")
     text, source = data["world_text"], data["world_source"]
     for name, v in (("world_text", text), ("world_source", source)):

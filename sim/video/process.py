@@ -34,9 +34,10 @@ Failure:
 - the flight's process dies: the render processes read the end of their
   pipes (or see their parent gone), draw what they were sent and end; the
   encoder writes those frames and finishes the partial file, which stays;
-- Ctrl-C (SIGINT to the terminal's process group) is the flight's to
-  handle: the render and encoder processes start with SIGINT ignored (ffmpeg
-  runs in its own process group), so they never print a traceback of their own.
+- Ctrl-C or SIGTERM sent to the terminal's process group is the flight's to
+  handle: the render and encoder processes start with SIGINT ignored and
+  move to their own process group first thing (ffmpeg runs in its own), so
+  they never print a traceback of their own; the flight ends them.
 """
 
 from __future__ import annotations
@@ -535,6 +536,13 @@ def _stop_on_signal(signum: int, _frame: object) -> None:
     raise SystemExit(f"signal {signum}")
 
 
+def _own_group() -> None:
+    """Leave the flight's process group: a Ctrl-C or a SIGTERM sent to the terminal's group is the
+    flight's to handle (it finishes or abandons the video); the flight ends this process itself."""
+    with contextlib.suppress(OSError):
+        os.setpgid(0, 0)
+
+
 def _teller(conn: Any) -> Callable[..., None]:
     """A function sending its arguments as one tuple on ``conn``, silent when the other end is gone
     (a flight that died reads nothing)."""
@@ -616,6 +624,7 @@ def _encode(news: list[Any], free: list[Any], slots: Any, results: Any, shm_name
     """
 
     _tell = _teller(results)
+    _own_group()
     signal.signal(signal.SIGTERM, _stop_on_signal)
     n = len(news)
     written = 0
@@ -676,6 +685,7 @@ def _serve(k: int, n: int, spec_bytes: bytes, frame: GridFrame, look: VehicleLoo
     """Render process ``k`` of ``n``: follow every message, draw frames ``k, k + n, ...`` into the ring."""
 
     _tell = _teller(news)
+    _own_group()
     signal.signal(signal.SIGTERM, _stop_on_signal)
     parent = mp.parent_process()
     replay = shm = None

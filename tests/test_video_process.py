@@ -114,11 +114,12 @@ def test_mission_records_through_the_process(tmp_path):
 
 def test_a_failing_render_process_raises_an_actionable_error(tmp_path):
     m = Mission(load("static"), seed=3, size=SIZE)
+    (tmp_path / "v.mp4").write_bytes(b"an earlier video")
     try:
         vp = _video_process(m, tmp_path / "v.mp4")
         layers = (np.zeros(m.grid_frame.shape, bool), None)
         bad = np.zeros(m.grid_frame.shape + (2,), float)  # not an (r, c) map: the panel refuses it
-        with pytest.raises(VideoProcessError, match="record=None"):
+        with pytest.raises(VideoProcessError, match="record=None") as failure:
             for i in range(200):
                 vp.frame(i / 24, i / 24, (0, 0, 1), (0, 0, 0, 1), (1, 0, 0), (bad, None) if i else layers, None,
                          np.zeros((0, 3)), 0, "")
@@ -126,11 +127,19 @@ def test_a_failing_render_process_raises_an_actionable_error(tmp_path):
         vp.close()  # idempotent after the failure
     finally:
         m.close()
+    assert (tmp_path / "v.mp4").read_bytes() == b"an earlier video"  # never replaced by a cut-short video
+    message, partial = str(failure.value), tmp_path / "v.partial.mp4"
+    assert f"{tmp_path / 'v.mp4'} was left as it was" in message
+    # The frames encoded before the failure (if any: the encoder may not have reached one) stay
+    # in the partial file, and the message names the file they are in.
+    assert vp.kept in (None, partial) and partial.exists() == (vp.kept is not None) == (str(partial) in message)
 
 
 def test_killed_flight_leaves_a_finished_video(tmp_path):
-    """The flight's process dies (os._exit): the frames it sent are drawn and encoded, the MP4 finished."""
+    """The flight's process dies (os._exit): the frames it sent are drawn and encoded, the MP4 finished
+    in its partial file, beside the earlier video it did not replace."""
     out = tmp_path / "killed.mp4"
+    out.write_bytes(b"an earlier video")
     code = textwrap.dedent(f"""
         import os, time
         from sim.flight import Mission
@@ -157,7 +166,8 @@ def test_killed_flight_leaves_a_finished_video(tmp_path):
         time.sleep(0.1)
     else:
         pytest.fail(f"video processes {alive} of a killed flight did not end")
-    assert _read(out).shape[0] == sent  # every frame sent was drawn, encoded and moved into place
+    assert _read(tmp_path / "killed.partial.mp4").shape[0] == sent  # every frame sent was drawn and encoded
+    assert out.read_bytes() == b"an earlier video"  # a flight that did not finish replaces nothing
 
 
 def test_bad_settings_raise_before_a_process_starts(tmp_path):

@@ -155,13 +155,21 @@ def _file(name: str, text: str) -> Callable[[Path], None]:
     return prepare
 
 
+#: How the log cases run sim.run.
+REPLAY = ["--replay", "{tmp}/log.json", "--log", "{tmp}/again.json"]
+#: How the world-file cases run it.
+WORLD = ["--world", "{tmp}/w.toml", "--no-video", "--log", "{tmp}/out.json", "--max-time", "1"]
+
+
 def cases() -> list[Case]:
     """Every case, in the table's order."""
-    replay = ["--replay", "{tmp}/log.json", "--log", "{tmp}/again.json"]
-    world = ["--world", "{tmp}/w.toml", "--no-video", "--log", "{tmp}/out.json", "--max-time", "1"]
-    nested = "\n[planner.params]\nx = " + "[" * 500 + "]" * 500 + "\n"
+    return _log_cases() + _more_log_cases() + _world_cases() + _output_cases() + _signal_cases()
+
+
+def _log_cases() -> list[Case]:
+    """Edited replay logs: the issue's findings."""
+    replay = REPLAY
     return [
-        # -- replay logs, from the issue
         Case("log: inputs.iterations = 10**9", replay, _edit_log(_set("inputs.iterations", 10**9))),
         Case("log: max_time = 1e9", replay, _edit_log(_set("max_time", 1e9))),
         Case("log: max_time = \"5\"", replay, _edit_log(_set("max_time", "5"))),
@@ -175,13 +183,20 @@ def cases() -> list[Case]:
              _edit_log(_set("inputs.planner", "this:X"))),
         Case("log: world_text edited", replay, _edit_log(_world_text(lambda t: t.replace("seed = 1", "seed = 2")))),
         Case("log: seed edited", replay, _edit_log(_set("inputs.seed", 4))),
-        # -- replay logs, more
+    ]
+
+
+def _more_log_cases() -> list[Case]:
+    """Edited replay logs: more of the same kind."""
+    replay = REPLAY
+    return [
         Case("log: result is a string", replay, _edit_log(_set("result", "arrived"))),
         Case("log: scenario missing", replay, _edit_log(_drop("scenario"))),
         Case("log: negative dropout", replay, _edit_log(_set("inputs.dropout", -0.1))),
         Case("log: seed as float", replay, _edit_log(_set("inputs.seed", 3.0))),
         Case("log: seed 2**70", replay, _edit_log(_set("inputs.seed", 2**70))),
-        Case("log: huge world_text (5 MB, hash updated)", replay, _edit_log(_rehashed(lambda t: t + "#" + "x" * 5_000_000))),
+        Case("log: huge world_text (5 MB, hash updated)", replay,
+             _edit_log(_rehashed(lambda t: t + "#" + "x" * 5_000_000))),
         Case("log: not JSON", replay, _file("log.json", "{ not json")),
         Case("log: a directory", ["--replay", "{tmp}", "--log", "{tmp}/again.json"]),
         Case("log: of a different world name", replay, _edit_log(_set("result.world", "battlefield"))),
@@ -193,7 +208,14 @@ def cases() -> list[Case]:
         Case("log: outcome \"won\"", replay, _edit_log(_set("result.outcome", "won"))),
         Case("log: nested 100000 deep", replay, _file("log.json", "[" * 100000 + "]" * 100000)),
         Case("log: unchanged (control)", replay + ["--quiet"], _edit_log(lambda d: None), expect=(1,)),
-        # -- world files
+    ]
+
+
+def _world_cases() -> list[Case]:
+    """World files with bad numbers and shapes."""
+    world = WORLD
+    nested = "\n[planner.params]\nx = " + "[" * 500 + "]" * 500 + "\n"
+    return [
         Case("world: missile at 1e300 m/s", world, _world(_missile("1e300"))),
         Case("world: missile 300 m/s x speed_scale 2", world,
              _world(_missile("300.0"), ("start_jitter = 1.0", "start_jitter = 1.0\nspeed_scale = [1.0, 2.0]"))),
@@ -204,8 +226,14 @@ def cases() -> list[Case]:
         Case("world: 500-deep nested array", world, _world(nested)),
         Case("world: 500-deep dotted key", world, _world("\n[planner.params]\n" + "a." * 500 + "a = 1\n")),
         Case("world: UTF-8 BOM (accepted)", world, _world(prefix=b"\xef\xbb\xbf"), expect=(1,)),
-        Case("world: goal_tolerance beyond the goal", world, _world(replace=("seed = 1", "seed = 1\ngoal_tolerance = 40.0"))),
-        # -- outputs
+        Case("world: goal_tolerance beyond the goal", world,
+             _world(replace=("seed = 1", "seed = 1\ngoal_tolerance = 40.0"))),
+    ]
+
+
+def _output_cases() -> list[Case]:
+    """Outputs that name an input or cannot be written."""
+    return [
         Case("--log equal to --world", ["--world", "{tmp}/w.toml", "--no-video", "--log", "{tmp}/w.toml"], _world()),
         Case("--log a symlink to --world", ["--world", "{tmp}/w.toml", "--no-video", "--log", "{tmp}/link.json"],
              _symlink_to_world),
@@ -218,7 +246,12 @@ def cases() -> list[Case]:
         Case("--log under a plain file", FLY + ["--no-video", "--log", "{tmp}/file/v.json"], _plain_file("file")),
         Case("--log a device (/dev/null)", FLY + ["--no-video", "--log", "/dev/null"]),
         Case("--log a folder", FLY + ["--no-video", "--log", "{tmp}"]),
-        # -- signals
+    ]
+
+
+def _signal_cases() -> list[Case]:
+    """Signals at several moments, and stdout on /dev/full."""
+    return [
         Case("SIGINT during the set-up", FLY + ["--no-video", "--log", "{tmp}/v.json"], sig=signal.SIGINT,
              after="preparing", expect=(130,)),
         Case("SIGINT while the video processes start", FLY + ["--record", "{tmp}/v.mp4"], _old_video,

@@ -254,7 +254,7 @@ def _signal_cases() -> list[Case]:
     return [
         Case("SIGINT during the set-up", FLY + ["--no-video", "--log", "{tmp}/v.json"], sig=signal.SIGINT,
              after="preparing", expect=(130,)),
-        Case("SIGINT while the video processes start", FLY + ["--record", "{tmp}/v.mp4"], _old_video,
+        Case("SIGINT once the render processes report in", FLY + ["--record", "{tmp}/v.mp4"], _old_video,
              sig=signal.SIGINT, after="EGL device", expect=(130,)),
         Case("SIGINT during the flight, over an old video", FLY + ["--record", "{tmp}/v.mp4", "--max-time", "30"],
              _old_video, sig=signal.SIGINT, after="s sim", expect=(130,)),

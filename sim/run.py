@@ -259,7 +259,8 @@ def _run(a: argparse.Namespace, request: StopRequest) -> int:
         if not a.quiet:
             # Building the world and loading the planner's numba kernels takes
             # seconds (and a first run compiles them): say so instead of sitting silent.
-            print(f"preparing {spec.name} (scene, sensor, planner kernels)...", file=sys.stderr, flush=True)
+            sys.stderr.write(f"preparing {spec.name} (scene, sensor, planner kernels)...\n")  # one write: a
+            sys.stderr.flush()  # signal lands before or after the line, never inside it
         mission = Mission(spec, record=video, fps=fps, size=size, camera=a.camera, **kw)
     except Interrupted as stop:
         print(f"interrupted ({request.name}) during the set-up: nothing was flown and nothing written",

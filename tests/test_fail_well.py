@@ -198,7 +198,7 @@ def test_a_draw_that_cannot_keep_the_rule_is_refused_after_its_tries(monkeypatch
 
 @pytest.mark.parametrize("text, message", [
     ('[[missile]]\nname = "m"\nradius = 1.0\nspeed = 1e300\npath = [[5.0, 8.0], [15.0, 8.0]]\n',
-     "key 'speed' must lie in [-inf, 340]"),
+     "key 'speed' must lie in (0, 340]"),
     ('[scenario]\nspeed_scale = [1.0, 2.0]\n[[missile]]\nname = "m"\nradius = 1.0\nspeed = 300.0\n'
      'path = [[5.0, 8.0], [15.0, 8.0]]\n', "times the scenario's speed_scale"),
     ("[vehicle]\nmax_accel = 1e6\n", "key 'max_accel' must lie in [0.1, 50]"),

@@ -91,9 +91,9 @@ class Reader:
         if k.nonneg and v < 0:
             raise self.fail(where, f"key '{key}' must not be negative, got {v:g}")
         if (k.minimum is not None and v < k.minimum) or (k.maximum is not None and v > k.maximum):
-            lo = "-inf" if k.minimum is None else f"{k.minimum:g}"
+            lo = f"[{k.minimum:g}" if k.minimum is not None else "(0" if k.positive else "[0" if k.nonneg else "[-inf"
             hi = "inf" if k.maximum is None else f"{k.maximum:g}"
-            raise self.fail(where, f"key '{key}' must lie in [{lo}, {hi}], got {v:g}")
+            raise self.fail(where, f"key '{key}' must lie in {lo}, {hi}], got {v:g}")
         if k.below is not None and v >= k.below:
             raise self.fail(where, f"key '{key}' must be below {k.below:g} (a fraction in [0, {k.below:g})), "
                                    f"got {v:g}")

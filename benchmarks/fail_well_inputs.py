@@ -293,6 +293,9 @@ def run_case(case: Case, tmp: Path) -> Outcome:
     lines = [x for x in err.replace("\r", "\n").splitlines() if x.strip() and not x.startswith(
         ("pybullet build time", "EGL device", "argv[0]", "ven = ", "Destroy EGL"))]
     line = (lines[-1] if lines else "").replace(str(tmp), "{tmp}")
+    if "Traceback" in err:  # the table says so: the traceback's last line
+        tail = [x for x in err[err.rfind("Traceback"):].splitlines() if x.strip() and not x.startswith(" ")]
+        line += f" [TRACEBACK: {tail[-1] if tail else '?'}]"
     status: int | str = p.returncode if p.returncode is not None else "killed (hang)"
     return Outcome(case, status, line, _kept(tmp, before), ok=status in case.expect and "Traceback" not in err)
 

@@ -262,6 +262,7 @@ def _run(a: argparse.Namespace, request: StopRequest) -> int:
             sys.stderr.write(f"preparing {spec.name} (scene, sensor, planner kernels)...\n")  # one write: a
             sys.stderr.flush()  # signal lands before or after the line, never inside it
         mission = Mission(spec, record=video, fps=fps, size=size, camera=a.camera, **kw)
+        request.raising = False  # from here a signal stops the flight between two control periods
     except Interrupted as stop:
         print(f"interrupted ({request.name}) during the set-up: nothing was flown and nothing written",
               file=sys.stderr)
@@ -270,7 +271,6 @@ def _run(a: argparse.Namespace, request: StopRequest) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     bar = None if a.quiet else Progress(f"{mission.spec.name}/{mission.planner_name}")
-    request.raising = False  # from here a signal stops the flight between two control periods
     try:
         result, log, video_error = _fly(mission, max_time, bar, request)
     except VideoProcessError as err:  # the video died during the flight: the flight stopped with it

@@ -250,6 +250,7 @@ def _silence_stdout() -> None:
 
 def _run(a: argparse.Namespace, request: StopRequest) -> int:
     """Set up, fly, write the log, report; SIGINT and SIGTERM go to ``request``."""
+    mission = None
     try:
         spec, kw, max_time, text, source, old = _missions_args(a)
         fps = _integer("--fps", a.fps, 1, CONTROL_HZ)
@@ -264,6 +265,9 @@ def _run(a: argparse.Namespace, request: StopRequest) -> int:
         mission = Mission(spec, record=video, fps=fps, size=size, camera=a.camera, **kw)
         request.raising = False  # from here a signal stops the flight between two control periods
     except Interrupted as stop:
+        if mission is not None:  # the signal came just after the set-up
+            with contextlib.suppress(Exception):
+                mission.close(finished=False)
         print(f"interrupted ({request.name}) during the set-up: nothing was flown and nothing written",
               file=sys.stderr)
         return exit_status(stop.signum)

@@ -39,7 +39,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from planning._params import Param, check_int, check_params, check_seed
-from planning.grid import Cell, Grid, is_valid_path, path_length
+from planning.grid import Cell, Grid, check_path, is_valid_path, path_length
 
 #: Most iterations ``solve()`` runs (its per-iteration records are preallocated).
 MAX_ITERATIONS = 1_000_000
@@ -216,7 +216,7 @@ class Planner(ABC):
         self.period_iteration += 1
         if path is None:
             return float("inf")
-        path = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+        path = check_path(path, self.grid.shape, "path")
         length = path_length(path)
         if length < self.best_length:
             self.best, self.best_length = path, length

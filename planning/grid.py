@@ -253,3 +253,38 @@ def is_valid_path(grid: Grid, path: np.ndarray | Sequence[Sequence[int]], start:
         if not grid.allowed[r, c, direction_of(int(dr), int(dc))]:
             return False
     return True
+
+
+def check_path(path: object, shape: tuple[int, int], what: str = "path") -> np.ndarray:
+    """``path`` as the protocol's (k, 2) int64 array of cells inside a grid of ``shape``.
+
+    A planner answers with whole cells, so nothing is converted that would change a
+    value: a float array (NaN included), a boolean one, a (k, 3) or flat one, an
+    empty one, a cell outside the grid or a path with more cells than the grid
+    are refused rather than truncated or reshaped. A sequence of integer pairs
+    (a list of tuples) is taken as the array it makes.
+
+    Raises
+    ------
+    ValueError
+        Naming ``what`` and what is wrong with it.
+    """
+    try:
+        arr = np.asarray(path)
+    except (TypeError, ValueError) as err:  # ragged sequences
+        raise ValueError(f"{what} must be a (k, 2) integer array of cells, got {type(path).__name__} ({err})") from None
+    if arr.dtype.kind not in "iu":
+        raise ValueError(f"{what} must be a (k, 2) integer array of cells, got dtype {arr.dtype} "
+                         f"(a {type(path).__name__})")
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"{what} must be a (k, 2) integer array of cells, got shape {arr.shape}")
+    rows, cols = shape
+    if not 1 <= len(arr) <= rows * cols:
+        raise ValueError(f"{what} must hold 1 to {rows * cols} cells (the grid's {rows} x {cols}), "
+                         f"got {len(arr)}; no path is None")
+    arr = arr.astype(np.int64, copy=False)  # as before: an int64 answer is kept, not copied
+    bad = (arr[:, 0] < 0) | (arr[:, 0] >= rows) | (arr[:, 1] < 0) | (arr[:, 1] >= cols)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"{what} leaves the {rows} x {cols} grid: cell {i} is {tuple(int(v) for v in arr[i])}")
+    return arr

@@ -8,7 +8,17 @@ flies the file's values. ``--replay LOG.json`` flies a logged flight again.
 ``--planner`` takes a registered name or ``package.module:Class`` from
 ``PYTHONPATH``; ``--planner NAME --help-planner`` prints what the planner
 declares (kind, parameters with types, ranges and defaults) and exits.
-Exit code 0 on arrival, 1 on a failed mission, 2 on bad input.
+
+A planner that fails mid-flight (it raises, SystemExit and KeyboardInterrupt
+included, or answers with a path outside the protocol) ends the flight as
+outcome "error": the vehicle brakes to a hover, the log is written as for
+any flight, and the summary's first line names the planner and what it
+raised. ``--replan-limit`` abandons a replan still running after that many
+wall seconds (the plan flown, or a hover, holds meanwhile).
+
+Exit status: 0 arrived; 1 the mission failed (collision or timeout); 2 bad
+input (flags, world, planner name; nothing flown) or a log that could not be
+written; 3 the planner failed (outcome "error").
 """
 
 from __future__ import annotations
@@ -97,6 +107,10 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--replan-budget", default=None,
                     help="wall seconds a replan may iterate, in (0, 60]; the rest of its iterations are skipped "
                          "and the replan is logged cut (default: none, every iteration runs)")
+    ap.add_argument("--replan-limit", default=None,
+                    help="wall seconds after which a replan still running is abandoned, in (0, 3600]; the plan "
+                         "flown (or a hover) holds and the planner is not called again until it returns "
+                         "(default: the world's [mission] replan_limit, 30 s)")
     ap.add_argument("--camera", default="chase", choices=("chase", "overview"), help="3-D view of the video")
     ap.add_argument("--fps", default="24", help=f"video frames per simulated second (1-{CONTROL_HZ})")
     ap.add_argument("--size", default="640x480", help="3-D view size WxH in pixels (the map panel is HxH beside it)")
@@ -147,7 +161,8 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
     if a.replay is not None:
         given = [f for f, v in (("--world", a.world), ("--planner", a.planner), ("--seed", a.seed),
                                 ("--dropout", a.dropout), ("--max-time", a.max_time),
-                                ("--replan-budget", a.replan_budget)) if v is not None]
+                                ("--replan-budget", a.replan_budget), ("--replan-limit", a.replan_limit))
+                 if v is not None]
         if a.nominal:
             given.append("--nominal")
         if given:
@@ -156,7 +171,8 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
         spec = loads(old["world_text"], source=old["world_source"])
         inp = old["inputs"]
         kw = dict(planner=inp["planner"], seed=inp["seed"], dropout=inp["dropout"],
-                  iterations=inp["iterations"], nominal=inp["nominal"], replan_budget=inp.get("replan_budget"))
+                  iterations=inp["iterations"], nominal=inp["nominal"], replan_budget=inp.get("replan_budget"),
+                  replan_limit=inp.get("replan_limit"))
         return spec, kw, old["max_time"], old["world_text"], old
     spec = load(a.world or "battlefield")
     text = Path(spec.source).read_text(encoding="utf-8")
@@ -164,7 +180,8 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
         planner_class(a.planner)  # an unknown name or a reference that does not import: one line, exit 2
     kw = dict(planner=a.planner, seed=_integer("--seed", a.seed, 0, 2**63 - 1),
               dropout=_real("--dropout", a.dropout, 0.0, 1.0, hi_open=True), nominal=a.nominal,
-              replan_budget=_real("--replan-budget", a.replan_budget, 0.0, 60.0, lo_open=True))
+              replan_budget=_real("--replan-budget", a.replan_budget, 0.0, 60.0, lo_open=True),
+              replan_limit=_real("--replan-limit", a.replan_limit, 0.0, 3600.0, lo_open=True))
     return spec, kw, _real("--max-time", a.max_time, 0.0, MAX_TIME, lo_open=True), text, None
 
 
@@ -228,7 +245,12 @@ def main(argv: list[str] | None = None) -> int:
         print("  " + ", ".join(where))
     if old is not None:
         print(_replay_verdict(old["result"], result))
-    return 0 if result.arrived else 1
+    return exit_status(result)
+
+
+def exit_status(result: MissionResult) -> int:
+    """0 arrived, 3 the planner failed (outcome "error"), 1 any other failed mission."""
+    return 0 if result.arrived else 3 if result.outcome == "error" else 1
 
 
 def _size(text: str) -> tuple[int, int]:

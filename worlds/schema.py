@@ -305,6 +305,14 @@ class MissionSpec:
                   "not a collision (sim/flight/monitor.py)", 0.6, unit="s", nonneg=True, maximum=10.0,
         reason="what the vehicle needs to react to a threat that appears: a short look (0.125 s), a "
                "replan and the controller's lag (about 0.5 s)")
+    replan_limit: float = key(
+        "number", "a replan still running after this many wall seconds is abandoned: the plan flown (or "
+                  "a hover) holds, and the planner is not called again until it returns (sim/decide/"
+                  "planner_guard.py; python -m sim.run --replan-limit overrides it)", 30.0, unit="s",
+        positive=True, maximum=3600.0,
+        reason="a hung planner must not hang the flight, and a slow one must not be cut: the shipped "
+               "planners' longest replan on the battlefield is under 0.1 s on 2 cores, a first compile of "
+               "a planner's kernels a few seconds; the budget (--replan-budget) is what bounds a slow one")
 
 
 @dataclass(frozen=True)

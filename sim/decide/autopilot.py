@@ -95,3 +95,14 @@ class VelocityHold:
         out[:2] += velocity[:2] * self.drag_per_mass
         out[2] = self.kp * (self.altitude - position[2]) - self.kd * velocity[2] + velocity[2] * self.drag_per_mass
         return out
+
+
+def brake_point(position: np.ndarray, velocity: np.ndarray | None, accel: float, altitude: float) -> np.ndarray:
+    """Where braking at ``accel`` (m/s^2) brings a vehicle at ``position`` ((3,) m) flying
+    ``velocity`` ((3,) m/s; None: at rest) to a hover, at ``altitude`` (m): a new (3,) array."""
+    stop = np.array(position, dtype=float)
+    if velocity is not None:
+        speed = math.hypot(float(velocity[0]), float(velocity[1]))
+        stop[:2] += np.asarray(velocity[:2], dtype=float) * (speed / (2.0 * accel))
+    stop[2] = altitude
+    return stop

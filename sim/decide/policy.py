@@ -75,6 +75,9 @@ class Reason(StrEnum):
     CROSSING = "crossing"  # flying on through a predicted crossing, nowhere to wait
     BRAKE = "brake"        # braking before a sharp replacement
     NO_PATH = "no path"    # the planner found no path
+    ABANDONED = "abandoned"  # the planner ran past the replan limit: the plan flown (or a hover) holds
+    BUSY = "busy"          # the planner still ran an abandoned replan: not called, the plan flown (or a hover) holds
+    ERROR = "error"        # the planner failed (raised, or answered outside the protocol): the vehicle brakes to a hover
 
 
 #: Triggers under which the vehicle has left its plan (the safety layer flew it elsewhere).

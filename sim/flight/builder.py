@@ -24,6 +24,7 @@ logged per replan, so planning cost is measured, not hidden.
 
 from __future__ import annotations
 
+import functools
 import math
 from contextlib import ExitStack
 from pathlib import Path
@@ -38,6 +39,7 @@ from controllers.gains import design_gains
 from planning.api import Planner
 from planning.warmup import warm_up
 from sim.decide.autopilot import Autopilot, VelocityHold
+from sim.decide.planner_guard import check_limit
 from sim.decide.policy import PlanPolicy
 from sim.decide.replanner import Replanner, check_budget
 from sim.decide.safety import SafetyMonitor
@@ -90,6 +92,10 @@ class Mission:
         the replan is logged ``cut``. None (default): every iteration runs,
         so a seed gives the same flight on any machine; a budget trades
         that for a bounded replan on a slow or busy one.
+    replan_limit : float, optional
+        Wall seconds a replan (or the planner's warm-up) may run at all before it is
+        abandoned (sim/decide/planner_guard.py); default the world's ``[mission]
+        replan_limit``. Unlike the budget it stops a hung planner, not a slow one.
     nominal : bool
         Fly the world file's values (no scenario draw); the planner and the
         sensor are still seeded by ``seed``.
@@ -121,7 +127,7 @@ class Mission:
 
     def __init__(self, spec: WorldSpec, planner: str | Planner | None = None, seed: int | None = None,
                  dropout: float | None = None, iterations: int | None = None, replan_budget: float | None = None,
-                 nominal: bool = False, route: Any = None, safety: bool = True, record: str | Path | None = None,
+                 replan_limit: float | None = None, nominal: bool = False, route: Any = None, safety: bool = True, record: str | Path | None = None,
                  fps: int = 24, size: tuple[int, int] = (640, 480), camera: str = "chase", egl: bool | None = None,
                  frames: bool = False):
         seed = check_seed(spec.mission.seed if seed is None else seed)
@@ -129,8 +135,9 @@ class Mission:
             raise ValueError(f"frames must be True or False, got {frames!r}")
         self._source = spec
         self.replan_budget = check_budget(replan_budget)
+        self.replan_limit = check_limit(spec.mission.replan_limit if replan_limit is None else replan_limit)
         self._options = dict(planner=planner, dropout=dropout, iterations=iterations, replan_budget=replan_budget,
-                             nominal=nominal, route=route, safety=safety, record=record, fps=fps, size=size,
+                             replan_limit=replan_limit, nominal=nominal, route=route, safety=safety, record=record, fps=fps, size=size,
                              camera=camera, egl=egl, frames=frames)
         self.seed = seed
         self.nominal = bool(nominal) and spec.drawn_seed is None
@@ -150,8 +157,9 @@ class Mission:
             self._make_control(safety, route_xy)
             self._make_video(record, frames, fps, size, camera)
             undo.callback(self.video.close)
-            if self.planner is not None:
-                warm_up(type(self.planner), self.planner.params)
+            if self.cycle.replanner is not None:  # planner code: on its thread, a fault ends the flight at t = 0
+                self.cycle.replanner.warm(functools.partial(warm_up, type(self.planner), self.planner.params))
+                undo.callback(self.cycle.replanner.close)
             undo.pop_all()
 
     def _make_world(self, renders: bool, egl: bool | None) -> None:
@@ -202,7 +210,8 @@ class Mission:
         self.policy = PlanPolicy(frame, self.goal_xy, self.altitude, self.follower.accel,
                                  spec.planner.switch_margin, tuning=spec.policy)
         route = None if route_xy is None else np.column_stack([route_xy, np.full(len(route_xy), self.altitude)])
-        replanner = None if self.planner is None else Replanner(self.planner, self.iterations, self.replan_budget)
+        replanner = None if self.planner is None else Replanner(self.planner, self.iterations, self.replan_budget,
+                                                                self.replan_limit)
         self.cycle = SensePlan(self.perception, self.policy, self.follower, self.goal_cell, replanner, self.safety,
                                route, spec.policy.watch_range)
 
@@ -237,14 +246,15 @@ class Mission:
             "inputs": {
                 "seed": self.seed, "nominal": self.nominal, "planner": self.planner_name,
                 "params": dict(self.planner_params), "dropout": self.dropout, "iterations": self.iterations,
-                "replan_budget": self.replan_budget,
+                "replan_budget": self.replan_budget, "replan_limit": self.replan_limit,
             },
         }
 
-    def run(self, max_time: float | None = None,
-            progress: Callable[[float, float], None] | None = None) -> tuple[MissionResult, MissionLog]:
-        """Fly until arrival, collision or the time limit (s); ``progress(t, limit)`` about once per simulated second."""
-        flight = Flight(self, max_time, progress)
+    def run(self, max_time: float | None = None, progress: Callable[[float, float], None] | None = None,
+            wall_limit: float | None = None) -> tuple[MissionResult, MissionLog]:
+        """Fly until arrival, collision, the time limit (s), a planner's fault or ``wall_limit``
+        (wall seconds; None: none); ``progress(t, limit)`` about once per simulated second."""
+        flight = Flight(self, max_time, progress, wall_limit)
         while not flight.step():
             pass
         return flight.result()
@@ -266,6 +276,8 @@ class Mission:
         try:
             self.video.close()
         finally:
+            if self.cycle.replanner is not None:
+                self.cycle.replanner.close()
             self.scene.close()
             self._disconnect()
 

@@ -7,7 +7,10 @@ keeps its plan), :meth:`SensePlan.watch` (a short look: True when the plan is
 blocked) and :meth:`SensePlan.replan` (a scan, the planner's turn, the plan
 policy's verdict, the follower's new command), which returns the log's
 :class:`~sim.flight.result.Replan`. Flying a given route (no planner), it
-senses and flies the route.
+senses and flies the route. A replan the planner gave no answer to (its
+turn abandoned at the replan limit, or the planner still busy with one)
+keeps the plan flown unless it is blocked, else brakes to a hover; a
+planner's fault (sim/decide/planner_guard.py) goes up to the flight loop.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from scipy import ndimage
 
 from controllers.follower import WaypointFollower
 from planning.grid import Grid
+from sim.decide.autopilot import brake_point
 from sim.decide.policy import Command, Decision, PlanPolicy, Proposal, Reason, Situation
 from sim.decide.replanner import Replanner
 from sim.decide.safety import SafetyMonitor
@@ -100,6 +104,8 @@ class SensePlan:
         if self.replanner is None:
             return self._fly_route(t, position, trigger)
         turn = self.replanner.turn(self.grid, start, self.goal_cell)
+        if turn.abandoned:
+            return self._unanswered(t, position, velocity, turn.abandoned, turn.seconds, blocked)
         situation = Situation(t, position, velocity, trigger, occ, self.grid, held, self.perception.crossing, start,
                               blocked, self.perception.threats)
         verdict = self.policy.decide(situation, Proposal(turn.cells, turn.length))
@@ -107,6 +113,20 @@ class SensePlan:
         wp = self.policy.plan.waypoints
         return Replan(round(t, 4), verdict.reason, turn.iterations, turn.seconds, turn.length,
                       0 if wp is None else len(wp), verdict.decision, turn.cut)
+
+    def _unanswered(self, t: float, position: np.ndarray, velocity: np.ndarray | None, why: str, seconds: float,
+                    blocked: bool) -> Replan:
+        """The planner gave no answer (abandoned at the limit, or still busy): the plan flown holds
+        unless the scan found it blocked; else (or with none) the vehicle brakes to a hover."""
+        plan = self.policy.plan
+        decision = Decision.KEPT
+        if plan.waypoints is None or blocked:
+            plan.drop()
+            self.policy.hold = None
+            self.follower.hold(brake_point(position, velocity, self.follower.accel, self.policy.altitude))
+            decision = Decision.NONE
+        wp = plan.waypoints
+        return Replan(round(t, 4), Reason(why), 0, seconds, float("inf"), 0 if wp is None else len(wp), decision)
 
     def _fly_route(self, t: float, position: np.ndarray, why: Reason | None) -> Replan:
         """Flying a given route: (again) from here after an evasion, else on."""

@@ -17,6 +17,16 @@ sensing period (during an evasion once it has lasted the policy's
 ``evade_patience``; before that, scans without planning), and a short look
 every ``watch_period`` that replans at once when the remaining plan is
 blocked (worlds/tuning.py: ``[policy]``).
+
+A planner's fault at a replan (it raised, SystemExit and KeyboardInterrupt
+included, or answered outside the protocol: sim/decide/planner_guard.py)
+ends the planning: the vehicle is commanded to hover where braking brings
+it to rest, the flight goes on scanning (the safety layer's map) without
+planning for at least :data:`BRAKE_STEPS` control periods until it is
+slower than :data:`HOVER_SPEED` (at most :data:`BRAKE_SECONDS`), and ends
+as outcome "error" with the fault's line as its reason. A flight given a
+``wall_limit`` ends as "error" at the first step past it (a hung planner
+cannot hold the loop: the replan limit abandons its turn).
 """
 
 from __future__ import annotations
@@ -27,12 +37,14 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from sim.decide.autopilot import brake_point
+from sim.decide.planner_guard import PlannerFault, check_limit
 from sim.decide.policy import Decision, Reason
 from sim.flight.metrics import evading_samples, route_reversals
 from sim.video.frames import FrameClock
 from sim.flight.log import LogWriter, MissionLog
 from sim.flight.monitor import FlightMonitor
-from sim.flight.result import MissionResult
+from sim.flight.result import MissionResult, Replan
 from worlds.spec import MAX_TIME
 
 if TYPE_CHECKING:
@@ -40,6 +52,12 @@ if TYPE_CHECKING:
 
 #: Seconds of samples the flight log grows by.
 LOG_CHUNK_SECONDS = 60
+#: After a planner's fault: control periods of the hover command at least, before the flight ends.
+BRAKE_STEPS = 3
+#: After a planner's fault: the flight ends once the vehicle is slower than this (m/s) ...
+HOVER_SPEED = 0.2
+#: ... or this many simulated seconds after the fault (braking from 8 m/s at 2.5 m/s^2 takes 3.2 s).
+BRAKE_SECONDS = 5.0
 
 
 class Flight:
@@ -53,6 +71,8 @@ class Flight:
         Simulated seconds before the flight is over (timeout); default the world's.
     progress : callable(t, limit), optional
         Called about once per simulated second.
+    wall_limit : float, optional
+        Wall seconds the flight may take; past them it ends as "error" (None: no limit).
 
     Attributes
     ----------
@@ -60,19 +80,22 @@ class Flight:
         Simulated seconds flown.
     done : bool
         Arrived, collided or out of time; then :meth:`result` has the outcome.
-    outcome : {"arrived", "collision", "timeout", ""}
-        "" while flying.
+    outcome : {"arrived", "collision", "timeout", "error", ""}
+        "" while flying; "error": the planner failed, or the wall limit was passed.
+    fault : str
+        The planner's fault in one line ("" when none): planning stopped, the vehicle brakes to a hover.
     setpoint : controllers.follower.Setpoint or None
         The follower's setpoint of the last step (its buffers: copy to keep),
         what the plan asked for even when :meth:`step` was given a velocity.
     """
 
     def __init__(self, mission: Mission, max_time: float | None = None,
-                 progress: Callable[[float, float], None] | None = None):
+                 progress: Callable[[float, float], None] | None = None, wall_limit: float | None = None):
         limit = mission.spec.mission.time_limit if max_time is None else max_time
         if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not (0 < limit <= MAX_TIME):
             raise ValueError(f"max_time must be seconds in (0, {MAX_TIME:g}], got {limit!r}")
         self.limit = float(limit)
+        self.wall_limit = check_limit(wall_limit, "wall_limit")
         self.progress = progress
         self.mission = mission
         self._begin()
@@ -93,6 +116,7 @@ class Flight:
         self.arrived, self.outcome, self.reason = False, "", ""
         self.frames = 0
         self.setpoint = None
+        self.fault, self._fault_step = "", 0
         self._evading = False
         self._evade_start = 0.0
         self._next_scan = 0
@@ -159,7 +183,11 @@ class Flight:
     def _schedule(self, t: float, pos: np.ndarray) -> None:
         """What the period starting at ``t`` (s) starts with: scan and replan, scan, or a short look."""
         m, k = self.mission, self.k
-        if k >= self._next_scan and self._evading and t - self._evade_start < self._patience:
+        if self.fault:
+            if k >= self._next_scan:  # no planning after a fault; the safety layer still needs its map
+                m.cycle.sense(t, pos)
+                self._next_scan = k + self._steps_per_scan
+        elif k >= self._next_scan and self._evading and t - self._evade_start < self._patience:
             m.cycle.sense(t, pos)  # a short evasion: the plan stays (replanning at once made routes flip)
             self._next_scan = k + self._steps_per_scan
         elif k >= self._next_scan:
@@ -172,8 +200,17 @@ class Flight:
             self._replan(t, pos, Reason.WATCH)
 
     def _replan(self, t: float, pos: np.ndarray, trigger: Reason | None = None) -> None:
-        vel = self.mission.vehicle.read_state()[1].copy()  # the state ``pos`` was read with
-        self.log.replans.append(self.mission.cycle.replan(t, pos.copy(), trigger, vel))
+        if self.fault:
+            return
+        m = self.mission
+        vel = m.vehicle.read_state()[1].copy()  # the state ``pos`` was read with
+        try:
+            self.log.replans.append(m.cycle.replan(t, pos.copy(), trigger, vel))
+        except PlannerFault as fault:
+            # Planning is over: hover where braking ends, and end the flight once there.
+            self.fault, self._fault_step = str(fault), self.k
+            m.autopilot.hold(brake_point(pos, vel, m.follower.accel, m.altitude))
+            self.log.replans.append(Replan(round(t, 4), Reason.ERROR, 0, 0.0, math.inf, 0, Decision.NONE))
         self._next_scan = self.k + self._steps_per_scan
 
     def _control(self, t: float, pos: np.ndarray, vel: np.ndarray, velocity: np.ndarray | None):
@@ -217,11 +254,14 @@ class Flight:
         if self.progress is not None and t >= self._next_progress:
             self.progress(t, self.limit)
             self._next_progress += 1.0
-        self._check_end(t, pos)
+        self._check_end(t, pos, vel)
         return pos
 
-    def _check_end(self, t: float, pos: np.ndarray) -> None:
+    def _check_end(self, t: float, pos: np.ndarray, vel: np.ndarray) -> None:
         mon, goal, tol = self.monitor, self.mission.goal_xy, self.mission.spec.mission.goal_tolerance
+        if self.fault:
+            self._check_braked(vel)
+            return
         if mon.contact:
             self.reason, self.outcome = f"collision with {mon.min_clearance_to} at t = {t:.2f} s", "collision"
         elif math.hypot(pos[0] - goal[0], pos[1] - goal[1]) <= tol:
@@ -231,7 +271,20 @@ class Flight:
             why = self.log.replans[-1].reason if self.log.replans else ""
             self.outcome = "timeout"
             self.reason = f"time limit of {self.limit:g} s reached" + (" with no path to the goal" if why == Reason.NO_PATH else "")
+        elif self.wall_limit is not None and time.perf_counter() - self._wall0 > self.wall_limit:
+            self.outcome = "error"
+            self.reason = f"the flight ran past its wall limit of {self.wall_limit:g} s (at t = {t:.2f} s simulated)"
         self.done = bool(self.outcome)
+
+    def _check_braked(self, vel: np.ndarray) -> None:
+        """After a planner's fault: over once the vehicle hovers, has braked for :data:`BRAKE_SECONDS`,
+        touched something, or ran out of time; outcome "error", the fault its reason."""
+        steps = self.k + 1 - self._fault_step
+        slow = steps >= BRAKE_STEPS and math.hypot(vel[0], vel[1]) < HOVER_SPEED
+        contact = self.monitor.contact
+        if slow or contact or steps * self.dt >= BRAKE_SECONDS or self.k + 1 == self.n_steps:
+            self.outcome, self.done = "error", True
+            self.reason = self.fault + (f"; touched {self.monitor.min_clearance_to} while braking" if contact else "")
 
     # -- the outcome ------------------------------------------------------------
     def result(self) -> tuple[MissionResult, MissionLog]:
@@ -245,7 +298,7 @@ class Flight:
         decisions = [r.decision for r in log.replans]
         result = MissionResult(
             world=m.spec.name, planner=m.planner_name, seed=m.seed, arrived=self.arrived, reason=self.reason,
-            flight_time=float(log.t[-1]), distance=mon.distance, replans=len(log.replans),
+            flight_time=float(log.t[-1]) if len(log.t) else 0.0, distance=mon.distance, replans=len(log.replans),
             min_clearance=mon.min_clearance, min_clearance_to=mon.min_clearance_to,
             planning_seconds=sum(r.seconds for r in log.replans), wall_seconds=time.perf_counter() - self._wall0,
             max_period_planning=max((r.seconds for r in log.replans), default=0.0), frames=self.frames,
@@ -253,5 +306,6 @@ class Flight:
             plan_reversals=route_reversals(log.position, self.dt, exclude=evading_samples(log.t, log.evades)),
             evades=len(log.evades), kept=decisions.count(Decision.KEPT), switched=decisions.count(Decision.SWITCHED),
             blocked=decisions.count(Decision.BLOCKED), nominal=m.nominal, cut=sum(r.cut for r in log.replans),
+            abandoned=sum(r.reason in (Reason.ABANDONED, Reason.BUSY) for r in log.replans),
         )
         return result, log

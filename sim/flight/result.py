@@ -23,6 +23,8 @@ class Replan:
     decision: str = "new"
     #: Whether the replan budget stopped the period's iterations early.
     cut: bool = False
+    # Reasons of a replan the planner gave no answer to: "abandoned" (past the replan
+    # limit), "busy" (still running an abandoned one); "error": the planner failed.
 
 
 @dataclass
@@ -53,7 +55,9 @@ class MissionResult:
     ambushes : int
         Radars that switched on around the vehicle (see sim/flight/monitor.py);
         ``min_clearance`` leaves them out until the vehicle is clear.
-    outcome : {"arrived", "collision", "timeout"}
+    outcome : {"arrived", "collision", "timeout", "error"}
+        "error": the planner failed (``reason`` names it and what it raised, in one
+        line; the vehicle braked to a hover first), or the flight passed its wall limit.
     reversals : int
         Times the flown route turned back on itself (sim/flight/metrics.py).
     plan_reversals : int
@@ -64,6 +68,9 @@ class MissionResult:
         Replan decisions (see :class:`Replan`).
     cut : int
         Replans whose iterations the replan budget stopped early.
+    abandoned : int
+        Replans the planner gave no answer to: abandoned at the replan limit, or
+        with the planner still busy with an abandoned one (the plan flown, or a hover, held).
     nominal : bool
         True when the world's nominal values were flown (no scenario draw).
     """
@@ -92,6 +99,7 @@ class MissionResult:
     blocked: int = 0
     nominal: bool = False
     cut: int = 0
+    abandoned: int = 0
 
     @property
     def planning_share(self) -> float:
@@ -99,7 +107,7 @@ class MissionResult:
 
     def summary(self) -> str:
         """A few lines for people."""
-        head = "ARRIVED" if self.arrived else "FAILED"
+        head = "ARRIVED" if self.arrived else "ERROR" if self.outcome == "error" else "FAILED"
         scenario = "nominal scenario" if self.nominal else "scenario drawn"
         return "\n".join(
             [
@@ -111,6 +119,7 @@ class MissionResult:
                 + (f"; ambushed by {self.ambushes} radar(s) switching on around it" if self.ambushes else ""),
                 f"  wall {self.wall_seconds:.1f} s ({self.flight_time / max(self.wall_seconds, 1e-9):.1f}x real time), "
                 f"planning {100 * self.planning_share:.0f} % of it, longest replan {1e3 * self.max_period_planning:.0f} ms"
-                + (f"; {self.cut} replan(s) cut short by the budget" if self.cut else ""),
+                + (f"; {self.cut} replan(s) cut short by the budget" if self.cut else "")
+                + (f"; {self.abandoned} replan(s) abandoned at the replan limit" if self.abandoned else ""),
             ]
         )

@@ -48,9 +48,10 @@ from benchmarks.runner import run as runner
 from benchmarks.runner.cli import Parser, add_run_options, command_line, parse_seeds, report, split
 from benchmarks.runner.errors import RunnerError
 from benchmarks.runner.executors import check_jobs
-from benchmarks.runner.flight_task import FlightRun
+from benchmarks.runner.flight_task import DEFAULT_FLIGHT_LIMIT, FlightRun
 from benchmarks.runner.kinds import ARENA
 from benchmarks.runner.paths import Outputs, outputs_for
+from sim.decide.planner_guard import check_limit
 
 __all__ = ["ArenaError", "COLUMNS", "KEY_COLUMNS", "VOLATILE_COLUMNS", "REFERENCE", "expand", "run_arena",
            "summarize", "summary_markdown", "write_summary", "plot", "main"]
@@ -76,7 +77,8 @@ class ArenaError(RunnerError):
 
 
 def expand(worlds_: Sequence[str], planners: Sequence[str], seeds: Sequence[int], dropout: float,
-           nominal: bool = False, max_time: float | None = None) -> list[FlightRun]:
+           nominal: bool = False, max_time: float | None = None,
+           flight_limit: float | None = DEFAULT_FLIGHT_LIMIT) -> list[FlightRun]:
     """The arena's flights, world-major, in a fixed order.
 
     Raises
@@ -98,6 +100,10 @@ def expand(worlds_: Sequence[str], planners: Sequence[str], seeds: Sequence[int]
     if max_time is not None and not (math.isfinite(max_time) and max_time > 0):
         raise ArenaError(f"--max-time must be positive seconds, got {max_time!r}")
     try:
+        check_limit(flight_limit, "--flight-limit")
+    except ValueError as err:
+        raise ArenaError(str(err)) from None
+    try:
         names = [canonical_name(p) for p in planners]
     except ValueError as err:
         raise ArenaError(str(err)) from None
@@ -105,7 +111,7 @@ def expand(worlds_: Sequence[str], planners: Sequence[str], seeds: Sequence[int]
     for w in dict.fromkeys(worlds_):
         for name in dict.fromkeys(names):
             try:
-                first = FlightRun.make(w, name, 0, dropout, nominal, max_time)
+                first = FlightRun.make(w, name, 0, dropout, nominal, max_time, flight_limit)
             except (OSError, TypeError, ValueError) as err:  # WorldError is a ValueError
                 raise ArenaError(f"world {w!r}, planner {name!r}: {err}") from None
             flights += [FlightRun(**{**first.__dict__, "seed": int(s)}) for s in seeds]
@@ -143,6 +149,9 @@ def _parser() -> argparse.ArgumentParser:
                     help=f"fraction of sensor rays lost per scan (default {DEFAULT_DROPOUT})")
     ap.add_argument("--nominal", action="store_true", help="fly the world files' values, no scenario draw")
     ap.add_argument("--max-time", type=float, help="flight time limit, s (default: the world's)")
+    ap.add_argument("--flight-limit", type=float, default=DEFAULT_FLIGHT_LIMIT,
+                    help=f"wall seconds one flight may take, in (0, 3600]; past them it is an error row "
+                         f"(default {DEFAULT_FLIGHT_LIMIT:g}; not part of a flight's run id)")
     add_run_options(ap, f"results database, or a .csv path: the database NAME.db beside it and the CSV its export "
                         f"(default {DEFAULT_OUT}; --quick: {QUICK_OUT}); NAME_summary.md and NAME.png go beside it",
                     scheduler_help="Dask scheduler address (with --executor dask)")
@@ -172,7 +181,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             seeds = parse_seeds(a.seeds if a.seeds is not None else (QUICK_SEEDS if a.quick else DEFAULT_SEEDS))
             flights = expand(split(a.worlds or DEFAULT_WORLDS), split(a.planners or DEFAULT_PLANNERS), seeds,
-                             a.dropout, nominal=a.nominal, max_time=a.max_time)
+                             a.dropout, nominal=a.nominal, max_time=a.max_time, flight_limit=a.flight_limit)
             rows = run_arena(flights, out, a.jobs, a.executor, a.scheduler, retry_failed=a.retry_failed,
                              progress=not a.quiet, command=command)
     except RunnerError as err:  # ArenaError is one

@@ -12,6 +12,7 @@ too long), sleeps past the replan limit, or hangs. Fly one with
 from __future__ import annotations
 
 import os
+import threading
 import time
 from typing import Any
 
@@ -23,6 +24,8 @@ from planning.search import astar
 
 #: Seconds a sleeping planner sleeps (each fault case sets a replan limit well under it).
 NAP = 3.0
+#: What :class:`GatedWarmUp` waits for.
+GATE = threading.Event()
 
 
 class Steady(Planner):
@@ -100,6 +103,20 @@ class OwnBaseException(Steady):
 
     def _iterate(self) -> np.ndarray | None:
         raise self.Boom("not an Exception")
+
+
+class ExitsInConstructor(Steady):
+    """SystemExit(5) when built."""
+
+    def __init__(self, *args: Any, **params: Any):
+        raise SystemExit(5)
+
+
+class InterruptsInConstructor(Steady):
+    """KeyboardInterrupt when built."""
+
+    def __init__(self, *args: Any, **params: Any):
+        raise KeyboardInterrupt
 
 
 class OutOfMemory(Steady):
@@ -329,6 +346,14 @@ class SleepsInWarmUp(Steady):
     @classmethod
     def warm_up(cls, **params: Any) -> None:
         time.sleep(NAP)
+
+
+class GatedWarmUp(Steady):
+    """Waits in its warm-up until :data:`GATE` is set (at most 60 s): a test lets it go mid-flight."""
+
+    @classmethod
+    def warm_up(cls, **params: Any) -> None:
+        GATE.wait(60.0)
 
 
 class SleepsThenRaises(Steady):

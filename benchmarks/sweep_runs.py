@@ -31,11 +31,13 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import seeded_changes, seeded_map, warm_up
+from benchmarks.runner.flight_task import planner_raised
 from benchmarks.runner.identity import file_sha256, planner_settings, run_hash
 from benchmarks.runner.provenance import flight_version, project_version
 from planning.api import canonical_name, make_planner, planner_class, solve
 from planning.grid import Grid
 from planning.search import astar
+from sim.decide.planner_guard import PlannerFault, PlannerWorker
 
 #: Change periods of a dynamic scenario when the form does not say (the paper's Fig. 9).
 DEFAULT_PERIODS = 8
@@ -336,6 +338,8 @@ def _run_world(spec: RunSpec, sc: Scenario, row: dict[str, Any]) -> None:
         raise ValueError(f"{spec.planner}: planner parameters of flights come from the world file, "
                          "not the sweep; make a world file variant instead")
     res = fly_world(world, spec.planner_name, spec.seed, spec.iterations)
+    if res.outcome == "error":  # the planner failed (the flight braked to a hover and stopped)
+        row["error"] = res.reason
     row.update(success=bool(res.arrived), length=float(res.distance), optimum=optimum,
                gap_pct=_gap(res.distance, optimum) if res.arrived else float("nan"),
                plan_seconds=float(res.planning_seconds),
@@ -359,7 +363,12 @@ def run(spec: RunSpec) -> dict[str, Any]:
     a list of points ``time``, ``iteration``, ``best_length``).
 
     Never raises for a failing run: the error's type and message go to the
-    ``error`` column, ``success`` is False, and the sweep carries on.
+    ``error`` column, ``success`` is False, and the sweep carries on. A grid or
+    dynamic run calls its planner on a thread of its own
+    (:class:`sim.decide.planner_guard.PlannerWorker`), so that what the planner
+    raises, ``SystemExit`` and ``KeyboardInterrupt`` included, is the row's
+    error while a real Ctrl-C still reaches this thread; a flight contains
+    its planner itself (outcome "error").
     """
     wall0 = time.perf_counter()
     kind = spec.scenario.split(":", 1)[0].lower()
@@ -369,10 +378,24 @@ def run(spec: RunSpec) -> dict[str, Any]:
         canonical_name(spec.planner_name)  # ValueError naming the known ones
         if spec.iterations < 1:
             raise ValueError(f"iterations must be at least 1, got {spec.iterations}")
-        {"grid": _run_grid, "dynamic": _run_dynamic, "world": _run_world}[sc.kind](spec, sc, row)
+        if sc.kind == "world":
+            _run_world(spec, sc, row)
+        else:
+            worker = PlannerWorker(spec.planner_name, None)  # no limit: a run takes what it takes
+            try:
+                worker.call({"grid": _run_grid, "dynamic": _run_dynamic}[sc.kind], spec, sc, row,
+                            where=f"a {sc.kind} run")
+            finally:
+                worker.close()
     # Any exception of one run (an unsolvable map, a bad parameter, a crash in
     # the simulator) must become a failed row, not end the other runs.
+    except PlannerFault as err:
+        row.update(success=False, error=str(err))
     except Exception as err:  # noqa: BLE001
+        row.update(success=False, error=f"{type(err).__name__}: {err}")
+    except (SystemExit, GeneratorExit, KeyboardInterrupt) as err:  # a flight's planner's constructor
+        if not planner_raised(err):
+            raise
         row.update(success=False, error=f"{type(err).__name__}: {err}")
     row["wall_seconds"] = time.perf_counter() - wall0
     return row

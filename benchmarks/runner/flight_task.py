@@ -2,12 +2,19 @@
 
 :class:`FlightRun` is everything one arena flight depends on; :func:`fly`
 flies it and returns its measured columns (never raising for a failing
-flight: the error goes to its ``error`` column and the outcome is "error").
+flight: the error goes to its ``error`` column and the outcome is "error";
+so does a planner's fault, which the flight itself turns into outcome
+"error", and a flight past its ``flight_limit`` of wall seconds). What a
+planner raises outside the flight's guard (its constructor) is contained
+too, ``SystemExit`` and ``GeneratorExit`` included, and ``KeyboardInterrupt``
+where it cannot be a Ctrl-C (a worker process ignores SIGINT).
 :func:`fly_world` is the sweep's flight (a ``world:NAME`` scenario).
 """
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -15,13 +22,15 @@ from typing import Any
 from benchmarks.runner.identity import file_sha256, planner_settings, run_hash, settings_json
 from benchmarks.runner.provenance import flight_version, project_version
 
-__all__ = ["OUTCOMES", "MEASURED", "PROGRESS_SECONDS", "FlightRun", "world_planner_kwargs", "fly", "fly_world",
+__all__ = ["DEFAULT_FLIGHT_LIMIT", "planner_raised", "OUTCOMES", "MEASURED", "PROGRESS_SECONDS", "FlightRun", "world_planner_kwargs", "fly", "fly_world",
            "flight_progress"]
 
 #: Seconds of flight between two points of a flight's time series (``progress``).
 PROGRESS_SECONDS = 1.0
 
-#: What a flight ends in ("error": it raised).
+#: Default wall seconds one arena flight may take (``--flight-limit``).
+DEFAULT_FLIGHT_LIMIT = 600.0
+#: What a flight ends in ("error": it raised, its planner failed, or it ran past its wall limit).
 OUTCOMES: tuple[str, ...] = ("arrived", "collision", "timeout", "error")
 #: The measured columns of a flight, in the order results list them.
 MEASURED: tuple[str, ...] = (
@@ -37,6 +46,8 @@ class FlightRun:
 
     ``version`` and ``flight_version`` are the submitting process's: a worker
     running other code refuses the flight rather than file it under them.
+    ``flight_limit`` (wall seconds, None: none) bounds the flight, not its
+    definition: it is left out of the run id.
     """
 
     world: str
@@ -50,18 +61,20 @@ class FlightRun:
     max_time: float | None = None
     version: str = ""
     flight_version: int = 0
+    flight_limit: float | None = DEFAULT_FLIGHT_LIMIT
 
     @property
     def run_id(self) -> str:
         """16 hex digits of everything above but the file's path (its bytes are in the hash)."""
-        return run_hash({"kind": "flight", **{k: v for k, v in self.__dict__.items() if k != "world_file"}})
+        return run_hash({"kind": "flight", **{k: v for k, v in self.__dict__.items()
+                                              if k not in ("world_file", "flight_limit")}})
 
     def run(self) -> dict[str, Any]:
         return fly(self)
 
     @classmethod
     def make(cls, world: str, planner: str, seed: int, dropout: float, nominal: bool = False,
-             max_time: float | None = None) -> "FlightRun":
+             max_time: float | None = None, flight_limit: float | None = DEFAULT_FLIGHT_LIMIT) -> "FlightRun":
         """The flight of ``planner`` in ``world`` (a name or a TOML path) at ``seed``.
 
         Raises
@@ -78,7 +91,8 @@ class FlightRun:
             raise ValueError(f"world {world!r}: its file {spec.source} is not a file")
         params = settings_json(planner_settings(planner, world_planner_kwargs(spec, planner)))
         return cls(world, str(path.resolve()), file_sha256(path), planner, params, int(seed), float(dropout),
-                   bool(nominal), None if max_time is None else float(max_time), project_version(), flight_version())
+                   bool(nominal), None if max_time is None else float(max_time), project_version(), flight_version(),
+                   None if flight_limit is None else float(flight_limit))
 
 
 def world_planner_kwargs(spec: Any, name: str) -> dict[str, Any]:
@@ -111,7 +125,7 @@ def fly(flight: FlightRun) -> dict[str, Any]:
             if flown != flight.planner_params:
                 raise RuntimeError(f"the mission's planner has parameters {flown}, "
                                    f"not the {flight.planner_params} the run recorded")
-            res, log = mission.run(max_time=flight.max_time)
+            res, log = mission.run(max_time=flight.max_time, wall_limit=flight.flight_limit)
             iterations = mission.iterations
         row["progress"] = flight_progress(log)
         if res.nominal != flight.nominal:
@@ -126,12 +140,32 @@ def fly(flight: FlightRun) -> dict[str, Any]:
             planning_seconds=float(res.planning_seconds), wall_seconds=float(res.wall_seconds),
             planning_share=float(res.planning_share), max_period_planning=float(res.max_period_planning),
         )
+        if res.outcome == "error":  # the planner failed, or the wall limit was passed: the reason says which
+            row["error"] = res.reason
     # Any exception of one flight must become a row, not end the others.
     except Exception as err:  # noqa: BLE001
-        row.update(outcome="error", arrived=False, error=f"{type(err).__name__}: {err}")
-        if row["wall_seconds"] is None:
-            row["wall_seconds"] = time.perf_counter() - wall0
+        _error_row(row, err, wall0)
+    except (SystemExit, GeneratorExit, KeyboardInterrupt) as err:
+        if not planner_raised(err):
+            raise  # a real Ctrl-C: the runner's interrupt path writes what is done
+        _error_row(row, err, wall0)
     return row
+
+
+def planner_raised(err: BaseException) -> bool:
+    """Whether ``err`` (SystemExit, GeneratorExit, KeyboardInterrupt) must be code's, not the user's:
+    anything but a KeyboardInterrupt, or one where Ctrl-C raises none (SIGINT not Python's default
+    handler, as in a worker process, or off the main thread)."""
+    if not isinstance(err, KeyboardInterrupt):
+        return True
+    main = threading.current_thread() is threading.main_thread()
+    return not main or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+
+
+def _error_row(row: dict[str, Any], err: BaseException, wall0: float) -> None:
+    row.update(outcome="error", arrived=False, error=" ".join(f"{type(err).__name__}: {err}".split()))
+    if row["wall_seconds"] is None:
+        row["wall_seconds"] = time.perf_counter() - wall0
 
 
 def flight_progress(log: Any, every: float = PROGRESS_SECONDS) -> list[dict[str, Any]]:
@@ -153,11 +187,13 @@ def flight_progress(log: Any, every: float = PROGRESS_SECONDS) -> list[dict[str,
             for i in idx]
 
 
-def fly_world(world: Any, planner: str, seed: int, iterations: int) -> Any:
+def fly_world(world: Any, planner: str, seed: int, iterations: int,
+              flight_limit: float | None = DEFAULT_FLIGHT_LIMIT) -> Any:
     """The sweep's flight: ``planner`` in the loaded ``world`` at ``seed`` (nominal
-    values, default dropout), ``iterations`` per sensing period; its MissionResult."""
+    values, default dropout), ``iterations`` per sensing period, at most ``flight_limit``
+    wall seconds; its MissionResult (outcome "error" when the planner failed or the limit passed)."""
     from sim.flight import Mission
 
     with Mission(world, planner=planner, seed=seed, iterations=iterations) as mission:
-        res, _ = mission.run()
+        res, _ = mission.run(wall_limit=flight_limit)
     return res

@@ -17,8 +17,8 @@ planner runs the calls one at a time, and the caller waits for each at most
   Its late value is dropped; a late exception is the fault of the next call
   (the planner's state is then past trusting).
 
-The thread is a daemon: a planner that never returns does not keep the
-process alive. numba's thread count is the caller's (it is per thread).
+The thread is a daemon (a planner that never returns does not keep the
+process alive) and blocks SIGINT (the kernel hands a Ctrl-C to the caller's thread). numba's thread count is the caller's (it is per thread).
 The hand-off costs tens of microseconds a call (CHANGELOG.md, issue 28's
 measurement), against replans of milliseconds.
 """
@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import queue
+import signal
 import sys
 import threading
 from typing import Any, Callable
@@ -102,6 +103,8 @@ class _Call:
 
 def _serve(jobs: queue.SimpleQueue, threads: int | None) -> None:
     """The worker thread: run the calls handed over until told to stop (None)."""
+    if hasattr(signal, "pthread_sigmask"):  # Ctrl-C goes to the caller's thread, which waits interruptibly
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     if threads is not None:
         import numba
 

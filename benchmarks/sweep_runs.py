@@ -389,8 +389,9 @@ def run(spec: RunSpec) -> dict[str, Any]:
                 worker.close()
     # Any exception of one run (an unsolvable map, a bad parameter, a crash in
     # the simulator) must become a failed row, not end the other runs.
-    except PlannerFault as err:
-        row.update(success=False, error=str(err))
+    except PlannerFault as err:  # what the run raised on its thread, named as before
+        e = err.error
+        row.update(success=False, error=" ".join(f"{type(e).__name__}: {e}".rstrip(": ").split()))
     except Exception as err:  # noqa: BLE001
         row.update(success=False, error=f"{type(err).__name__}: {err}")
     except (SystemExit, GeneratorExit, KeyboardInterrupt) as err:  # a flight's planner's constructor

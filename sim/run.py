@@ -18,7 +18,8 @@ wall seconds (the plan flown, or a hover, holds meanwhile).
 
 Exit status: 0 arrived; 1 the mission failed (collision or timeout); 2 bad
 input (flags, world, planner name; nothing flown) or a log that could not be
-written; 3 the planner failed (outcome "error").
+written; 3 the planner failed (outcome "error"; or its constructor failed:
+one line on stderr, nothing flown, no log).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from planning.api import known_names, planner_class
 from outputs.files import atomic_write_text, check_output_path
+from sim.decide.planner_guard import PlannerFault
 from sim.flight import Mission, MissionResult
 from sim.world.vehicle import CONTROL_HZ
 from worlds import WorldError, available, load, loads
@@ -216,6 +218,9 @@ def main(argv: list[str] | None = None) -> int:
             # seconds (and a first run compiles them): say so instead of sitting silent.
             print(f"preparing {spec.name} (scene, sensor, planner kernels)...", file=sys.stderr, flush=True)
         mission = Mission(spec, record=video, fps=fps, size=size, camera=a.camera, **kw)
+    except PlannerFault as fault:  # its import or constructor failed: nothing flown
+        print(f"error: {fault}", file=sys.stderr)
+        return 3
     except (WorldError, ValueError, OSError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

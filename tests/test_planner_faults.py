@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from benchmarks import arena, faulty_planners, sweep
-from benchmarks.runner.flight_task import FlightRun, fly
+from benchmarks.runner.flight_task import FlightRun, fly, planner_raised
 from planning.api import make_planner
 from planning.grid import Grid, check_path
 from sim.decide.planner_guard import PlannerFault, PlannerWorker, check_limit
@@ -286,17 +286,25 @@ def _constructor_run(cls: str) -> FlightRun:
     return FlightRun(**{**FlightRun.make("static", FAULTY + "Steady", 3, 0.0).__dict__, "planner": FAULTY + cls})
 
 
-def test_what_a_constructor_raises_is_an_error_row_unless_it_may_be_a_ctrl_c():
-    row = fly(_constructor_run("ExitsInConstructor"))
-    assert row["outcome"] == "error" and row["error"] == "SystemExit: 5"
+@pytest.mark.parametrize("cls, what", [("ExitsInConstructor", "SystemExit: 5"),
+                                       ("InterruptsInConstructor", "KeyboardInterrupt")])
+def test_what_a_constructor_raises_is_an_error_row_and_sim_run_exit_3(cls, what, tmp_path, capsys):
+    row = fly(_constructor_run(cls))
+    assert row["outcome"] == "error"
+    assert row["error"] == f"PlannerFault: planner {FAULTY}{cls} failed in its construction: {what}"
+    assert main(["--world", "static", "--planner", FAULTY + cls, "--no-video", "--log", str(tmp_path / "l.json")]) == 3
+    assert capsys.readouterr().err.strip().splitlines()[-1] == f"error: {row['error'].split(': ', 1)[1]}"
+    assert not (tmp_path / "l.json").exists()
+
+
+def test_a_keyboard_interrupt_outside_the_guard_is_contained_only_where_it_cannot_be_a_ctrl_c():
+    assert planner_raised(SystemExit(0)) and planner_raised(GeneratorExit())
+    assert not planner_raised(KeyboardInterrupt())  # Python's own Ctrl-C handler: it may be the user's
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in a pool worker: no Ctrl-C reaches it
     try:
-        row = fly(_constructor_run("InterruptsInConstructor"))
+        assert planner_raised(KeyboardInterrupt())
     finally:
         signal.signal(signal.SIGINT, previous)
-    assert row["outcome"] == "error" and row["error"].startswith("KeyboardInterrupt")
-    with pytest.raises(KeyboardInterrupt):  # Python's own Ctrl-C handler: it may be the user's
-        fly(_constructor_run("InterruptsInConstructor"))
 
 
 @pytest.mark.timeout(300)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from planning.api import Planner, canonical_name, make_planner
+from sim.decide.planner_guard import PlannerFault, PlannerWorker
 from worlds.spec import WorldError, WorldSpec
 
 
@@ -46,6 +48,9 @@ def choose_planner(spec: WorldSpec, planner: str | Planner | None, seed: int, fl
         An unknown planner, or parameters it refuses (naming the world file's table).
     ValueError
         ``iterations`` not an integer of at least 1.
+    PlannerFault
+        The planner's module or constructor raised something else (SystemExit and
+        KeyboardInterrupt included: they run on a thread of their own).
     """
     built: Planner | None = None
     if isinstance(planner, Planner):
@@ -58,14 +63,24 @@ def choose_planner(spec: WorldSpec, planner: str | Planner | None, seed: int, fl
             raise WorldError(f"{'planner' if planner else f'{spec.source}: [planner] name'}: {err}") from None
         params = dict(spec.planner.params) if own else {}
     if not flies_route and built is None:
-        try:
-            built = make_planner(name, seed=seed, **params)
-        except (ValueError, TypeError) as err:
-            where = f"{spec.source}: [planner.params]" if params else "planner"
-            raise WorldError(f"{where}: {err}") from None
+        built = _build(spec, name, seed, params)
     if iterations is None:
         iterations = 1 if built is not None and built.one_shot else spec.planner.iterations_per_period
     if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 1:
         raise ValueError(f"iterations per period must be an integer of at least 1, got {iterations!r}")
     flown = None if flies_route else built
     return PlannerChoice(flown, "route" if flies_route else name, params, int(iterations))
+
+
+def _build(spec: WorldSpec, name: str, seed: int, params: dict[str, Any]) -> Planner:
+    """``make_planner`` on a thread of its own: its import and constructor are planner code."""
+    worker = PlannerWorker(name, None)
+    try:
+        return worker.call(functools.partial(make_planner, name, seed=seed, **params), where="its construction")[1]
+    except PlannerFault as fault:
+        if isinstance(fault.error, (ValueError, TypeError)):
+            where = f"{spec.source}: [planner.params]" if params else "planner"
+            raise WorldError(f"{where}: {fault.error}") from None
+        raise
+    finally:
+        worker.close()

@@ -42,8 +42,12 @@ CASE_TIMEOUT = 240
 ROOT = Path(__file__).resolve().parents[1]
 PREFIX = "benchmarks.faulty_planners:"
 #: Flags of every flight: the static world, no video, the case's limits.
-FLIGHT = ("--world", "static", "--no-video", "--quiet", "--seed", "1", "--max-time", "20")
+FLIGHT = ("--world", "static", "--no-video", "--quiet", "--seed", "1")
+#: Simulated seconds of a flight unless its case says (a well-behaved one arrives in about 25).
+MAX_TIME = ("--max-time", "40")
 LIMIT = ("--replan-limit", "0.5")
+#: What pybullet prints on loading, not the flight's.
+NOISE = ("pybullet build", "argv[")
 
 
 @dataclass(frozen=True)
@@ -66,8 +70,8 @@ CASES: tuple[Case, ...] = (
     Case("FloatPath", "the right cells as floats + 0.4"),
     Case("EmptyPath", "a (0, 2) path instead of None"),
     Case("SleepsInIterate", "sleeps 3 s per iteration, limit 0.5 s", LIMIT),
-    Case("SleepsInIterate", "sleeps 3 s per iteration, budget 1 s (no limit flag: the world's 30 s)",
-         ("--replan-budget", "1", "--max-time", "3")),
+    Case("SleepsInIterate", "sleeps 3 s per iteration, budget 1 s and no limit flag (the world's 30 s): "
+         "the budget cannot cut a one-iteration replan", ("--replan-budget", "1", "--max-time", "3")),
     Case("ListPath", "a list of (row, col) tuples"),
     Case("NeverFinds", "best stays None (no path)", ("--max-time", "5")),
     Case("OutOfMemory", "MemoryError"),
@@ -107,10 +111,11 @@ def _key_line(out: str, err: str) -> str:
     lines = [x for x in out.splitlines() if x.startswith(("ARRIVED", "FAILED", "ERROR"))]
     if lines:
         return lines[0]
-    err_lines = [x for x in err.splitlines() if x.strip() and not x.startswith(("pybullet build", "argv["))]
-    if err_lines:
-        return err_lines[-1]
-    return (out.strip().splitlines() or ["(nothing)"])[-1]
+    for text in (err, out):
+        said = [x for x in text.splitlines() if x.strip() and not x.startswith(NOISE)]
+        if said:
+            return said[-1]
+    return "(nothing)"
 
 
 def _run(cmd: list[str], env: dict[str, str]) -> tuple[str, str, str]:
@@ -124,7 +129,8 @@ def _run(cmd: list[str], env: dict[str, str]) -> tuple[str, str, str]:
 
 def _flight(case: Case, tmp: Path, env: dict[str, str]) -> list[str]:
     log = tmp / f"{case.planner}-{len(case.extra)}.json"
-    args = ["--planner", PREFIX + case.planner, *FLIGHT, *case.extra, "--log", str(log)]
+    limit = () if "--max-time" in case.extra else MAX_TIME
+    args = ["--planner", PREFIX + case.planner, *FLIGHT, *limit, *case.extra, "--log", str(log)]
     t0 = time.perf_counter()
     status, out, err = _run([sys.executable, "-m", "sim.run", *args], env)
     kept = "no log"
@@ -139,7 +145,7 @@ def _flight(case: Case, tmp: Path, env: dict[str, str]) -> list[str]:
 def _arena(tmp: Path, env: dict[str, str]) -> list[str]:
     db = tmp / "arena.csv"
     planners = ["astar", PREFIX + "ExitInIterate", PREFIX + "NanPath"]
-    args = ["--worlds", "static", "--planners", *planners, "--seeds", "1,2", "--max-time", "20", "--executor",
+    args = ["--worlds", "static", "--planners", *planners, "--seeds", "1,2", "--max-time", "40", "--executor",
             "inline", "--quiet", "--no-plot", "--out", str(db)]
     t0 = time.perf_counter()
     status, out, err = _run([sys.executable, "-m", "benchmarks.arena", *args], env)

@@ -25,7 +25,8 @@ One step is one control period (1/48 s) of :class:`sim.flight.loop.Flight`:
 - **reward**: ``progress_weight`` times the metres gained towards the goal,
   minus ``time_penalty`` per simulated second, minus ``contact_penalty`` on
   a collision.
-- **terminated** on arrival or collision, **truncated** at the time limit.
+- **terminated** on arrival or collision, **truncated** at the time limit (or when the planner
+  failed: outcome "error", the vehicle braked to a hover).
 
 ``reset(seed=s)`` draws the scenario of seed ``s`` (worlds/scenario.py; the
 planner and the sensor take the seed's other streams), so the same seed
@@ -188,7 +189,7 @@ class FlightEnv(gym.Env):
             reward -= contact
         self._distance = distance
         terminated = flight.outcome in ("arrived", "collision")
-        truncated = flight.outcome == "timeout"
+        truncated = flight.outcome in ("timeout", "error")  # error: the planner failed, the vehicle hovers
         return self._observation(), float(reward), terminated, truncated, self._info()
 
     def render(self) -> np.ndarray | None:

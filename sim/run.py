@@ -20,6 +20,8 @@ when the flight finished; an interrupted or failed flight leaves it partial,
 beside the old video. Ctrl-C (SIGINT) or SIGTERM during the flight ends it
 after the current control period: the log of the flight so far is written
 (outcome ``interrupted``), one line on stderr says what was kept.
+``--replan-limit`` abandons a replan still running after that many wall
+seconds (the plan flown, or a hover, holds meanwhile).
 
 Exit status:
 
@@ -27,7 +29,10 @@ Exit status:
 - 1: the mission failed (collision or timeout);
 - 2: bad input or a refused output (one line on stderr, nothing flown), or
   the log or the video could not be written after the flight;
-- 3: the planner raised (outcome ``error``);
+- 3: the planner failed (outcome ``error``: it raised, SystemExit and
+  KeyboardInterrupt included, or answered with a path outside the protocol;
+  the vehicle braked to a hover and the log is written), or its constructor
+  failed (one line on stderr, nothing flown, no log);
 - 74: standard output could not be written (one line on stderr; the log was
   written before);
 - 130 (SIGINT) or 143 (SIGTERM), 128 + the signal: interrupted.
@@ -46,6 +51,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from planning.api import known_names, planner_class
 from outputs.files import atomic_write_text, check_output_path
+from sim.decide.planner_guard import PlannerFault
 from sim.flight import Mission, MissionResult
 from sim.flight.log import MissionLog
 from sim.flight.replay_log import MAX_REPLAN_BUDGET, ReplayLog, read_replay_log, world_hash
@@ -54,6 +60,12 @@ from sim.video.process import VideoProcessError, partial_path
 from sim.world.vehicle import CONTROL_HZ
 from worlds import WorldError, available, load, loads
 from worlds.spec import MAX_TIME
+
+from worlds.keys import keys_of
+from worlds.schema import MissionSpec
+
+#: The longest ``--replan-limit`` (s): the world schema's bound of ``[mission] replan_limit``.
+MAX_REPLAN_LIMIT: float = dict(keys_of(MissionSpec))["replan_limit"].maximum
 
 if TYPE_CHECKING:
     from tqdm import tqdm
@@ -131,6 +143,10 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--replan-budget", default=None,
                     help=f"wall seconds a replan may iterate, in (0, {MAX_REPLAN_BUDGET:g}]; the rest of its iterations are skipped "
                          "and the replan is logged cut (default: none, every iteration runs)")
+    ap.add_argument("--replan-limit", default=None,
+                    help=f"wall seconds after which a replan still running is abandoned, in (0, {MAX_REPLAN_LIMIT:g}]; the plan "
+                         "flown (or a hover) holds and the planner is not called again until it returns "
+                         "(default: the world's [mission] replan_limit, 30 s)")
     ap.add_argument("--camera", default="chase", choices=("chase", "overview"), help="3-D view of the video")
     ap.add_argument("--fps", default="24", help=f"video frames per simulated second (1-{CONTROL_HZ})")
     ap.add_argument("--size", default="640x480", help="3-D view size WxH in pixels (the map panel is HxH beside it)")
@@ -169,7 +185,8 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
     if a.replay is not None:
         given = [f for f, v in (("--world", a.world), ("--planner", a.planner), ("--seed", a.seed),
                                 ("--dropout", a.dropout), ("--max-time", a.max_time),
-                                ("--replan-budget", a.replan_budget)) if v is not None]
+                                ("--replan-budget", a.replan_budget), ("--replan-limit", a.replan_limit))
+                 if v is not None]
         if a.nominal:
             given.append("--nominal")
         if given:
@@ -187,7 +204,8 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
         planner_class(a.planner)  # an unknown name or a reference that does not import: one line, exit 2
     kw = dict(planner=a.planner, seed=_integer("--seed", a.seed, 0, 2**63 - 1),
               dropout=_real("--dropout", a.dropout, 0.0, 1.0, hi_open=True), nominal=a.nominal,
-              replan_budget=_real("--replan-budget", a.replan_budget, 0.0, MAX_REPLAN_BUDGET, lo_open=True))
+              replan_budget=_real("--replan-budget", a.replan_budget, 0.0, MAX_REPLAN_BUDGET, lo_open=True),
+              replan_limit=_real("--replan-limit", a.replan_limit, 0.0, MAX_REPLAN_LIMIT, lo_open=True))
     return spec, kw, _real("--max-time", a.max_time, 0.0, MAX_TIME, lo_open=True), text, spec.source, None
 
 
@@ -271,6 +289,9 @@ def _run(a: argparse.Namespace, request: StopRequest) -> int:
         print(f"interrupted ({request.name}) during the set-up: nothing was flown and nothing written",
               file=sys.stderr)
         return exit_status(stop.signum)
+    except PlannerFault as fault:  # its import or constructor failed: nothing flown
+        print(f"error: {fault}", file=sys.stderr)
+        return 3
     except (WorldError, ValueError, OSError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -304,7 +325,12 @@ def _run(a: argparse.Namespace, request: StopRequest) -> int:
     if video_error is not None:
         print(f"error: {video_error}", file=sys.stderr)
         return 2
-    return 0 if result.arrived else 1
+    return _status(result)
+
+
+def _status(result: MissionResult) -> int:
+    """0 arrived, 3 the planner failed (outcome "error"), 1 any other failed mission."""
+    return 0 if result.arrived else 3 if result.outcome == "error" else 1
 
 
 def _fly(mission: Mission, max_time: float | None, bar: Progress | None,

@@ -89,11 +89,12 @@ class ReplayLog:
     flight_time: float
     distance: float
     notes: tuple[str, ...] = ()
+    replan_limit: float | None = None
 
     def mission_kwargs(self) -> dict[str, Any]:
         """The keyword arguments of :class:`~sim.flight.builder.Mission` that fly it again."""
         return dict(planner=self.planner, seed=self.seed, dropout=self.dropout, iterations=self.iterations,
-                    nominal=self.nominal, replan_budget=self.replan_budget)
+                    nominal=self.nominal, replan_budget=self.replan_budget, replan_limit=self.replan_limit)
 
 
 class _LogReader(Reader):
@@ -173,11 +174,14 @@ def read_replay_log(path: str | Path, allow_import: bool = False) -> ReplayLog:
     if budget is not None:
         budget = r.number("inputs", "replan_budget", budget,
                           Key("number", "", unit="s", positive=True, maximum=MAX_REPLAN_BUDGET))
+    limit = inp.get("replan_limit")  # logs written before the replan limit have none: the world's
+    if limit is not None:
+        limit = r.number("inputs", "replan_limit", limit, _key(MissionSpec, "replan_limit"))
     max_time = r.number("top level", "max_time", data["max_time"], _key(MissionSpec, "time_limit"))
     outcome, flight_time, distance = _check_result(r, data["result"], spec, seed, max_time)
     _check_scenario(r, data["scenario"], spec, seed, nominal, hashed=not notes)
     return ReplayLog(path, text, source, spec, seed, nominal, planner, dropout, iterations, budget, max_time,
-                     outcome, flight_time, distance, notes)
+                     outcome, flight_time, distance, notes, limit)
 
 
 def _check_hash(r: _LogReader, data: Mapping[str, Any], text: str) -> tuple[str, ...]:

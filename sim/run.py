@@ -19,7 +19,8 @@ The video is written to ``NAME.partial.mp4`` and replaces ``NAME.mp4`` only
 when the flight finished; an interrupted or failed flight leaves it partial,
 beside the old video. Ctrl-C (SIGINT) or SIGTERM during the flight ends it
 after the current control period: the log of the flight so far is written
-(outcome ``interrupted``), one line on stderr says what was kept.
+beside the log path as ``NAME.partial.json`` (outcome ``interrupted``; an
+earlier ``NAME.json`` is kept), one line on stderr says what was kept.
 ``--replan-limit`` abandons a replan still running after that many wall
 seconds (the plan flown, or a hover, holds meanwhile).
 
@@ -234,7 +235,9 @@ def _say(text: str) -> None:
         raise _StdoutLost(getattr(err, "strerror", None) or str(err)) from None
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, exiting: bool = False) -> int:
+    """The command line; the exit status (the module docstring). ``exiting``: the process ends
+    after it (``python -m sim.run``), so a signal repeated after the flight stopped is ignored."""
     a = parse(argv)
     try:
         if a.help_planner:
@@ -246,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
             _say(text)
             return 0
         request = StopRequest()
-        with request.installed():
+        with request.installed(exiting):
             return _run(a, request)
     except _StdoutLost as err:
         print(f"error: standard output cannot be written ({err}); the log, if any, was written first",
@@ -304,6 +307,8 @@ def _run(a: argparse.Namespace, request: StopRequest) -> int:
     meta = mission.meta | {"world_source": source, "world_text": text, "world_sha256": world_hash(text),
                            "max_time": max_time if max_time is not None else mission.spec.mission.time_limit}
     if log_path is not None:
+        if result.outcome == "interrupted":  # the flight so far: never over a finished flight's log
+            log_path = partial_path(log_path)
         try:
             atomic_write_text(log_path, json.dumps(log.to_json(result, meta)), what="--log")
         except (ValueError, OSError) as err:
@@ -400,6 +405,8 @@ def _outputs(a: argparse.Namespace, world: str, replaying: bool,
     outputs = [(f, p) for f, p in (("--record", video), ("--log", log_path)) if p is not None]
     if video is not None:
         outputs.append(("the partial video of --record", partial_path(Path(video))))
+    if log_path is not None:
+        outputs.append(("the partial log of --log", partial_path(Path(log_path))))
     for i, (flag, p) in enumerate(outputs):
         for other, q in inputs + outputs[:i]:
             if _same_file(Path(p), Path(q)):
@@ -410,6 +417,7 @@ def _outputs(a: argparse.Namespace, world: str, replaying: bool,
         check_output_path(partial_path(video), "--record's partial video")
     if log_path is not None:
         log_path = check_output_path(log_path, "--log")
+        check_output_path(partial_path(log_path), "--log's partial log")
     return video, log_path
 
 
@@ -422,5 +430,10 @@ def _replay_verdict(was: ReplayLog, result: MissionResult) -> str:
             f"{result.flight_time:.3f} s, {result.distance:.3f} m now")
 
 
+def cli() -> int:
+    """``python -m sim.run`` and the ``pdaco-fly`` script: :func:`main` in a process that ends after it."""
+    return main(exiting=True)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(cli())

@@ -280,9 +280,9 @@ def test_a_signal_during_the_flight_keeps_the_log_and_the_old_video(tmp_path, si
     last = err.strip().splitlines()[-1]
     assert code == status, err[-2000:]
     assert last.startswith(f"interrupted ({signal.Signals(sig).name}) at t = ") and "Traceback" not in err
-    data = json.loads(log.read_text())
+    data = json.loads((tmp_path / "v.partial.json").read_text())
     assert data["result"]["outcome"] == "interrupted" and 0 < data["result"]["flight_time"] < 30
-    assert video.read_bytes() == b"the old video"
+    assert video.read_bytes() == b"the old video" and log.read_text() == "the old log"
     assert (tmp_path / "v.partial.mp4").stat().st_size > 1000 and "v.partial.mp4" in last
 
 

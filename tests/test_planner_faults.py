@@ -144,8 +144,11 @@ def test_a_real_ctrl_c_still_interrupts_a_flight_waiting_for_its_planner(tmp_pat
         _, err = proc.communicate(timeout=60)
     finally:
         proc.kill()
-    assert proc.returncode in (-signal.SIGINT, 130, 1) and "KeyboardInterrupt" in err
+    # The stop request is not held up by the planner: the replan under way is abandoned.
+    assert proc.returncode == 130, err[-2000:]
+    assert err.strip().splitlines()[-1].startswith("interrupted (SIGINT) at t = ") and "Traceback" not in err
     assert "failed in" not in err
+    assert json.loads((tmp_path / "l.partial.json").read_text())["result"]["outcome"] == "interrupted"
 
 
 # -- the replan limit ----------------------------------------------------------------------

@@ -30,6 +30,7 @@ import queue
 import signal
 import sys
 import threading
+import time
 from typing import Any, Callable
 
 __all__ = ["MAX_LIMIT", "PlannerFault", "PlannerWorker", "check_limit"]
@@ -122,6 +123,12 @@ def _numba_threads() -> int | None:
     return None if numba is None else int(numba.get_num_threads())
 
 
+#: Wall seconds between two looks at a stop request while a call is waited for: a Ctrl-C ends a
+#: flight waiting on a hung planner within this (well under a person's patience), at one
+#: wake-up of the waiting thread per look.
+STOP_POLL = 0.05
+
+
 class PlannerWorker:
     """Runs a planner's calls on its own daemon thread, waiting for each at most ``limit`` seconds.
 
@@ -139,6 +146,9 @@ class PlannerWorker:
         self._jobs: queue.SimpleQueue = queue.SimpleQueue()
         self._thread: threading.Thread | None = None
         self._current: _Call | None = None  # the last call, until its value is taken
+        #: Asked while a call is waited for (None: never): once true, the call is abandoned as at
+        #: the limit, so a stop request (Ctrl-C, sim/flight/stop.py) is not held up by a slow planner.
+        self.stop: Callable[[], bool] | None = None
 
     @property
     def busy(self) -> bool:
@@ -170,12 +180,25 @@ class PlannerWorker:
                                             name=f"planner-{self.name}", daemon=True)
             self._thread.start()
         self._jobs.put(job)
-        if not job.done.wait(self.limit):
+        if not self._wait(job):
             return False, None
         self._current = None
         if job.error is not None:
             raise job.fault(self.name) from job.error
         return True, job.value
+
+    def _wait(self, job: _Call) -> bool:
+        """Wait for ``job`` until the limit or a stop request; whether it is done."""
+        if self.stop is None:
+            return job.done.wait(self.limit)
+        deadline = None if self.limit is None else time.monotonic() + self.limit
+        while not self.stop():
+            left = STOP_POLL if deadline is None else min(STOP_POLL, deadline - time.monotonic())
+            if job.done.wait(max(left, 0.0)):
+                return True
+            if deadline is not None and time.monotonic() >= deadline:
+                return False
+        return job.done.is_set()
 
     def close(self) -> None:
         """Let the thread end once its call (if any) returns; a hung one stays a daemon."""

@@ -258,6 +258,8 @@ class Mission:
         ``stop()`` is asked after every control period; once it is true, the flight ends there,
         outcome "interrupted" (sim/flight/stop.py: Ctrl-C), and its result and log are the flight so far.
         """
+        if self.cycle.replanner is not None:  # a stop request must not wait for a hung planner
+            self.cycle.replanner.worker.stop = stop
         flight = Flight(self, max_time, progress, wall_limit)
         while not flight.step():
             if stop is not None and stop():

@@ -5,8 +5,11 @@ signals. While the world is being set up (``raising``), a signal raises
 :class:`Interrupted` at once, so the set-up unwinds and releases what it
 built (sim/flight/builder.py). Once the flight flies, a signal only records
 itself: ``Mission.run(stop=request)`` asks it once per control period and
-ends the flight there, outcome ``"interrupted"``, with its log; the planner
-is never cut mid-iteration. A second signal changes nothing but the count.
+ends the flight there, outcome ``"interrupted"``, with its log; the planner's
+thread is asked too (sim/decide/planner_guard.py), so a replan under way is
+abandoned within ``STOP_POLL`` rather than waited for (the planner's own
+iteration is never cut: it runs on, and its result is dropped). A second
+signal changes nothing but the count.
 Signals are delivered to the main thread, where this must be installed.
 """
 
@@ -70,11 +73,16 @@ class StopRequest:
             raise Interrupted(signum)
 
     @contextlib.contextmanager
-    def installed(self) -> Iterator["StopRequest"]:
-        """This request as the handler of SIGINT and SIGTERM (the earlier handlers back afterwards)."""
+    def installed(self, exiting: bool = False) -> Iterator["StopRequest"]:
+        """This request as the handler of SIGINT and SIGTERM (the earlier handlers back afterwards).
+
+        ``exiting``: the process ends when the block does (a command line's ``main``). Then, once
+        a signal came, both signals are ignored afterwards instead: a repeated Ctrl-C would
+        otherwise raise KeyboardInterrupt during the interpreter's shutdown, a traceback after
+        the flight's one line."""
         old = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
         try:
             yield self
         finally:
             for s, h in old.items():
-                signal.signal(s, h)
+                signal.signal(s, signal.SIG_IGN if exiting and self.count else h)

@@ -155,8 +155,10 @@ def _child_environment() -> Iterator[None]:
 
 
 def partial_path(path: Path) -> Path:
-    """Where the video is written until it is finished: ``<name>.partial.mp4`` beside ``path``."""
-    return path.with_name(f"{path.stem}.partial.mp4")
+    """Where an output of an unfinished flight goes: ``<name>.partial<suffix>`` beside ``path``
+    (the video until it is finished, ``NAME.partial.mp4``; an interrupted flight's log)."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.partial{path.suffix or '.mp4'}")
 
 
 # -- the flight's side ------------------------------------------------------------
@@ -536,6 +538,13 @@ def _stop_on_signal(signum: int, _frame: object) -> None:
     raise SystemExit(f"signal {signum}")
 
 
+def _deaf() -> None:
+    """The child's work is over and it is cleaning up: a SIGTERM from now on would only cut the
+    clean-up short (or raise during the interpreter's shutdown, a traceback on the flight's
+    terminal), so it is ignored; a child that hangs is killed by the flight after 10 s."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 def _own_group() -> None:
     """Leave the flight's process group: a Ctrl-C or a SIGTERM sent to the terminal's group is the
     flight's to handle (it finishes or abandons the video); the flight ends this process itself."""
@@ -652,6 +661,7 @@ def _encode(news: list[Any], free: list[Any], slots: Any, results: Any, shm_name
     except BaseException as err:  # noqa: BLE001 - reported to the flight, which raises
         _tell("error", f"{type(err).__name__}: {err}" if not isinstance(err, RuntimeError) else str(err))
     finally:
+        _deaf()
         _finish_file(writer, written, partial, path)
         with contextlib.suppress(BaseException):
             if shm is not None:
@@ -724,6 +734,7 @@ def _serve(k: int, n: int, spec_bytes: bytes, frame: GridFrame, look: VehicleLoo
     except BaseException as err:  # noqa: BLE001 - reported to the flight, which raises
         _tell("error", f"{type(err).__name__}: {err}", traceback.format_exc().strip().splitlines()[-1])
     finally:
+        _deaf()
         with contextlib.suppress(BaseException):
             if replay is not None:
                 replay.close()

@@ -64,7 +64,7 @@ def _fly_south(policy: PlanPolicy) -> None:
 
 def test_decisions_and_reasons_are_the_logs_words():
     # The log (and every result read from it) keeps its strings.
-    assert [d.value for d in Decision] == ["kept", "switched", "blocked", "new", "none"]
+    assert [d.value for d in Decision] == ["kept", "switched", "blocked", "new", "none", "invalid"]
     assert Reason.NO_PATH == "no path" and f"{Reason.YIELD}" == "yield"
     assert cos_deg(90.0) == 0.0 and cos_deg(60.0) == np.cos(np.radians(60.0))
 
@@ -131,7 +131,8 @@ def test_a_replacement_turning_sharply_at_speed_is_sharp_and_one_ahead_is_not():
 def test_a_sharp_replacement_at_speed_waits_until_the_vehicle_has_braked():
     policy = _policy()
     here = np.array([4.5, 2.5, ALTITUDE])  # cell (2, 4), flying east at 5 m/s
-    policy.plan.adopt(np.array([[2, 4], [2, 30]]), np.array([[2, 4], [2, 30]]), here, to_goal=True)
+    east_way = np.array([[2, 4], [2, 30], [12, 37]])  # a plan to the goal ends at its cell
+    policy.plan.adopt(east_way.copy(), east_way.copy(), here, to_goal=True)
     occ = np.zeros(FRAME.shape, dtype=bool)
     occ[6:19, 8:32] = True
     occ[0:6, 12] = True  # a wall across the south corridor: the way is north, round the block's west end

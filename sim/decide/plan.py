@@ -71,8 +71,20 @@ class Plan:
         """The waypoints (m, 3) m through ``waypoint_cells`` (m, 2) from ``position`` (m), kept as the plan's.
 
         A plan to the goal ends at the goal point; a one-waypoint plan starts
-        from the vehicle's position (the follower needs a segment).
+        from the vehicle's position (the follower needs a segment). The goal
+        point takes the place of the last waypoint only when that is the
+        goal's own cell: the join never crosses a cell the plan was not
+        checked on (sim/decide/plan_check.py refuses a path short of the goal).
+
+        Raises
+        ------
+        ValueError
+            A plan to the goal whose last waypoint is not the goal's cell.
         """
+        if to_goal and self.cell_of(self.goal_xy) != tuple(int(v) for v in waypoint_cells[-1]):
+            raise ValueError(f"a plan to the goal must end at the goal's cell {self.cell_of(self.goal_xy)}, not at "
+                             f"{tuple(int(v) for v in waypoint_cells[-1])}: check the path first "
+                             "(sim.decide.plan_check.check_plan)")
         self.waypoint_cells = waypoint_cells
         xy = self.frame.cell_to_world(waypoint_cells)
         wp = np.column_stack([xy, np.full(len(xy), self.altitude)])

@@ -29,6 +29,11 @@ in :class:`worlds.tuning.PolicyTuning`:
   it has braked (turning at speed overshoots the corner).
 - **no path**: the vehicle goes to the roomiest reachable place within
   ``refuge_radius`` (hovering in a missile's way is worse), or holds.
+- **invalid**: a path that is no way to fly (sim/decide/plan_check.py: not
+  from the start, a jump, a standstill, a corner cut, an occupied cell, short
+  of the goal) is never flown: the replan decides as if the planner had found
+  none (the plan flown is kept while it holds, else the refuge or the hold of
+  **no path**), and its verdict says ``invalid`` and why.
 
 The policy's state is explicit: the :class:`~sim.decide.plan.Plan` flown, at
 most one :class:`Hold` (a yield or a brake) and whether the plan is flown
@@ -48,6 +53,7 @@ from planning.grid import Grid
 from planning.search import astar, cost_to_go
 from planning.smoothing import prune, segment_clear
 from sim.decide.plan import Plan, polyline_length
+from sim.decide.plan_check import check_plan
 from sim.world.frame import GridFrame
 from worlds.tuning import PolicyTuning
 
@@ -60,6 +66,7 @@ class Decision(StrEnum):
     BLOCKED = "blocked"    # the plan was blocked (with reason brake: the vehicle brakes before the replacement)
     NEW = "new"            # the first plan
     NONE = "none"          # no plan, and none before
+    INVALID = "invalid"    # the planner's path is no way to fly (the verdict's why says what): not flown
 
 
 class Reason(StrEnum):
@@ -170,11 +177,12 @@ CARRY_ON = Command()
 
 @dataclass(frozen=True)
 class Verdict:
-    """A replan's decision, its reason and the follower's command."""
+    """A replan's decision, its reason, the follower's command and, for an invalid path, what is wrong with it."""
 
     decision: Decision
     reason: Reason
     command: Command
+    why: str = ""
 
 
 def cos_deg(degrees: float) -> float:
@@ -222,6 +230,8 @@ class PlanPolicy:
         self.brake_accel = float(brake_accel)
         self.switch_margin = float(switch_margin)
         self.plan = Plan(frame, goal_xy, altitude)
+        #: The goal's cell, where every plan to the goal must end.
+        self.goal_cell = self.plan.cell_of(self.plan.goal_xy)
         self.hold: Hold | None = None
         self.through_crossing = False
 
@@ -236,7 +246,21 @@ class PlanPolicy:
 
     # -- at a replan ----------------------------------------------------------------
     def decide(self, s: Situation, proposal: Proposal) -> Verdict:
-        """The decision on ``proposal`` in situation ``s``; the policy's state follows it."""
+        """The decision on ``proposal`` in situation ``s``; the policy's state follows it.
+
+        A path :func:`~sim.decide.plan_check.check_plan` refuses is not flown: the
+        decision is the one on no path at all, the verdict's decision ``invalid``
+        and its ``why`` what is wrong with the path.
+        """
+        if proposal.cells is not None:
+            why = check_plan(proposal.cells, s.grid, s.start, self.goal_cell)
+            if why is not None:
+                verdict = self._decide(s, Proposal(None, math.inf))
+                return Verdict(Decision.INVALID, verdict.reason, verdict.command, why)
+        return self._decide(s, proposal)
+
+    def _decide(self, s: Situation, proposal: Proposal) -> Verdict:
+        """The decision on a path that is a way to fly (or on none)."""
         reason = s.trigger or (Reason.BLOCKED if s.blocked else Reason.PERIOD)
         incumbent = self.plan.rest(s.held, s.start, s.position)
         kept_length = incumbent[1] if incumbent is not None else math.inf

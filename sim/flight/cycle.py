@@ -11,6 +11,8 @@ senses and flies the route. A replan the planner gave no answer to (its
 turn abandoned at the replan limit, or the planner still busy with one)
 keeps the plan flown unless it is blocked, else brakes to a hover; a
 planner's fault (sim/decide/planner_guard.py) goes up to the flight loop.
+A path that is no way to fly (sim/decide/plan_check.py) is not flown: the
+policy's verdict is ``invalid``, and the record says why.
 """
 
 from __future__ import annotations
@@ -64,6 +66,9 @@ class SensePlan:
         self.safety = safety
         self.route = route
         self.watch_range = float(watch_range)
+        if tuple(goal_cell) != policy.goal_cell:
+            raise ValueError(f"the planner's goal cell {tuple(goal_cell)} is not the policy's {policy.goal_cell}: "
+                             "build both from the same goal point and frame")
         frame = perception.frame
         # A sliver of an obstacle narrower than half a sample pitch may hide past its cells (m).
         self._blind = 0.5 * frame.cell / perception.sensor.samples
@@ -112,7 +117,7 @@ class SensePlan:
         self._command(verdict.command, position)
         wp = self.policy.plan.waypoints
         return Replan(round(t, 4), verdict.reason, turn.iterations, turn.seconds, turn.length,
-                      0 if wp is None else len(wp), verdict.decision, turn.cut)
+                      0 if wp is None else len(wp), verdict.decision, turn.cut, verdict.why)
 
     def _unanswered(self, t: float, position: np.ndarray, velocity: np.ndarray | None, why: str, seconds: float,
                     blocked: bool) -> Replan:

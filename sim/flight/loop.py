@@ -9,7 +9,9 @@ Gymnasium environment (sim/env.py), which passes its own velocity command
 to :meth:`Flight.step` instead of the follower's.
 
 Per control period: the follower's setpoint (or the given velocity), the
-safety layer's check (it may override the follower with an evasion), the
+safety layer's check (it may override the follower with an evasion; the
+periods it overrides, over all periods flown, are the flight's
+``intervention_share``), the
 PID, the world's threats moved once to where they are at the period's end,
 the physics, the clearances, the log and a video frame when due; then, unless the flight is
 over, what the next period starts with: a full scan and replan every
@@ -120,6 +122,7 @@ class Flight:
         self.fault, self._fault_step = "", 0
         self._evading = False
         self._evade_start = 0.0
+        self._overridden = 0  # control periods the safety layer overrode the command in
         self._next_scan = 0
         self._steps_per_scan = max(1, int(round(m.spec.sensor.period / self.dt)))
         self._steps_per_watch = max(1, int(round(m.spec.policy.watch_period / self.dt)))
@@ -144,6 +147,11 @@ class Flight:
     def evading(self) -> bool:
         """Whether the safety layer overrides the command now."""
         return self._evading
+
+    @property
+    def intervention_share(self) -> float:
+        """The share of the control periods flown so far in which the safety layer overrode the command."""
+        return self._overridden / self.k if self.k else 0.0
 
     @property
     def log(self) -> MissionLog:
@@ -221,6 +229,7 @@ class Flight:
         wanted = sp.velocity if velocity is None else velocity
         target = None if m.safety is None else m.safety.check(t, pos, vel, wanted, m.tracker, self._evading)
         if target is not None:
+            self._overridden += 1
             if not self._evading:
                 self._evading = True
                 self._evade_start = t
@@ -314,5 +323,6 @@ class Flight:
             evades=len(log.evades), kept=decisions.count(Decision.KEPT), switched=decisions.count(Decision.SWITCHED),
             blocked=decisions.count(Decision.BLOCKED), nominal=m.nominal, cut=sum(r.cut for r in log.replans),
             abandoned=sum(r.reason in (Reason.ABANDONED, Reason.BUSY) for r in log.replans),
+            intervention_share=self.intervention_share, invalid=decisions.count(Decision.INVALID),
         )
         return result, log

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 @dataclass
 class Replan:
     """One replan: when (s), why, iterations run, wall seconds, the planner's
-    path length (cells, inf if none), waypoints flown and what was decided."""
+    path length (cells, inf if none), waypoints flown, what was decided and,
+    for a path not flown (decision "invalid"), what is wrong with it."""
 
     t: float
     reason: str
@@ -19,10 +20,15 @@ class Replan:
     #: "kept" (the current plan stays; with reason "yield", the vehicle waits
     #: for a predicted crossing of it), "switched" (a shorter one replaced it),
     #: "blocked" (the current plan was blocked; with reason "brake", the
-    #: vehicle brakes before it takes the replacement), "new" (no plan before), "none"
+    #: vehicle brakes before it takes the replacement), "new" (no plan before), "none",
+    #: "invalid" (the planner's path is no way to fly and was not flown: sim/decide/plan_check.py;
+    #: the reason says what was flown instead: the plan kept, or "no path"'s refuge or hold)
     decision: str = "new"
     #: Whether the replan budget stopped the period's iterations early.
     cut: bool = False
+    #: What is wrong with the planner's path when the decision is "invalid" ("" otherwise; a log
+    #: written before this field reads as "").
+    why: str = ""
     # Reasons of a replan the planner gave no answer to: "abandoned" (past the replan
     # limit), "busy" (still running an abandoned one); "error": the planner failed.
 
@@ -65,6 +71,9 @@ class MissionResult:
         Those of them flown on the plan, outside every evasion (sim/flight/metrics.py).
     evades : int
         Times the safety layer overrode the follower.
+    intervention_share : float
+        The share of the flight's control periods in which the safety layer overrode the
+        follower's command (0 with no safety layer); times the flight time, the evasions' time.
     kept, switched, blocked : int
         Replan decisions (see :class:`Replan`).
     cut : int
@@ -72,6 +81,8 @@ class MissionResult:
     abandoned : int
         Replans the planner gave no answer to: abandoned at the replan limit, or
         with the planner still busy with an abandoned one (the plan flown, or a hover, held).
+    invalid : int
+        Replans whose path was no way to fly (decision "invalid"): not flown.
     nominal : bool
         True when the world's nominal values were flown (no scenario draw).
     """
@@ -101,6 +112,8 @@ class MissionResult:
     nominal: bool = False
     cut: int = 0
     abandoned: int = 0
+    intervention_share: float = 0.0
+    invalid: int = 0
 
     @property
     def planning_share(self) -> float:
@@ -115,7 +128,9 @@ class MissionResult:
                 f"{head} ({self.world}, {self.planner}, seed {self.seed}, {scenario}): {self.reason}",
                 f"  flight time {self.flight_time:.1f} s, distance {self.distance:.1f} m, {self.replans} replans "
                 f"(plan kept {self.kept}, switched {self.switched}, blocked {self.blocked}); "
-                f"{self.evades} evasion(s), {self.reversals} route reversal(s) ({self.plan_reversals} on the plan)",
+                f"{self.evades} evasion(s) ({100 * self.intervention_share:.1f} % of the flight overridden), "
+                f"{self.reversals} route reversal(s) ({self.plan_reversals} on the plan)"
+                + (f"; {self.invalid} invalid path(s) not flown" if self.invalid else ""),
                 f"  least clearance {self.min_clearance:.2f} m (to {self.min_clearance_to or '-'})"
                 + (f"; ambushed by {self.ambushes} radar(s) switching on around it" if self.ambushes else ""),
                 f"  wall {self.wall_seconds:.1f} s ({self.flight_time / max(self.wall_seconds, 1e-9):.1f}x real time), "

@@ -4,7 +4,9 @@ Each is :class:`Steady` (A* once per replan, a valid answer) but for one
 thing: it raises (an exception, ``SystemExit``, ``KeyboardInterrupt``,
 ``GeneratorExit``, ``MemoryError``, ...), answers with a path outside the
 protocol (NaN, negative or off-grid cells, (k, 3), floats, booleans, empty,
-too long), sleeps past the replan limit, or hangs. Fly one with
+too long), answers with a well-formed path that is no way to fly (through
+buildings, jumping, not from the vehicle's cell, short of the goal: not
+flown, sim/decide/plan_check.py), sleeps past the replan limit, or hangs. Fly one with
 ``python -m sim.run --planner benchmarks.faulty_planners:NAME``. Sleeps are
 :data:`NAP` seconds unless a class says otherwise; nothing here is random.
 """
@@ -379,3 +381,59 @@ class Spins(Steady):
         n = 0
         while True:
             n += 1
+
+
+# -- it answers with a path that is no way to fly (well-formed: check_path passes) ----------
+def straight_cells(a: tuple[int, int], b: tuple[int, int]) -> np.ndarray:
+    """The cells (k, 2) of the straight line from ``a`` to ``b``, one king move a step, obstacles or not."""
+    n = max(abs(b[0] - a[0]), abs(b[1] - a[1]))
+    if n == 0:
+        return np.array([a], dtype=np.int64)
+    f = np.arange(n + 1) / n
+    return np.column_stack([np.rint(a[0] + f * (b[0] - a[0])), np.rint(a[1] + f * (b[1] - a[1]))]).astype(np.int64)
+
+
+class StraightLine(Steady):
+    """The straight line from the vehicle's cell to the goal: 8-adjacent, through the buildings."""
+
+    def _iterate(self) -> np.ndarray | None:
+        return straight_cells(self.start, self.goal)
+
+
+class EveryFourthCell(Steady):
+    """A* 's path with only every fourth cell (and the goal) kept: it jumps."""
+
+    def _iterate(self) -> np.ndarray | None:
+        p = self._path()
+        return np.vstack([p[::4], p[-1:]]) if (len(p) - 1) % 4 else p[::4]
+
+
+class OffStart(Steady):
+    """A* 's path from two cells on: it does not start at the vehicle's cell."""
+
+    def _iterate(self) -> np.ndarray | None:
+        p = self._path()
+        return p[min(2, len(p) - 1):]
+
+
+class Halfway(Steady):
+    """The first half of A* 's path: it ends short of the goal."""
+
+    def _iterate(self) -> np.ndarray | None:
+        p = self._path()
+        return p[: max(1, len(p) // 2)]
+
+
+class GoalOnly(Steady):
+    """Only the goal cell."""
+
+    def _iterate(self) -> np.ndarray | None:
+        return np.array([self.goal], dtype=np.int64)
+
+
+class StraightEveryOther(Steady):
+    """A* 's path at odd calls, the straight line through the buildings at even ones."""
+
+    def _iterate(self) -> np.ndarray | None:
+        self.calls += 1
+        return self._path() if self.calls % 2 else straight_cells(self.start, self.goal)

@@ -5,6 +5,7 @@
     python -m benchmarks.arena                                   # 4 worlds x pdaco, astar x seeds 1000-1099
     python -m benchmarks.arena --worlds convoy static --planners pdaco astar aco --seeds 1000-1019
     python -m benchmarks.arena --quick                           # 2 seeds, results/arena/quick/
+    python -m benchmarks.arena --no-safety --out results/arena/bare.csv   # each planner's own safety
     python -m benchmarks.arena --summary-only                    # re-summarise results/arena/flights.db
     python -m benchmarks.arena --executor dask --scheduler tcp://host:8786
 
@@ -14,15 +15,20 @@ phases, radar timings, start and goal jitter: ``sim.flight.Mission`` with
 ``nominal=False``); the planner and sensor streams derive from the same
 seed, so a flight is reproducible from its spec
 (:class:`benchmarks.runner.flight_task.FlightRun`). ``--nominal`` flies the
-values written in the file instead.
+values written in the file instead. ``--no-safety`` flies without the
+reactive safety layer (``Mission(safety=False)``): what the planner and the
+plan policy achieve on their own. The setting is part of a flight's run id
+(when off) and of its experiment (``safety``); every flight records the
+shield's intervention share, the fraction of its control periods in which
+the safety layer overrode the follower (0 without it).
 
 Each flight is written to the results database as it lands (SQLite in
 OMPL's benchmark schema: ``benchmarks/runner/database.py``; one transaction
 per flight), so an interrupted or killed arena loses no finished flight and
 a rerun skips what is there (a primary-key lookup of the flight's run id,
 the hash of the world and its file's bytes, the planner and its full
-parameters, the seed, dropout, nominal, the time limit, the project and
-flight versions). A changed world file or planner default therefore flies
+parameters, the seed, dropout, nominal, the time limit, the safety setting,
+the project and flight versions). A changed world file or planner default therefore flies
 again instead of being mistaken for done. ``--out NAME.csv`` (default
 ``results/arena/flights.csv``) keeps its meaning: the database is
 ``NAME.db`` beside it and the CSV (one row per flight: :data:`COLUMNS`) is
@@ -78,8 +84,8 @@ class ArenaError(RunnerError):
 
 def expand(worlds_: Sequence[str], planners: Sequence[str], seeds: Sequence[int], dropout: float,
            nominal: bool = False, max_time: float | None = None,
-           flight_limit: float | None = DEFAULT_FLIGHT_LIMIT) -> list[FlightRun]:
-    """The arena's flights, world-major, in a fixed order.
+           flight_limit: float | None = DEFAULT_FLIGHT_LIMIT, safety: bool = True) -> list[FlightRun]:
+    """The arena's flights, world-major, in a fixed order (``safety`` False: without the safety layer).
 
     Raises
     ------
@@ -111,7 +117,7 @@ def expand(worlds_: Sequence[str], planners: Sequence[str], seeds: Sequence[int]
     for w in dict.fromkeys(worlds_):
         for name in dict.fromkeys(names):
             try:
-                first = FlightRun.make(w, name, 0, dropout, nominal, max_time, flight_limit)
+                first = FlightRun.make(w, name, 0, dropout, nominal, max_time, flight_limit, safety)
             except (OSError, TypeError, ValueError) as err:  # WorldError is a ValueError
                 raise ArenaError(f"world {w!r}, planner {name!r}: {err}") from None
             flights += [FlightRun(**{**first.__dict__, "seed": int(s)}) for s in seeds]
@@ -149,6 +155,9 @@ def _parser() -> argparse.ArgumentParser:
                     help=f"fraction of sensor rays lost per scan (default {DEFAULT_DROPOUT})")
     ap.add_argument("--nominal", action="store_true", help="fly the world files' values, no scenario draw")
     ap.add_argument("--max-time", type=float, help="flight time limit, s (default: the world's)")
+    ap.add_argument("--no-safety", action="store_true",
+                    help="fly without the reactive safety layer: each planner's own safety (recorded as the "
+                         "flights' safety setting and in their run ids)")
     ap.add_argument("--flight-limit", type=float, default=DEFAULT_FLIGHT_LIMIT,
                     help=f"wall seconds one flight may take, in (0, 3600]; past them it is an error row "
                          f"(default {DEFAULT_FLIGHT_LIMIT:g}; not part of a flight's run id)")
@@ -181,7 +190,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             seeds = parse_seeds(a.seeds if a.seeds is not None else (QUICK_SEEDS if a.quick else DEFAULT_SEEDS))
             flights = expand(split(a.worlds or DEFAULT_WORLDS), split(a.planners or DEFAULT_PLANNERS), seeds,
-                             a.dropout, nominal=a.nominal, max_time=a.max_time, flight_limit=a.flight_limit)
+                             a.dropout, nominal=a.nominal, max_time=a.max_time, flight_limit=a.flight_limit,
+                             safety=not a.no_safety)
             rows = run_arena(flights, out, a.jobs, a.executor, a.scheduler, retry_failed=a.retry_failed,
                              progress=not a.quiet, command=command)
     except RunnerError as err:  # ArenaError is one

@@ -6,7 +6,10 @@ over the A* flight of the same world and scenario seed (paired, both
 arrived: median, IQR, percentile bootstrap 95 % interval of the median);
 least clearance (min and median); share of wall time planning; route
 reversals (max and mean; and the max of those on the plan, outside
-evasions). The plot: the arrival rate with its Wilson interval and the
+evasions); the shield's intervention share (the safety layer's overridden
+share of the flight time, over all flights and the largest of one) and the
+plans not flown because they were invalid. Flights with and without the
+safety layer (``--no-safety``) are grouped, and paired, apart. The plot: the arrival rate with its Wilson interval and the
 paired flight-time ratios per planner per world. Statistics:
 ``benchmarks/arena_stats.py``.
 """
@@ -38,13 +41,29 @@ def _num(s: str) -> float:
         return math.nan
 
 
+def _safety(r: Mapping[str, str]) -> str:
+    """The flight's safety setting ("True" for a row written before it was recorded)."""
+    return r.get("safety") or "True"
+
+
 def _pair_key(r: Mapping[str, str]) -> tuple[str, ...]:
-    """What a flight shares with its A* flight: the world, its file, the scenario."""
-    return tuple(r[c] for c in ("world", "world_sha256", "seed", "dropout", "nominal", "max_time"))
+    """What a flight shares with its A* flight: the world, its file, the scenario, the safety setting."""
+    return tuple(r[c] for c in ("world", "world_sha256", "seed", "dropout", "nominal", "max_time")) + (_safety(r),)
 
 
 def _group_key(r: Mapping[str, str]) -> tuple[str, ...]:
-    return (r["world"], r["planner"], r["dropout"], r["max_time"], r["nominal"])
+    return (r["world"], r["planner"], r["dropout"], r["max_time"], r["nominal"], _safety(r))
+
+
+def _shield(flown: Sequence[Mapping[str, str]]) -> tuple[float, float]:
+    """The safety layer's share of the flight time over ``flown`` (weighted by flight time) and its
+    largest for one flight; NaN where no flight recorded it."""
+    known = [(s, t) for s, t in ((_num(r.get("intervention_share", "")), _num(r["flight_time"])) for r in flown)
+             if math.isfinite(s) and math.isfinite(t)]
+    total = sum(t for _, t in known)
+    if not known:
+        return math.nan, math.nan
+    return (sum(s * t for s, t in known) / total if total > 0 else 0.0), max(s for s, _ in known)
 
 
 def summarize(rows: Sequence[Mapping[str, str]], reference: str = REFERENCE) -> list[dict[str, Any]]:
@@ -58,7 +77,7 @@ def summarize(rows: Sequence[Mapping[str, str]], reference: str = REFERENCE) -> 
             for c in ref:
                 ref[c][_pair_key(r)] = _num(r[c])
     out = []
-    for (world, planner, dropout, max_time, nominal), rs in groups.items():
+    for (world, planner, dropout, max_time, nominal, safety), rs in groups.items():
         flown = [r for r in rs if r["outcome"] != "error"]
         n = len(flown)
         count = {o: sum(r["outcome"] == o for r in flown) for o in OUTCOMES[:3]}
@@ -73,8 +92,12 @@ def summarize(rows: Sequence[Mapping[str, str]], reference: str = REFERENCE) -> 
         plan_rev = np.array([v for v in (_num(r.get("plan_reversals", "")) for r in flown) if math.isfinite(v)])
         plan = sum(_num(r["planning_seconds"]) for r in flown if math.isfinite(_num(r["planning_seconds"])))
         wall = np.array([_num(r["wall_seconds"]) for r in flown if math.isfinite(_num(r["wall_seconds"]))])
+        shield, shield_max = _shield(flown)
+        invalid = [v for v in (_num(r.get("invalid", "")) for r in flown) if math.isfinite(v)]
         out.append({
             "world": world, "planner": planner, "dropout": dropout, "max_time": max_time, "nominal": nominal,
+            "safety": safety, "shield": shield, "shield_max": shield_max,
+            "invalid": int(sum(invalid)) if invalid else math.nan,
             "flights": len(rs), "flown": n, "errors": len(rs) - n,
             "arrived": (count["arrived"], wilson(count["arrived"], n)),
             "collision": (count["collision"], wilson(count["collision"], n)),
@@ -116,13 +139,13 @@ def _f(v: float, fmt: str) -> str:
 
 def summary_markdown(stats: Sequence[Mapping[str, Any]]) -> str:
     """The summary as a Markdown table."""
-    varying = {c: len({s[c] for s in stats}) > 1 for c in ("dropout", "max_time", "nominal")}
-    extra = [c for c in ("dropout", "max_time", "nominal") if varying[c]]
+    varying = {c: len({s[c] for s in stats}) > 1 for c in ("dropout", "max_time", "nominal", "safety")}
+    extra = [c for c in ("dropout", "max_time", "nominal", "safety") if varying[c]]
     head = (["world", "planner"] + extra
             + ["flights", "arrived (% [95 % CI])", "collisions", "ambushed", "time-outs", "errors",
                "flight time / A* (median [95 % CI])", "distance / A* (median [95 % CI])",
                "least clearance m (min / median)", "planning % of wall", "route reversals (max / mean)",
-               "on the plan (max)",
+               "on the plan (max)", "shield % of flight time (all / max)", "invalid plans",
                "wall s per flight (median)"])
     lines = ["| " + " | ".join(head) + " |",
              "|" + "|".join(["---"] * (2 + len(extra)) + ["---:"] * (len(head) - 2 - len(extra))) + "|"]
@@ -134,6 +157,8 @@ def summary_markdown(stats: Sequence[Mapping[str, Any]]) -> str:
             _f(100 * s["planning_share"], ".0f"),
             f"{_f(s['reversals_max'], 'd')} / {_f(s['reversals_mean'], '.2f')}",
             _f(s["plan_reversals_max"], "d"),
+            f"{_f(100 * s['shield'], '.1f')} / {_f(100 * s['shield_max'], '.1f')}",
+            _f(s["invalid"], "d"),
             _f(s["wall_median"], ".1f"),
         ]
         lines.append("| " + " | ".join(cells) + " |")
@@ -173,8 +198,25 @@ def summary_notes(rows: Sequence[Mapping[str, str]]) -> str:
         "Route reversals: the flown path turning back on itself (sim/flight/metrics.py), evasive "
         "retreats included; on the plan: those with no evasion in their windows (the plan turning back). "
         "The mission's count per flight.",
+        _safety_note(rows),
+        "Shield: the share of the flight time in which the reactive safety layer overrode the follower's "
+        "command (control periods overridden over all; over all flights, weighted by flight time, and the "
+        "largest of one flight; 0 without the layer). Invalid plans: the planner's paths that were no way "
+        "to fly (sim/decide/plan_check.py) and were not flown, summed over flights.",
     ]
     return "\n".join(f"- {n}" for n in notes)
+
+
+def _safety_note(rows: Sequence[Mapping[str, str]]) -> str:
+    """Whether the flights flew with the reactive safety layer."""
+    off = sum(_safety(r) == "False" for r in rows)
+    if not off:
+        return "Safety layer: on in every flight (the reactive layer under the planner, sim/decide/safety.py)."
+    if off == len(rows):
+        return ("Safety layer: off in every flight (--no-safety): each planner's own safety, nothing below "
+                "the plan keeping the vehicle clear.")
+    return (f"Safety layer: off in {off} of the {len(rows)} flights (--no-safety; column safety); "
+            "flights are paired only with A* flights of the same setting.")
 
 
 def write_summary(rows: Sequence[Mapping[str, str]], path: str | Path, command: str = "") -> str:

@@ -21,7 +21,10 @@ Planner Arena (plannerarena.org) and ``sqlite3`` read it as they read
   a time series.
 - ``enums``: name, value, description for every ENUM column (the outcome).
 
-Each run is one transaction, so a kill leaves every finished run and no
+Columns a kind added later (:attr:`Layout.later`) are optional in a
+database written before them: opened to write, it gains them (``ALTER TABLE
+... ADD COLUMN``, its rows NULL there); read, a NULL there is the column's
+default. Each run is one transaction, so a kill leaves every finished run and no
 half of one. One writer at a time: :class:`ResultsDB` takes an exclusive
 ``flock`` on the file and a second writer is refused at once.
 """
@@ -84,6 +87,11 @@ class Layout:
         Every ENUM column's values; value ``i`` is stored as ``i``.
     wall : str
         The REAL run column summed into ``experiments.totaltime``.
+    later : mapping of column name to its default
+        Experiment or run columns added after a database of this kind could have been
+        written: a database without them still opens (see the module docstring), a NULL
+        there reads as the default, and an experiment column at its default is left out
+        of the experiment's id (so the experiments written before it keep theirs).
     """
 
     kind: str
@@ -92,6 +100,7 @@ class Layout:
     progress: tuple[Column, ...] = ()
     enums: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     wall: str = "wall_seconds"
+    later: Mapping[str, Any] = field(default_factory=dict)
 
     def run_names(self) -> tuple[str, ...]:
         return ("id", "experimentid", "plannerid", "run_id", "seed", "ordinal") + tuple(c.name for c in self.runs)
@@ -294,17 +303,29 @@ class ResultsDB:
                               f"{', '.join(sorted(want - tables))}); it was left as it is: choose another --out")
         kinds = {r[0] for r in self.conn.execute("SELECT DISTINCT kind FROM experiments")} \
             if "kind" in _columns(self.conn, "experiments") else {None}
-        if kinds - {self.layout.kind} or _columns(self.conn, "runs")[:len(self.layout.run_names())] \
-                != self.layout.run_names():
+        later = self.layout.later
+        have = [n for n in _columns(self.conn, "runs") if n not in later]
+        want = [n for n in self.layout.run_names() if n not in later]
+        if kinds - {self.layout.kind} or have[:len(want)] != want:
             other = ", ".join(sorted(str(k) for k in kinds if k != self.layout.kind)) or "another version"
             raise RunnerError(f"{self.what} {self.path} has other columns than the {self.layout.kind} writes "
                               f"(runs of {other}); it was left as it is: choose another --out or move it away")
 
+    def _present(self, table: str, columns: Sequence[Column]) -> list[bool]:
+        """Whether each of ``columns`` is in ``table`` (a database before a later column lacks it)."""
+        have = set(_columns(self.conn, table))
+        return [c.name in have for c in columns]
+
     def _create(self) -> None:
+        lay = self.layout
         with self.conn:
             self.conn.execute("BEGIN IMMEDIATE")
-            for stmt in _ddl(self.layout):
+            for stmt in _ddl(lay):
                 self.conn.execute(stmt)
+            for table, columns in (("experiments", lay.experiment), ("runs", lay.runs)):
+                for c, there in zip(columns, self._present(table, columns)):
+                    if not there:  # a later column (``_check`` let nothing else through)
+                        self.conn.execute(f'ALTER TABLE {table} ADD COLUMN "{c.name}" {c.type}')
             for name, values in self.layout.enums.items():
                 self.conn.executemany("INSERT OR REPLACE INTO enums (name, value, description) VALUES (?, ?, ?)",
                                       [(name, i, v) for i, v in enumerate(values)])
@@ -327,8 +348,14 @@ class ResultsDB:
         label), ``settings``, ``planner_name``, ``run_id``, ``seed`` and the run columns.
         """
         lay = self.layout
-        sel = (["e.name", "e.timelimit"] + [f'e."{c.name}"' for c in lay.experiment]
-               + ["p.name", "p.settings", "p.planner", "r.run_id", "r.seed"] + [f'r."{c.name}"' for c in lay.runs])
+
+        def col(alias: str, c: Column, there: bool) -> str:
+            return f'{alias}."{c.name}"' if there else "NULL"  # a later column of an older database
+
+        sel = (["e.name", "e.timelimit"]
+               + [col("e", c, t) for c, t in zip(lay.experiment, self._present("experiments", lay.experiment))]
+               + ["p.name", "p.settings", "p.planner", "r.run_id", "r.seed"]
+               + [col("r", c, t) for c, t in zip(lay.runs, self._present("runs", lay.runs))])
         names = (["name", "timelimit"] + [c.name for c in lay.experiment]
                  + ["planner", "settings", "planner_name", "run_id", "seed"] + [c.name for c in lay.runs])
         cols = ([Column("name", "TEXT"), Column("timelimit", "REAL")] + list(lay.experiment)
@@ -336,7 +363,8 @@ class ResultsDB:
                 + [Column("seed", "INTEGER")] + list(lay.runs))
         q = (f"SELECT {', '.join(sel)} FROM runs r JOIN experiments e ON r.experimentid = e.id "
              "JOIN plannerConfigs p ON r.plannerid = p.id ORDER BY r.ordinal")
-        out = [{n: _decode(c, v, lay.enums) for n, c, v in zip(names, cols, row)} for row in self.conn.execute(q)]
+        out = [{n: lay.later.get(n) if v is None and n in lay.later else _decode(c, v, lay.enums)
+                for n, c, v in zip(names, cols, row)} for row in self.conn.execute(q)]
         if run_ids is None:
             return out
         by = {r["run_id"]: r for r in out}
@@ -358,8 +386,10 @@ class ResultsDB:
         lay = self.layout
         values = [_encode(c, rec.values.get(c.name), lay.enums) for c in lay.runs]
         exp_values = [_encode(c, rec.experiment.get(c.name), lay.enums) for c in lay.experiment]
+        defaults = {n: _encode(c, lay.later[n], lay.enums) for c in lay.experiment if (n := c.name) in lay.later}
         exp_id = row_id(run_hash({"kind": lay.kind, "name": rec.experiment["name"], "version": project_version(),
-                                  **{c.name: v for c, v in zip(lay.experiment, exp_values)}}))
+                                  **{c.name: v for c, v in zip(lay.experiment, exp_values)
+                                     if not (c.name in defaults and v == defaults[c.name])}}))
         label, settings, planner = rec.planner
         plan_id = row_id(run_hash({"name": label, "settings": settings, "planner": planner}))
         rid = row_id(rec.run_id)

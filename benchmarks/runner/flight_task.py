@@ -23,7 +23,7 @@ from benchmarks.runner.identity import file_sha256, planner_settings, run_hash, 
 from benchmarks.runner.provenance import flight_version, project_version
 
 __all__ = ["DEFAULT_FLIGHT_LIMIT", "planner_raised", "OUTCOMES", "MEASURED", "PROGRESS_SECONDS", "FlightRun", "world_planner_kwargs", "fly", "fly_world",
-           "flight_progress"]
+           "flight_progress", "MEASURED_BEFORE"]
 
 #: Seconds of flight between two points of a flight's time series (``progress``).
 PROGRESS_SECONDS = 1.0
@@ -37,7 +37,10 @@ MEASURED: tuple[str, ...] = (
     "outcome", "arrived", "reason", "flight_time", "distance", "min_clearance", "min_clearance_to",
     "ambushes", "replans", "reversals", "plan_reversals", "evades", "kept", "switched", "blocked",
     "iterations", "planning_seconds", "wall_seconds", "planning_share", "max_period_planning",
+    "intervention_share", "invalid",
 )
+#: The measured columns before the shield's share and the invalid plans were recorded (issue 27).
+MEASURED_BEFORE: tuple[str, ...] = MEASURED[:-2]
 
 
 @dataclass(frozen=True)
@@ -47,7 +50,9 @@ class FlightRun:
     ``version`` and ``flight_version`` are the submitting process's: a worker
     running other code refuses the flight rather than file it under them.
     ``flight_limit`` (wall seconds, None: none) bounds the flight, not its
-    definition: it is left out of the run id.
+    definition: it is left out of the run id. ``safety`` False flies without the
+    reactive safety layer (the planner's own safety); it is in the run id only
+    then, so the flights recorded before it existed keep their ids.
     """
 
     world: str
@@ -62,20 +67,25 @@ class FlightRun:
     version: str = ""
     flight_version: int = 0
     flight_limit: float | None = DEFAULT_FLIGHT_LIMIT
+    safety: bool = True
 
     @property
     def run_id(self) -> str:
-        """16 hex digits of everything above but the file's path (its bytes are in the hash)."""
+        """16 hex digits of everything above but the file's path (its bytes are in the hash) and the
+        flight limit; ``safety`` only when off."""
         return run_hash({"kind": "flight", **{k: v for k, v in self.__dict__.items()
-                                              if k not in ("world_file", "flight_limit")}})
+                                              if k not in ("world_file", "flight_limit")
+                                              and not (k == "safety" and v is True)}})
 
     def run(self) -> dict[str, Any]:
         return fly(self)
 
     @classmethod
     def make(cls, world: str, planner: str, seed: int, dropout: float, nominal: bool = False,
-             max_time: float | None = None, flight_limit: float | None = DEFAULT_FLIGHT_LIMIT) -> "FlightRun":
-        """The flight of ``planner`` in ``world`` (a name or a TOML path) at ``seed``.
+             max_time: float | None = None, flight_limit: float | None = DEFAULT_FLIGHT_LIMIT,
+             safety: bool = True) -> "FlightRun":
+        """The flight of ``planner`` in ``world`` (a name or a TOML path) at ``seed``
+        (``safety`` False: without the reactive safety layer).
 
         Raises
         ------
@@ -92,7 +102,7 @@ class FlightRun:
         params = settings_json(planner_settings(planner, world_planner_kwargs(spec, planner)))
         return cls(world, str(path.resolve()), file_sha256(path), planner, params, int(seed), float(dropout),
                    bool(nominal), None if max_time is None else float(max_time), project_version(), flight_version(),
-                   None if flight_limit is None else float(flight_limit))
+                   None if flight_limit is None else float(flight_limit), bool(safety))
 
 
 def world_planner_kwargs(spec: Any, name: str) -> dict[str, Any]:
@@ -120,7 +130,7 @@ def fly(flight: FlightRun) -> dict[str, Any]:
             raise RuntimeError(f"{flight.world_file} changed since the run started; run it again")
         spec = worlds.load(flight.world_file)
         with Mission(spec, planner=flight.planner, seed=flight.seed, dropout=flight.dropout,
-                     nominal=flight.nominal) as mission:
+                     nominal=flight.nominal, safety=flight.safety) as mission:
             flown = settings_json(dict(mission.planner.params))
             if flown != flight.planner_params:
                 raise RuntimeError(f"the mission's planner has parameters {flown}, "
@@ -139,6 +149,7 @@ def fly(flight: FlightRun) -> dict[str, Any]:
             switched=int(res.switched), blocked=int(res.blocked), iterations=int(iterations),
             planning_seconds=float(res.planning_seconds), wall_seconds=float(res.wall_seconds),
             planning_share=float(res.planning_share), max_period_planning=float(res.max_period_planning),
+            intervention_share=float(res.intervention_share), invalid=int(res.invalid),
         )
         if res.outcome == "error":  # the planner failed, or the wall limit was passed: the reason says which
             row["error"] = res.reason

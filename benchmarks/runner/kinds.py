@@ -6,7 +6,7 @@ import json
 from typing import Any, Mapping
 
 from benchmarks.runner.database import Column, Layout, Record
-from benchmarks.runner.flight_task import MEASURED, OUTCOMES
+from benchmarks.runner.flight_task import MEASURED, MEASURED_BEFORE, OUTCOMES
 from benchmarks.runner.provenance import PROVENANCE_COLUMNS
 
 __all__ = ["ARENA", "SWEEP", "ArenaKind", "SweepKind"]
@@ -22,7 +22,7 @@ def _cols(spec: str) -> tuple[Column, ...]:
 
 
 class ArenaKind:
-    """The arena: one experiment per world file, dropout, nominal and time limit; one run per flight."""
+    """The arena: one experiment per world file, dropout, nominal, time limit and safety setting; one run per flight."""
 
     name = "arena"
     #: The flight's measured columns in the database.
@@ -30,29 +30,37 @@ class ArenaKind:
         "outcome:ENUM arrived:BOOLEAN reason:TEXT flight_time:REAL distance:REAL min_clearance:REAL "
         "min_clearance_to:TEXT ambushes:INTEGER replans:INTEGER reversals:INTEGER plan_reversals:INTEGER "
         "evades:INTEGER kept:INTEGER switched:INTEGER blocked:INTEGER iterations:INTEGER "
-        "planning_seconds:REAL wall_seconds:REAL planning_share:REAL max_period_planning:REAL")
+        "planning_seconds:REAL wall_seconds:REAL planning_share:REAL max_period_planning:REAL "
+        "intervention_share:REAL invalid:INTEGER")
     layout = Layout(
         kind="arena",
         experiment=_cols("world:TEXT world_file:TEXT world_sha256:TEXT dropout:REAL nominal:BOOLEAN max_time:REAL "
-                         "flight_version:INTEGER"),
+                         "flight_version:INTEGER safety:BOOLEAN"),
         runs=MEASURED_TYPES + PROVENANCE + (Column("error", "TEXT"),),
         progress=_cols("x:REAL y:REAL speed:REAL distance:REAL clearance:REAL"),
         enums={"outcome": OUTCOMES},
+        # Issue 27's columns: an arena database written before them reads with the safety
+        # layer on and no share or count known, and gains them when written to again.
+        later={"safety": True, "intervention_share": None, "invalid": None},
     )
-    #: The columns that name a flight in the export.
+    #: The columns that name a flight in the export (before issue 27: without ``safety``).
     KEY_COLUMNS: tuple[str, ...] = ("world", "world_sha256", "planner", "planner_params", "seed", "dropout",
-                                    "nominal", "max_time")
+                                    "nominal", "max_time", "safety")
+    KEY_BEFORE: tuple[str, ...] = KEY_COLUMNS[:-1]
     columns: tuple[str, ...] = KEY_COLUMNS + MEASURED + ("world_file",) + PROVENANCE_COLUMNS + ("run_id", "error")
     older = {
-        KEY_COLUMNS + ("scenario_drawn",) + MEASURED[:11] + ("backtracks",) + MEASURED[11:]
+        KEY_BEFORE + ("scenario_drawn",) + MEASURED_BEFORE[:11] + ("backtracks",) + MEASURED_BEFORE[11:]
         + ("world_file", "version", "commit", "dirty", "date", "host", "python", "numpy", "error"):
         "an arena before the results database",
     }
+    #: Exports of this database before issue 27's columns: rewritten from the database beside them.
+    rewritten = (KEY_BEFORE + MEASURED_BEFORE + ("world_file",) + PROVENANCE_COLUMNS + ("run_id", "error"),)
 
     def record(self, spec: Any, result: Mapping[str, Any]) -> Record:
         experiment = {"name": spec.world, "timelimit": spec.max_time, "world": spec.world,
                       "world_file": spec.world_file, "world_sha256": spec.world_sha256, "dropout": spec.dropout,
-                      "nominal": spec.nominal, "max_time": spec.max_time, "flight_version": spec.flight_version}
+                      "nominal": spec.nominal, "max_time": spec.max_time, "flight_version": spec.flight_version,
+                      "safety": spec.safety}
         values = dict(result)
         progress = values.pop("progress", None) or ()
         return Record(spec.run_id, spec.seed, experiment, (spec.planner, spec.planner_params, spec.planner),
@@ -91,6 +99,7 @@ class SweepKind:
                                               "run_id")
     older = {BEFORE[:19]: "an older sweep whose rows do not record their parameters, world file and version",
              BEFORE: "a sweep before the results database"}
+    rewritten: tuple[tuple[str, ...], ...] = ()
 
     def record(self, spec: Any, result: Mapping[str, Any]) -> Record:
         d = spec.definition

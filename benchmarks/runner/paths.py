@@ -65,12 +65,15 @@ def cell(v: Any) -> str:
 
 
 def check_export(path: Path | None, columns: Sequence[str], db_exists: bool, what: str,
-                 older: Mapping[tuple[str, ...], str] | None = None) -> None:
+                 older: Mapping[tuple[str, ...], str] | None = None,
+                 rewritten: Sequence[tuple[str, ...]] = ()) -> None:
     """Refuse a CSV at ``path`` that is not this run's export; leave it as it is.
 
     It may be absent or empty, or start with ``columns``' header; one holding
     rows needs its database beside it (else its rows would be lost).
-    ``older`` maps other headers to what wrote them, for the message.
+    ``older`` maps other headers to what wrote them, for the message;
+    ``rewritten`` lists earlier headers of this database's own export, which is
+    written again from the database (with the database beside it).
     """
     if path is None or not path.exists() or path.stat().st_size == 0:
         return
@@ -85,6 +88,8 @@ def check_export(path: Path | None, columns: Sequence[str], db_exists: bool, wha
     lines = text.split("\n")
     header = tuple(lines[0].rstrip("\r").split(","))
     rows = any(line.strip() for line in lines[1:])
+    if header in {tuple(h) for h in rewritten} and db_exists:
+        return
     if header != tuple(columns):
         for old, who in (older or {}).items():
             if header == old:

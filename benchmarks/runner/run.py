@@ -38,12 +38,15 @@ class RunKind(Protocol):
         The CSV export's columns.
     older : mapping of header to its writer
         Headers of earlier CSVs, named in the refusal.
+    rewritten : tuple of headers
+        Earlier headers of the kind's own export, written again from the database beside them.
     """
 
     name: str
     layout: Layout
     columns: tuple[str, ...]
     older: Mapping[tuple[str, ...], str]
+    rewritten: tuple[tuple[str, ...], ...]
 
     def record(self, spec: Any, result: Mapping[str, Any]) -> Record:
         """The database record of ``spec``'s result (provenance included)."""
@@ -102,7 +105,8 @@ def run(kind: RunKind, specs: Sequence[Any], out: Outputs, executor: str = "loca
         For a database or CSV that is not this kind's, one another run is
         writing, or what ``check`` refuses.
     """
-    check_export(out.csv, kind.columns, out.db.exists() and out.db.stat().st_size > 0, kind.name, kind.older)
+    check_export(out.csv, kind.columns, out.db.exists() and out.db.stat().st_size > 0, kind.name, kind.older,
+                 kind.rewritten)
     with ResultsDB(out.db, kind.layout, what=what) as db:
         if check is not None:
             check(db, specs)

@@ -103,6 +103,13 @@ CASES: tuple[Case, ...] = (
     Case("Hangs", "never returns (sleeps in a loop), limit 0.5 s", LIMIT),
     Case("Spins", "never returns (a pure-Python busy loop), limit 0.5 s", LIMIT),
     Case("ExitsProcess", "os._exit(7): the process ends at once"),
+    # Well-formed answers that are not plans (sim/decide/plan_check.py): logged invalid, never flown.
+    Case("StraightLine", "the straight line to the goal, through the buildings"),
+    Case("EveryFourthCell", "A*'s path with every fourth cell: it jumps"),
+    Case("OffStart", "A*'s path from two cells on: not from the vehicle's cell"),
+    Case("Halfway", "the first half of A*'s path: it ends short of the goal"),
+    Case("GoalOnly", "only the goal cell"),
+    Case("StraightEveryOther", "A*'s path and the straight line through the buildings, in turn"),
 )
 
 
@@ -136,7 +143,8 @@ def _flight(case: Case, tmp: Path, env: dict[str, str]) -> list[str]:
     kept = "no log"
     if log.is_file():
         res = json.loads(log.read_text())["result"]
-        kept = f"log, outcome {res['outcome']}" + (f", {res['abandoned']} abandoned" if res.get("abandoned") else "")
+        kept = (f"log, outcome {res['outcome']}" + (f", {res['abandoned']} abandoned" if res.get("abandoned") else "")
+                + (f", {res['invalid']} invalid plans" if res.get("invalid") else ""))
     shown = " ".join(a if a != str(log) else "LOG.json" for a in args)
     return [case.note, f"`python -m sim.run {shown}`", status, _key_line(out, err), kept,
             f"{time.perf_counter() - t0:.1f}"]

@@ -302,9 +302,11 @@ def test_what_a_constructor_raises_is_an_error_row_and_sim_run_exit_3(cls, what,
 
 def test_a_keyboard_interrupt_outside_the_guard_is_contained_only_where_it_cannot_be_a_ctrl_c():
     assert planner_raised(SystemExit(0)) and planner_raised(GeneratorExit())
-    assert not planner_raised(KeyboardInterrupt())  # Python's own Ctrl-C handler: it may be the user's
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in a pool worker: no Ctrl-C reaches it
+    # The handler is set here, not assumed: a library loaded by an earlier test may have set its own.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
+        assert not planner_raised(KeyboardInterrupt())  # Python's own Ctrl-C handler: it may be the user's
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in a pool worker: no Ctrl-C reaches it
         assert planner_raised(KeyboardInterrupt())
     finally:
         signal.signal(signal.SIGINT, previous)

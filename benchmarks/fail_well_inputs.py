@@ -292,7 +292,8 @@ def run_case(case: Case, tmp: Path) -> Outcome:
             stdout.close()
     lines = [x for x in err.replace("\r", "\n").splitlines() if x.strip() and not x.startswith(
         ("pybullet build time", "EGL device", "argv[0]", "ven = ", "Destroy EGL"))]
-    line = (lines[-1] if lines else "").replace(str(tmp), "{tmp}")
+    # The page names no machine's folders: the temporary one and the checkout.
+    line = (lines[-1] if lines else "").replace(str(tmp), "{tmp}").replace(str(ROOT), "{project}")
     if "Traceback" in err:  # the table says so: the traceback's last line
         tail = [x for x in err[err.rfind("Traceback"):].splitlines() if x.strip() and not x.startswith(" ")]
         line += f" [TRACEBACK: {tail[-1] if tail else '?'}]"
@@ -375,7 +376,7 @@ def page(outcomes: list[Outcome]) -> str:
         "# How sim.run fails: bad inputs, bad outputs, signals",
         "",
         "Written by `python -m benchmarks.fail_well_inputs` (issue 28, \"a flight that fails well\"). Each case ran",
-        "`python -m sim.run` in a fresh temporary folder (`{tmp}`); the log cases edit a log that sim.run wrote for",
+        "`python -m sim.run` in a fresh temporary folder (`{tmp}`; `{project}` is the checkout); the log cases edit a log that sim.run wrote for",
         "one second of the static world (seed 3). Exit statuses (sim/run.py, docs/flight.md): 0 arrived, 1 collision",
         "or timeout, 2 bad input or a refused output, 3 planner error, 74 stdout unwritable, 130 SIGINT, 143 SIGTERM.",
         "\"The line printed\" is the last line on stderr (the progress bar and PyBullet's banners left out);",

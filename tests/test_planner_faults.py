@@ -24,7 +24,7 @@ from planning.api import make_planner
 from planning.grid import Grid, check_path
 from sim.decide.planner_guard import PlannerFault, PlannerWorker, check_limit
 from sim.flight import Flight, Mission
-from sim.flight.loop import BRAKE_SECONDS, HOVER_SPEED
+from worlds.tuning import PolicyTuning
 from sim.run import main
 from worlds import load
 
@@ -79,8 +79,8 @@ def test_a_fault_in_flight_brakes_the_vehicle_to_a_hover_before_the_flight_ends(
     after = log.t > t_fault + 1e-9
     assert np.linalg.norm(log.velocity[~after][-1, :2]) > 0.5  # it was flying
     assert np.ptp(log.setpoint[after], axis=0).max() < 1e-9  # one hover point from the fault on
-    assert np.linalg.norm(log.velocity[-1, :2]) < HOVER_SPEED
-    assert log.t[-1] - t_fault <= BRAKE_SECONDS
+    assert np.linalg.norm(log.velocity[-1, :2]) < PolicyTuning().fault_hover_speed
+    assert log.t[-1] - t_fault <= PolicyTuning().fault_brake_time
 
 
 def test_a_planner_that_answers_well_flies_on():

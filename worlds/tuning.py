@@ -106,6 +106,21 @@ class PolicyTuning(Checked):
         10.0, unit="m", positive=True, maximum=500.0,
         reason="two seconds of cruise flight: farther refuges take longer to reach than a threat "
                "takes to arrive")
+    fault_periods: int = key(
+        "integer", "after a planner's fault, control periods of the hover command at least before the "
+                   "flight ends (sim/flight/loop.py)", 3, minimum=1, maximum=1000,
+        reason="the hover command must reach the controller and show in the log before the flight "
+               "ends: three periods (0.0625 s at 48 Hz) cover the controller's one-period lag")
+    fault_hover_speed: float = key(
+        "number", "after a planner's fault, the flight ends once the vehicle is slower than this",
+        0.2, unit="m/s", positive=True, maximum=50.0,
+        reason="at 0.2 m/s the vehicle drifts less than a tenth of a cell (0.5 m) in the 0.25 s a "
+               "hover's last correction takes: it has stopped where it braked")
+    fault_brake_time: float = key(
+        "number", "after a planner's fault, the flight ends at the latest this long after it",
+        5.0, unit="s", positive=True, maximum=60.0,
+        reason="braking from the top speed of 8 m/s at 2.5 m/s^2 takes 3.2 s; 5 s leaves the "
+               "controller's settling beside it")
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,8 @@ A planner's fault at a replan (it raised, SystemExit and KeyboardInterrupt
 included, or answered outside the protocol: sim/decide/planner_guard.py)
 ends the planning: the vehicle is commanded to hover where braking brings
 it to rest, the flight goes on scanning (the safety layer's map) without
-planning for at least :data:`BRAKE_STEPS` control periods until it is
-slower than :data:`HOVER_SPEED` (at most :data:`BRAKE_SECONDS`), and ends
+planning for at least ``[policy] fault_periods`` control periods until it
+is slower than ``fault_hover_speed`` (at most ``fault_brake_time``), and ends
 as outcome "error" with the fault's line as its reason. A flight given a
 ``wall_limit`` ends as "error" at the first step past it (a hung planner
 cannot hold the loop: the replan limit abandons its turn).
@@ -54,12 +54,6 @@ if TYPE_CHECKING:
 
 #: Seconds of samples the flight log grows by.
 LOG_CHUNK_SECONDS = 60
-#: After a planner's fault: control periods of the hover command at least, before the flight ends.
-BRAKE_STEPS = 3
-#: After a planner's fault: the flight ends once the vehicle is slower than this (m/s) ...
-HOVER_SPEED = 0.2
-#: ... or this many simulated seconds after the fault (braking from 8 m/s at 2.5 m/s^2 takes 3.2 s).
-BRAKE_SECONDS = 5.0
 
 
 class Flight:
@@ -293,12 +287,13 @@ class Flight:
             self.outcome, self.reason, self.done = "interrupted", f"{why} at t = {self.t:.2f} s", True
 
     def _check_braked(self, vel: np.ndarray) -> None:
-        """After a planner's fault: over once the vehicle hovers, has braked for :data:`BRAKE_SECONDS`,
-        touched something, or ran out of time; outcome "error", the fault its reason."""
+        """After a planner's fault: over once the vehicle hovers, has braked for ``[policy]
+        fault_brake_time``, touched something, or ran out of time; outcome "error", the fault its reason."""
+        tune = self.mission.spec.policy
         steps = self.k + 1 - self._fault_step
-        slow = steps >= BRAKE_STEPS and math.hypot(vel[0], vel[1]) < HOVER_SPEED
+        slow = steps >= tune.fault_periods and math.hypot(vel[0], vel[1]) < tune.fault_hover_speed
         contact = self.monitor.contact
-        if slow or contact or steps * self.dt >= BRAKE_SECONDS or self.k + 1 == self.n_steps:
+        if slow or contact or steps * self.dt >= tune.fault_brake_time or self.k + 1 == self.n_steps:
             self.outcome, self.done = "error", True
             self.reason = self.fault + (f"; touched {self.monitor.min_clearance_to} while braking" if contact else "")
 

@@ -260,7 +260,9 @@ def test_a_killed_arena_leaves_no_orphans_and_resumes_without_losing_or_duplicat
 
 def test_ctrl_c_writes_the_flights_under_way_and_exits_130(tmp_path):
     db = tmp_path / "flights.db"
-    seeds = 12
+    # Enough flights that the arena cannot finish them all between its first row and the signal
+    # (12 did once, on a quiet machine: the signal found the arena done and it exited 0).
+    seeds = 40
     cmd = [sys.executable, "-m", "benchmarks.arena", "--worlds", "static", "--planners", "astar",
            "--seeds", f"0-{seeds - 1}", "--max-time", "6", "--jobs", "2", "--out", str(db), "--quiet", "--no-plot"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -29,7 +29,7 @@ import numpy as np
 
 from worlds.keys import REQUIRED, Key, array, key, keys_of, table  # noqa: F401  (the schema's vocabulary)
 from worlds.tuning import (ControlTuning, CrossingTuning, PolicyTuning, PredictionTuning, SafetyTuning,
-                           TrackerTuning)
+                           TrackerTuning, TrackTuning)
 
 MODES = ("loop", "pingpong")
 #: A world's name becomes file names (videos/<name>.mp4): a safe alphabet only.
@@ -409,6 +409,7 @@ class WorldSpec:
     policy: PolicyTuning = table("policy", PolicyTuning, "tuning of the plan decisions")
     safety: SafetyTuning = table("safety", SafetyTuning, "tuning of the safety layer")
     tracker: TrackerTuning = table("tracker", TrackerTuning, "tuning of the threat tracker")
+    tracks: TrackTuning = table("tracks", TrackTuning, "tuning of the body tracks and the shield's speed bound")
     crossing: CrossingTuning = table("crossing", CrossingTuning, "tuning of the crossing map")
     prediction: PredictionTuning = table("prediction", PredictionTuning, "tuning of the motion prediction")
     control: ControlTuning = table("control", ControlTuning, "tuning of the autopilot")

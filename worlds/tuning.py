@@ -164,10 +164,12 @@ class SafetyTuning(Checked):
         reason="hysteresis: handing back at the evasion's own threshold makes it chatter between "
                "the command and the evasion at 48 Hz")
     stop_slack: float = key(
-        "number", "a braked stop this far into the sensed cells is no contact", 0.5, unit="cells",
-        nonneg=True, maximum=2.0,
-        reason="the cells are coarser than the obstacles: the static world's paths pass a cell's "
-               "corner, half a cell inside the cells' squares")
+        "number", "a braked stop this far into the squares of the shield's static map is no contact",
+        0.0, unit="samples", nonneg=True, maximum=2.0,
+        reason="none: the shield's static map is the sensor's samples (a third of a cell a side), "
+               "and the clearance already leaves the blind band of half a sample; a stop inside a "
+               "hit sample's square is a contact the sensor cannot rule out (with whole cells and half "
+               "a cell of slack an agent steering at a building touched it)")
     rest: float = key(
         "number", "where a move ends is checked this long past the horizon for a fast front coming "
                   "there", 2.5, unit="s", nonneg=True, maximum=30.0,
@@ -230,6 +232,56 @@ class TrackerTuning(Checked):
         "integer", "scans kept for the comparison", 8, minimum=2, maximum=1000,
         reason="4 s of scans: the baseline needs two, and a scan lost to a short look must not "
                "leave none old enough")
+
+
+@dataclass(frozen=True)
+class TrackTuning(Checked):
+    """Moving bodies tracked with a constant-velocity Kalman filter (sim/sensing/tracks.py), and the
+    threat speed bound the shield (sim/decide/safety.py) assumes."""
+
+    speed_bound: float = key(
+        "number", "the threat speed the shield assumes no threat exceeds", 5.0, unit="m/s",
+        positive=True, maximum=340.0,
+        reason="the fastest shipped threat is a 2.5 m/s missile drawn at up to 1.25 times its speed "
+               "(3.1 m/s), a convoy truck at twice its speed 3.6 m/s; 5 m/s is cruise speed, which a "
+               "vehicle at top speed (8 m/s) still outruns")
+    measurement: float = key(
+        "number", "standard deviation of a body's measured centre", 0.5, unit="m", positive=True,
+        maximum=50.0,
+        reason="a body's cells are 1 m squares whose edges fall in the next cell on either scan; a "
+               "centroid of 10-20 cells moves by about half a cell when its rim does")
+    accel_noise: float = key(
+        "number", "spectral density of the white-noise acceleration of the constant-velocity model",
+        1.0, unit="m^2/s^3", positive=True, maximum=1000.0,
+        reason="a patrol turning a corner at 2.5 m/s changes its velocity by 2.5 m/s in about 2.5 s: "
+               "an acceleration of about 1 m/s^2")
+    gate: float = key(
+        "number", "a body is associated with a track when its centre is within the track's reach "
+                  "(speed bound times the time since) plus this", 3.0, unit="m", positive=True,
+        maximum=100.0,
+        reason="half the longest threat (a 5 m truck, a 5 m missile): a body half out of sight, or "
+               "two bodies merging, moves its centre by that much at once")
+    gate_factor: float = key(
+        "number", "the reach of the gate is this many times the speed bound", 2.0, minimum=1.0,
+        maximum=10.0,
+        reason="a threat faster than the bound must still be tracked, so that the log can say the "
+               "shield's assumption was broken; twice the bound keeps merged bodies apart at the "
+               "shipped speeds")
+    confirm: int = key(
+        "integer", "scans a track must be seen in before it counts as a mover", 3, minimum=1,
+        maximum=100,
+        reason="two scans give a velocity; a third, inside the gate, rules out two unrelated blobs "
+               "(a body in and out of the sensor's range)")
+    misses: int = key(
+        "integer", "scans a track may go unseen before it is dropped", 4, minimum=0, maximum=1000,
+        reason="2 s at a scan every 0.5 s: what the fronts' memory bridges (a 1 m/s truck crossing "
+               "a cell boundary only every second)")
+    moved: float = key(
+        "number", "a confirmed track whose filtered position has moved this far from where it was "
+                  "born is a mover: its cells leave the shield's static map", 1.5, unit="m",
+        positive=True, maximum=100.0,
+        reason="one and a half cells: more than the centroid's rasterisation jitter (half a cell "
+               "each side), so a building's rim seen free at one angle stays static")
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,7 @@ import numpy as np
 from scipy import ndimage
 
 from sim.decide import _safety_kernels as K
-from sim.sensing.tracker import ThreatTracker
+from sim.sensing.tracks import ThreatSet
 from worlds.tuning import SafetyTuning
 
 
@@ -157,7 +157,7 @@ class SafetyMonitor:
         out = np.empty((len(targets), len(self.taus), 2))
         return K.trajectories(np.asarray(p, dtype=float), np.asarray(v, dtype=float), targets, self.taus, self.accel, out)
 
-    def _threat_clearances(self, traj: np.ndarray, tracker: ThreatTracker, t: float,
+    def _threat_clearances(self, traj: np.ndarray, tracker: ThreatSet, t: float,
                            near: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
         """(k, n) least distance (m) minus ``clearance`` from each trajectory's samples to the predicted
         fronts (those with ``near`` (m,) set; default all), widened by ``spread`` for the time ahead."""
@@ -169,7 +169,7 @@ class SafetyMonitor:
         return K.front_clearances(traj, tracker.points, tracker.velocities, tracker.times, near, float(t),
                                   self.taus, self.spread, self.clearance, out)
 
-    def _threat_clear(self, traj: np.ndarray, tracker: ThreatTracker, t: float) -> np.ndarray:
+    def _threat_clear(self, traj: np.ndarray, tracker: ThreatSet, t: float) -> np.ndarray:
         """(k,) least distance (m) minus ``clearance`` from each trajectory to the predicted fronts."""
         return self._threat_clearances(traj, tracker, t).min(axis=1)
 
@@ -192,7 +192,7 @@ class SafetyMonitor:
         return val
 
     def check(self, t: float, position: np.ndarray, velocity: np.ndarray, command: np.ndarray,
-              tracker: ThreatTracker, evading: bool = False) -> np.ndarray | None:
+              tracker: ThreatSet, evading: bool = False) -> np.ndarray | None:
         """None when the commanded motion keeps clear of every front, else the evasive velocity.
 
         Parameters
@@ -203,7 +203,9 @@ class SafetyMonitor:
             The vehicle (x, y used), m and m/s.
         command : ndarray, shape (2,) or (3,)
             The velocity the follower asks for, m/s.
-        tracker : ThreatTracker
+        tracker : ThreatSet
+            The moving threats' points (the fronts and the tracked movers' cells), their
+            velocities and when each was seen; anything with ``points``, ``velocities`` and ``times``.
         evading : bool
             Whether the last step evaded: then the commanded motion must keep
             half the buffer before control goes back to it (no chattering).
@@ -282,15 +284,17 @@ class SafetyMonitor:
         targets, stop = self._targets, self._brake_traj
         K.brake_after(p, v, targets[:1], self.commit, self._brake_taus, self.accel, stop[:1])
         least = float(self._static_clearances(stop[:1], skip=False, out=self._stop_clear[:1]).min())
-        # Half a cell into the sensed cells is no contact: they are coarser than the
-        # obstacles (the static world's paths pass a cell's corner).
+        # How far into the map's squares a stop may go ([safety] stop_slack, in the map's
+        # squares: the sensor's samples; none by default).
         slack = self.tuning.stop_slack * self._frame[2]
         if least >= self._handback - slack:
             return None  # clear whatever the vehicle's own clearance (most steps: no second lookup)
         self._here[0, 0] = p
         # Already inside a sensed cell (they are coarser than the obstacle): then only going deeper counts.
         here = float(self._static_clearances(self._here, skip=False, out=self._here_clear)[0, 0])
-        if least >= min(self._handback if evading else 0.0, here) - slack:
+        # Never deeper than it is: with the slack granted again from each new position, a
+        # command creeping at a wall (an agent steering straight at the goal) went on into it.
+        if least >= min((self._handback if evading else 0.0) - slack, here):
             return None
         # The moves flown over the horizon (a side-step round a corner must be
         # held to clear it), the nearest the command among those that keep clear;
@@ -304,7 +308,7 @@ class SafetyMonitor:
             return targets[int(np.argmax(keep))].copy()
         return self._nearest_command(good)
 
-    def _rest_clearances(self, traj: np.ndarray, tracker: ThreatTracker, t: float, near: np.ndarray) -> np.ndarray:
+    def _rest_clearances(self, traj: np.ndarray, tracker: ThreatSet, t: float, near: np.ndarray) -> np.ndarray:
         """(k,) least clearance (m, less ``clearance``) to the fronts with ``near`` set, over the ``rest``
         seconds after the horizon, of where each move of ``traj`` (k, n, 2) ends braked to a stop
         (its last velocity braked at ``accel``). A move that keeps clear for the horizon may end in

@@ -54,6 +54,7 @@ from sim.sensing.perception import Perception
 from sim.sensing.prediction import MotionInflator
 from sim.sensing.sensor import Sensor
 from sim.sensing.tracker import ThreatTracker
+from sim.sensing.tracks import BodyTracker
 from sim.video.camera import attach_egl
 from sim.video.frames import FrameMaker
 from sim.video.process import VideoProcess
@@ -193,7 +194,9 @@ class Mission:
         self.tracker = ThreatTracker(frame.origin, spec.cell_size, max_speed=v.max_speed, tuning=spec.tracker)
         self.crossing = CrossingMap(frame.origin, spec.cell_size, speed=v.cruise_speed,
                                     radius=self.sensor.inflation + half_diagonal, tuning=spec.crossing)
-        self.perception = Perception(self.sensor, self.inflator, self.tracker, self.crossing, v.max_speed)
+        self.tracks = BodyTracker(frame.origin, spec.cell_size, tuning=spec.tracks)
+        self.perception = Perception(self.sensor, self.inflator, self.tracker, self.crossing, self.tracks,
+                                     v.max_speed)
         self.safety = None
         if safety:
             self.safety = SafetyMonitor(clearance=v.radius + spec.safety.margin + half_diagonal, accel=v.max_accel,

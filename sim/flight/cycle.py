@@ -87,7 +87,7 @@ class SensePlan:
         occ = p.scan(t, position)
         if self.safety is not None:
             frame = p.frame
-            self.safety.set_static(p.sensor.raw, frame.origin, frame.cell, self._blind)
+            self.safety.set_static(p.shield_static, frame.origin, frame.cell / p.sensor.samples, self._blind)
         return occ
 
     def watch(self, position: np.ndarray) -> bool:

@@ -221,7 +221,7 @@ class Flight:
         m = self.mission
         sp = m.autopilot.setpoint(pos, vel)
         wanted = sp.velocity if velocity is None else velocity
-        target = None if m.safety is None else m.safety.check(t, pos, vel, wanted, m.tracker, self._evading)
+        target = None if m.safety is None else m.safety.check(t, pos, vel, wanted, m.perception.shield, self._evading)
         if target is not None:
             self._overridden += 1
             if not self._evading:
@@ -268,6 +268,11 @@ class Flight:
             return
         if mon.contact:
             self.reason, self.outcome = f"collision with {mon.min_clearance_to} at t = {t:.2f} s", "collision"
+            broke = self.mission.tracks.over_bound
+            if broke:  # the shield promised nothing then: say so
+                t_b, tid, speed = broke[0]
+                self.reason += (f" (the shield's assumption was broken: track {tid} moved at {speed:g} m/s, over "
+                                f"the bound of {self.mission.spec.tracks.speed_bound:g} m/s, at t = {t_b:g} s)")
         elif math.hypot(pos[0] - goal[0], pos[1] - goal[1]) <= tol:
             self.arrived, self.outcome = True, "arrived"
             self.reason = f"reached the goal within {tol:g} m"
@@ -319,5 +324,6 @@ class Flight:
             blocked=decisions.count(Decision.BLOCKED), nominal=m.nominal, cut=sum(r.cut for r in log.replans),
             abandoned=sum(r.reason in (Reason.ABANDONED, Reason.BUSY) for r in log.replans),
             intervention_share=self.intervention_share, invalid=decisions.count(Decision.INVALID),
+            over_bound=len(m.tracks.over_bound),
         )
         return result, log

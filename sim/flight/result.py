@@ -71,6 +71,9 @@ class MissionResult:
         Those of them flown on the plan, outside every evasion (sim/flight/metrics.py).
     evades : int
         Times the safety layer overrode the follower.
+    over_bound : int
+        Tracked threats that moved faster than the shield's speed bound (``[tracks]
+        speed_bound``): the shield's assumption was broken, and a contact is then possible.
     intervention_share : float
         The share of the flight's control periods in which the safety layer overrode the
         follower's command (0 with no safety layer); times the flight time, the evasions' time.
@@ -114,6 +117,7 @@ class MissionResult:
     abandoned: int = 0
     intervention_share: float = 0.0
     invalid: int = 0
+    over_bound: int = 0
 
     @property
     def planning_share(self) -> float:
@@ -130,7 +134,8 @@ class MissionResult:
                 f"(plan kept {self.kept}, switched {self.switched}, blocked {self.blocked}); "
                 f"{self.evades} evasion(s) ({100 * self.intervention_share:.1f} % of the flight overridden), "
                 f"{self.reversals} route reversal(s) ({self.plan_reversals} on the plan)"
-                + (f"; {self.invalid} invalid path(s) not flown" if self.invalid else ""),
+                + (f"; {self.invalid} invalid path(s) not flown" if self.invalid else "")
+                + (f"; {self.over_bound} threat(s) faster than the shield's speed bound" if self.over_bound else ""),
                 f"  least clearance {self.min_clearance:.2f} m (to {self.min_clearance_to or '-'})"
                 + (f"; ambushed by {self.ambushes} radar(s) switching on around it" if self.ambushes else ""),
                 f"  wall {self.wall_seconds:.1f} s ({self.flight_time / max(self.wall_seconds, 1e-9):.1f}x real time), "

@@ -4,7 +4,9 @@ Every full scan (:meth:`Perception.scan`) updates, in order: the sensor's
 grids; the motion prediction (cells that moved in are grown by what their
 threat covers before the sensor looks again, sim/sensing/prediction.py); the
 tracker, on the sensor's opaque view (no radars' cylinders: a missile inside
-one stays in sight); the crossing map (cells a tracked front passes while the
+one stays in sight); the body tracks (sim/sensing/tracks.py, the same view); the
+shield's view (the fronts and the tracked movers' cells, :attr:`Perception.shield`, and
+the sensed occupancy less the movers' cells, :attr:`Perception.shield_static`); the crossing map (cells a tracked front passes while the
 vehicle would be there, sim/sensing/crossing.py). The planner's occupancy is
 the sensed cells, the growth and the crossings.
 
@@ -31,6 +33,7 @@ from sim.sensing.crossing import CrossingMap
 from sim.sensing.prediction import MotionInflator
 from sim.sensing.sensor import Sensor
 from sim.sensing.tracker import ThreatTracker
+from sim.sensing.tracks import BodyTracker, ThreatSet
 
 
 class Perception:
@@ -42,6 +45,8 @@ class Perception:
     inflator : MotionInflator
     tracker : ThreatTracker
     crossing_map : CrossingMap
+    tracks : BodyTracker
+        The body tracks (Kalman filters) the shield reads.
     max_speed : float
         The vehicle's top speed, m/s (its reach before the growth is renewed).
 
@@ -56,13 +61,22 @@ class Perception:
         The rest of the growth (what a short look checks the plan against).
     crossing : ndarray of bool, shape (rows, cols)
         The last scan's crossing cells.
+    shield : ThreatSet
+        What the shield checks moves against as moving: the tracker's fronts and the
+        tracked movers' cells, each with its velocity and the time it was seen.
+    shield_static : ndarray of bool, shape (rows * k, cols * k)
+        The sensor's samples that hit (k a side per cell, sim/sensing/sensor.py's ``fine``)
+        less those in the cells of the movers seen in the last scan: what the shield treats
+        as standing where it was seen, at the samples' pitch (a cell is coarser than the
+        obstacle in it; its samples are not).
     reach : float
         Metres the vehicle can be from here before the growth is renewed.
     """
 
     def __init__(self, sensor: Sensor, inflator: MotionInflator, tracker: ThreatTracker, crossing_map: CrossingMap,
-                 max_speed: float):
+                 tracks: BodyTracker, max_speed: float):
         self.sensor = sensor
+        self.tracks = tracks
         self.inflator = inflator
         self.tracker = tracker
         self.crossing_map = crossing_map
@@ -76,6 +90,10 @@ class Perception:
         self.far_extra = np.zeros(frame.shape, dtype=bool)
         self.near_extra = np.zeros(frame.shape, dtype=bool)
         self.crossing = np.zeros(frame.shape, dtype=bool)
+        self.shield = ThreatSet(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+        k = sensor.samples
+        self.shield_static = np.zeros((frame.shape[0] * k, frame.shape[1] * k), dtype=bool)
+        self._moving_fine = np.zeros_like(self.shield_static)
 
     @property
     def threats(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -91,6 +109,18 @@ class Perception:
         self.extra = self.inflator.update(sensor.raw, seen, t)
         tracker = self.tracker
         tracker.update(sensor.raw_opaque, seen, t)
+        tracks = self.tracks
+        tracks.update(sensor.raw_opaque, seen, t)
+        movers = tracks.threats
+        if len(movers.times):
+            self.shield = ThreatSet(np.concatenate([tracker.points, movers.points]),
+                                    np.concatenate([tracker.velocities, movers.velocities]),
+                                    np.concatenate([tracker.times, movers.times]))
+        else:
+            self.shield = ThreatSet(tracker.points, tracker.velocities, tracker.times)
+        k = sensor.samples
+        self._moving_fine[:] = tracks.moving_cells.repeat(k, axis=0).repeat(k, axis=1)
+        np.logical_and(sensor.fine, ~self._moving_fine, out=self.shield_static)
         occ = sensor.occupied | self.extra
         if len(tracker.points):
             here = tuple(int(x) for x in self.frame.world_to_cell(position[:2], clip=True))

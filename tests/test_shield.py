@@ -37,3 +37,36 @@ def test_an_adversary_planner_flies_without_contact(name):
     assert result.outcome != "collision", result.reason
     if name == "StraightThrough":  # its line crosses buildings: never flown
         assert result.invalid > 0 and result.distance < 10.0
+
+
+def _chase(speed: float, start: float = 16.5):
+    """The safety_chase world (a truck running the vehicle down its lane) with the truck at ``speed``
+    m/s and the vehicle starting at x = ``start`` m (farther: the truck is tracked longer first)."""
+    import dataclasses
+    from pathlib import Path
+
+    spec = load(Path(__file__).parent / "data" / "worlds" / "safety_chase.toml")
+    mv = spec.movers[0]
+    spec = dataclasses.replace(spec, start=(start, 10.5),
+                               movers=(dataclasses.replace(mv, path=dataclasses.replace(mv.path, speed=speed)),))
+    with Mission(spec, route=[(start, 10.5), (58.5, 10.5)], seed=0) as m:
+        return m.run()[0]
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("start", [16.5, 40.5])
+def test_inside_the_speed_bound_a_chasing_truck_never_touches(start):
+    result = _chase(4.0, start)  # under [tracks] speed_bound (5 m/s)
+    assert result.outcome != "collision", result.reason
+    assert result.over_bound == 0 and result.evades >= 1
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("speed", [8.0, 10.0])
+def test_a_truck_faster_than_the_bound_is_reported_as_breaking_the_assumption(speed):
+    # Tracked from 24 m off, the filter measures it over the bound before it strikes, if it
+    # strikes. (From 12 m/s it moves past the gate of a track not yet confirmed between two
+    # scans: never measured, and a contact then goes without the note; CHANGELOG, issue 27.)
+    result = _chase(speed, 40.5)
+    assert result.over_bound >= 1
+    assert result.outcome != "collision" or "the shield's assumption was broken" in result.reason, result.reason

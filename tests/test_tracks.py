@@ -90,16 +90,17 @@ def test_two_blocks_passing_each_other_keep_their_tracks():
         assert ids[int(i)] == np.sign(tracker.states[j, 2]) != 0  # each id keeps its direction
 
 
-def test_a_track_unseen_for_more_than_its_misses_is_dropped():
-    tune = TrackTuning(misses=2)
+def test_a_track_unseen_for_longer_than_lost_is_dropped():
+    tune = TrackTuning(lost=1.0)
     tracker = BodyTracker((0.0, 0.0), 1.0, tune)
     for k in range(8):
         tracker.update(*_scan([(10, 5 + 2.0 * k * PERIOD, 3, 3)]), k * PERIOD)
     assert len(tracker) == 1
-    for k in range(8, 8 + tune.misses):
-        tracker.update(*_scan([]), k * PERIOD)
-        assert len(tracker) == 1  # coasting
-    tracker.update(*_scan([]), (8 + tune.misses) * PERIOD)
+    seen = 7 * PERIOD
+    for t in (seen + 0.5, seen + 1.0):
+        tracker.update(*_scan([]), t)
+        assert len(tracker) == 1 and tracker.misses[0] >= 1  # coasting
+    tracker.update(*_scan([]), seen + 1.25)
     assert len(tracker) == 0
 
 

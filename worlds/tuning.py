@@ -246,7 +246,7 @@ class TrackTuning(Checked):
                "(3.1 m/s), a convoy truck at twice its speed 3.6 m/s; 5 m/s is cruise speed, which a "
                "vehicle at top speed (8 m/s) still outruns")
     measurement: float = key(
-        "number", "standard deviation of a body's measured centre", 0.5, unit="m", positive=True,
+        "number", "standard deviation of a body's measured centre", 1.0, unit="m", positive=True,
         maximum=50.0,
         reason="a body's cells are 1 m squares whose edges fall in the next cell on either scan; a "
                "centroid of 10-20 cells moves by about half a cell when its rim does")
@@ -267,15 +267,22 @@ class TrackTuning(Checked):
         reason="a threat faster than the bound must still be tracked, so that the log can say the "
                "shield's assumption was broken; twice the bound keeps merged bodies apart at the "
                "shipped speeds")
+    reshaped: float = key(
+        "number", "a body whose cell count changed by more than this factor since its track last saw it "
+                  "is measured with the gate as its noise", 1.5, minimum=1.0, maximum=100.0,
+        reason="two trucks merging into one body, or a body half out of sight, move its centre by up "
+               "to half a body without any motion; a body seen whole changes its count by a rim of "
+               "cells, well under half")
     confirm: int = key(
         "integer", "scans a track must be seen in before it counts as a mover", 3, minimum=1,
         maximum=100,
         reason="two scans give a velocity; a third, inside the gate, rules out two unrelated blobs "
                "(a body in and out of the sensor's range)")
-    misses: int = key(
-        "integer", "scans a track may go unseen before it is dropped", 4, minimum=0, maximum=1000,
-        reason="2 s at a scan every 0.5 s: what the fronts' memory bridges (a 1 m/s truck crossing "
-               "a cell boundary only every second)")
+    lost: float = key(
+        "number", "a track unseen this long is dropped", 1.0, unit="s", positive=True, maximum=60.0,
+        reason="two scan periods: a body in view is seen every scan unless rays drop out; one hidden "
+               "longer is born again when it shows (a gate grown over a longer gap took another "
+               "body 20 m off, and read its jump as a speed over the bound)")
     moved: float = key(
         "number", "a confirmed track whose filtered position has moved this far from where it was "
                   "born is a mover: its cells leave the shield's static map", 1.5, unit="m",

@@ -37,10 +37,11 @@ MEASURED: tuple[str, ...] = (
     "outcome", "arrived", "reason", "flight_time", "distance", "min_clearance", "min_clearance_to",
     "ambushes", "replans", "reversals", "plan_reversals", "evades", "kept", "switched", "blocked",
     "iterations", "planning_seconds", "wall_seconds", "planning_share", "max_period_planning",
-    "intervention_share", "invalid",
+    "intervention_share", "invalid", "over_bound",
 )
-#: The measured columns before the shield's share and the invalid plans were recorded (issue 27).
-MEASURED_BEFORE: tuple[str, ...] = MEASURED[:-2]
+#: The measured columns before the shield's share, the invalid plans and the threats over the
+#: shield's speed bound were recorded (issue 27).
+MEASURED_BEFORE: tuple[str, ...] = MEASURED[:-3]
 
 
 @dataclass(frozen=True)
@@ -150,6 +151,7 @@ def fly(flight: FlightRun) -> dict[str, Any]:
             planning_seconds=float(res.planning_seconds), wall_seconds=float(res.wall_seconds),
             planning_share=float(res.planning_share), max_period_planning=float(res.max_period_planning),
             intervention_share=float(res.intervention_share), invalid=int(res.invalid),
+            over_bound=int(res.over_bound),
         )
         if res.outcome == "error":  # the planner failed, or the wall limit was passed: the reason says which
             row["error"] = res.reason

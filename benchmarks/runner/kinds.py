@@ -31,7 +31,7 @@ class ArenaKind:
         "min_clearance_to:TEXT ambushes:INTEGER replans:INTEGER reversals:INTEGER plan_reversals:INTEGER "
         "evades:INTEGER kept:INTEGER switched:INTEGER blocked:INTEGER iterations:INTEGER "
         "planning_seconds:REAL wall_seconds:REAL planning_share:REAL max_period_planning:REAL "
-        "intervention_share:REAL invalid:INTEGER")
+        "intervention_share:REAL invalid:INTEGER over_bound:INTEGER")
     layout = Layout(
         kind="arena",
         experiment=_cols("world:TEXT world_file:TEXT world_sha256:TEXT dropout:REAL nominal:BOOLEAN max_time:REAL "
@@ -41,7 +41,7 @@ class ArenaKind:
         enums={"outcome": OUTCOMES},
         # Issue 27's columns: an arena database written before them reads with the safety
         # layer on and no share or count known, and gains them when written to again.
-        later={"safety": True, "intervention_share": None, "invalid": None},
+        later={"safety": True, "intervention_share": None, "invalid": None, "over_bound": None},
     )
     #: The columns that name a flight in the export (before issue 27: without ``safety``).
     KEY_COLUMNS: tuple[str, ...] = ("world", "world_sha256", "planner", "planner_params", "seed", "dropout",
@@ -54,7 +54,8 @@ class ArenaKind:
         "an arena before the results database",
     }
     #: Exports of this database before issue 27's columns: rewritten from the database beside them.
-    rewritten = (KEY_BEFORE + MEASURED_BEFORE + ("world_file",) + PROVENANCE_COLUMNS + ("run_id", "error"),)
+    rewritten = (KEY_BEFORE + MEASURED_BEFORE + ("world_file",) + PROVENANCE_COLUMNS + ("run_id", "error"),
+                 KEY_COLUMNS + MEASURED[:-1] + ("world_file",) + PROVENANCE_COLUMNS + ("run_id", "error"))
 
     def record(self, spec: Any, result: Mapping[str, Any]) -> Record:
         experiment = {"name": spec.world, "timelimit": spec.max_time, "world": spec.world,

@@ -259,9 +259,11 @@ class SafetyMonitor:
             # Already inside a sensed cell (they are coarser than the obstacle):
             # then the moves that go no deeper.
             floor = min(0.0, float(self._static_clearances(p.reshape(1, 1, 2), skip=False)[0, 0]))
-            pool = np.flatnonzero(self._static_clearances(stop, skip=False).min(axis=1) >= floor - 1e-9)
+            stop_clear = self._static_clearances(stop, skip=False).min(axis=1)
+            pool = np.flatnonzero(stop_clear >= floor - 1e-9)
             if len(pool) == 0:
-                pool = np.arange(len(targets))
+                # None can: the one that stops farthest from it, never one toward it.
+                pool = np.array([int(np.argmax(stop_clear))])
             hit = threat[pool] < 0.0
             first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
             pool = pool[first == first.max()]

@@ -59,15 +59,16 @@ def predict(x: np.ndarray, p: np.ndarray, dt: float, q: float) -> tuple[np.ndarr
     return np.asarray(x, dtype=float) @ f.T, f @ p @ f.T + process_noise(dt, q)
 
 
-def update(x: np.ndarray, p: np.ndarray, z: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
-    """The states (n, 4) and covariances (n, 4, 4) after measuring positions ``z`` (n, 2) m with noise ``r`` m.
+def update(x: np.ndarray, p: np.ndarray, z: np.ndarray, r: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The states (n, 4) and covariances (n, 4, 4) after measuring positions ``z`` (n, 2) m with noise
+    ``r`` m (a scalar, or one per track, (n,)).
 
     The Joseph form keeps the covariance symmetric and positive definite
     whatever the rounding.
     """
     x = np.asarray(x, dtype=float)
     z = np.asarray(z, dtype=float).reshape(-1, 2)
-    rr = np.eye(2) * float(r) ** 2
+    rr = np.broadcast_to(np.asarray(r, dtype=float), (len(x),))[:, None, None] ** 2 * np.eye(2)
     s = p[:, :2, :2] + rr  # H P H^T + R
     gain = p[:, :, :2] @ np.linalg.inv(s)  # P H^T S^-1, (n, 4, 2)
     innovation = z - x[:, :2]

@@ -13,7 +13,9 @@ Every full scan, :class:`BodyTracker`:
    bound times ``gate_factor`` times the time since the track was last seen,
    plus ``gate`` metres;
 4. updates the associated tracks with their body's centre (noise
-   ``measurement``); a track unseen for more than ``misses`` scans is
+   ``measurement``; the gate instead when the body's cell count changed by more
+   than ``reshaped`` times since, as when two bodies merge or one is half out
+   of sight: its centre then moved without the body moving); a track unseen for more than ``lost`` seconds is
    dropped; a body left over is born as a track at rest with the speed
    bound as its velocity's standard deviation;
 5. calls a track *confirmed* once seen in ``confirm`` scans, and a *mover*
@@ -27,8 +29,8 @@ in the last scan was a wall in the shield's static map, every fast move
 "hit" it, and the vehicle was caught dithering (battlefield A* 7081).
 
 The shield assumes no threat moves faster than ``speed_bound``. A confirmed
-track whose filtered speed exceeds the bound by more than twice its own
-standard deviation breaks that assumption: :attr:`BodyTracker.over_bound`
+track, seen in this scan as the same shape, whose filtered speed exceeds the
+bound by more than twice its own standard deviation breaks that assumption: :attr:`BodyTracker.over_bound`
 records it, and the flight's result says so.
 
 Units: metres, seconds; positions are world (x, y).
@@ -86,7 +88,7 @@ class BodyTracker:
         Cell width, metres.
     tuning : worlds.tuning.TrackTuning
         Speed bound, measurement noise, process noise, gate, confirmation,
-        misses and the mover's distance; each field says its unit and why.
+        how long an unseen track lives and the mover's distance; each field says its unit and why.
 
     Attributes
     ----------
@@ -106,9 +108,12 @@ class BodyTracker:
     threats : ThreatSet
         The movers' cells (their last seen body) with the track's velocity and the time seen.
     over_bound : list of (t s, track id, speed m/s)
-        Each confirmed track that first broke the speed bound, and when.
+        Each track that first broke the speed bound, and when. A threat that moves more
+        than the gate between two scans (``gate_factor`` times the bound plus ``gate`` / the
+        scan period: 16 m/s at the defaults and a scan every 0.5 s) is never associated,
+        so never measured: the bound's check cannot see it.
     fastest : float
-        The highest filtered speed (m/s) of a confirmed track so far.
+        The highest filtered speed (m/s) of a track checked against the bound so far.
     """
 
     def __init__(self, origin: tuple[float, float], cell: float, tuning: TrackTuning = TrackTuning()):
@@ -125,6 +130,8 @@ class BodyTracker:
         self.movers = np.zeros(0, dtype=bool)
         self._born = np.zeros((0, 2))  # where each was born, m
         self._seen_at = np.zeros(0)  # when each was last seen, s
+        self._sizes = np.zeros(0)  # cells of the body each was last seen as
+        self._reshaped = np.zeros(0, dtype=bool)  # its body changed shape at the last update
         self._bodies: list[np.ndarray] = []  # each track's last seen cells, (k, 2) world m
         self._next_id = 0
         self._ever_free: np.ndarray | None = None
@@ -151,7 +158,9 @@ class BodyTracker:
             self._ever_free = np.zeros(raw.shape, dtype=bool)
             self.moving_cells = np.zeros(raw.shape, dtype=bool)
         self._ever_free |= seen & ~raw
-        labels, n_bodies = ndimage.label(raw & self._ever_free, structure=_EIGHT)
+        # Only cells seen now: an occluded cell keeps its last value, and a body's stale trail
+        # behind it would drag its centre.
+        labels, n_bodies = ndimage.label(raw & seen & self._ever_free, structure=_EIGHT)
         rows, cols = np.nonzero(labels)
         lab = labels[rows, cols]
         centres = self._centres(rows, cols, lab, n_bodies)
@@ -162,10 +171,16 @@ class BodyTracker:
         track_of = self._associate(centres)  # (n_bodies,) track index or -1
         got = track_of >= 0
         seen_tracks = track_of[got]
+        sizes = np.bincount(lab, minlength=n_bodies + 1)[1:].astype(float)
         if len(seen_tracks):
-            x, p = kalman.update(self.states[seen_tracks], self.covariances[seen_tracks], centres[got],
-                                 tune.measurement)
+            change = sizes[got] / self._sizes[seen_tracks]
+            reshaped = (change > tune.reshaped) | (change < 1.0 / tune.reshaped)
+            noise = np.where(reshaped, tune.gate, tune.measurement)
+            x, p = kalman.update(self.states[seen_tracks], self.covariances[seen_tracks], centres[got], noise)
             self.states[seen_tracks], self.covariances[seen_tracks] = x, p
+            self._sizes[seen_tracks] = sizes[got]
+            self._reshaped[:] = False
+            self._reshaped[seen_tracks] = reshaped
         self.misses += 1
         self.misses[seen_tracks] = 0
         self.hits[seen_tracks] += 1
@@ -181,8 +196,8 @@ class BodyTracker:
         moving_body[1:][got] = self.movers[track_of[got]]
         self.moving_cells[:] = False
         self.moving_cells[rows, cols] = moving_body[lab]
-        self._drop(self.misses <= tune.misses)
-        self._birth(centres[~got], [split[b] for b in np.flatnonzero(~got)])
+        self._drop(self.t - self._seen_at <= tune.lost)
+        self._birth(centres[~got], [split[b] for b in np.flatnonzero(~got)], sizes[~got])
         self._threats()
 
     def _centres(self, rows: np.ndarray, cols: np.ndarray, lab: np.ndarray, n: int) -> np.ndarray:
@@ -201,7 +216,10 @@ class BodyTracker:
             return track_of
         tune = self.tuning
         cost = np.hypot(self.states[:, None, 0] - centres[None, :, 0], self.states[:, None, 1] - centres[None, :, 1])
-        reach = tune.gate_factor * tune.speed_bound * (self.t - self._seen_at) + tune.gate
+        # The wider reach only for a confirmed track seen in the last scan: one coasting or
+        # newborn took a new body 6-13 m off as its own, and read the jump as a speed.
+        factor = np.where((self.misses == 0) & (self.hits >= tune.confirm), tune.gate_factor, 1.0)
+        reach = factor * tune.speed_bound * (self.t - self._seen_at) + tune.gate
         cost = np.where(cost <= reach[:, None], cost, _FAR)
         ti, bi = linear_sum_assignment(cost)
         ok = cost[ti, bi] < _FAR
@@ -212,10 +230,12 @@ class BodyTracker:
         self.states, self.covariances = self.states[keep], self.covariances[keep]
         self.ids, self.hits, self.misses = self.ids[keep], self.hits[keep], self.misses[keep]
         self.movers, self._born, self._seen_at = self.movers[keep], self._born[keep], self._seen_at[keep]
+        self._sizes, self._reshaped = self._sizes[keep], self._reshaped[keep]
         self._bodies = [b for b, k in zip(self._bodies, keep) if k]
 
-    def _birth(self, centres: np.ndarray, bodies: list[np.ndarray]) -> None:
-        """New tracks at ``centres`` (k, 2) m, at rest, their speed unknown up to the bound."""
+    def _birth(self, centres: np.ndarray, bodies: list[np.ndarray], sizes: np.ndarray) -> None:
+        """New tracks at ``centres`` (k, 2) m (bodies of ``sizes`` (k,) cells), at rest, their speed
+        unknown up to the bound."""
         k = len(centres)
         if k == 0:
             return
@@ -234,6 +254,8 @@ class BodyTracker:
         self.movers = np.concatenate([self.movers, np.zeros(k, dtype=bool)])
         self._born = np.concatenate([self._born, centres])
         self._seen_at = np.concatenate([self._seen_at, np.full(k, self.t)])
+        self._sizes = np.concatenate([self._sizes, sizes])
+        self._reshaped = np.concatenate([self._reshaped, np.zeros(k, dtype=bool)])
         self._bodies.extend(bodies)
 
     def _judge(self, t: float) -> None:
@@ -242,14 +264,17 @@ class BodyTracker:
         confirmed = self.hits >= tune.confirm
         away = np.hypot(*(self.states[:, :2] - self._born).T) >= tune.moved
         self.movers |= confirmed & away
-        if not confirmed.any():
+        # The bound is checked on confirmed tracks seen in this scan as the same shape: a body
+        # merging or coming out of sight moves its centre without moving.
+        measured = confirmed & (self.misses == 0) & ~self._reshaped
+        if not measured.any():
             return
         speed = self.speeds
-        self.fastest = max(self.fastest, float(speed[confirmed].max()))
+        self.fastest = max(self.fastest, float(speed[measured].max()))
         # The speed's standard deviation along the filtered velocity.
         u = self.states[:, 2:] / np.maximum(speed, 1e-9)[:, None]
         sd = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", u, self.covariances[:, 2:, 2:], u), 0.0))
-        for i in np.flatnonzero(confirmed & (speed - 2.0 * sd > tune.speed_bound)):
+        for i in np.flatnonzero(measured & (speed - 2.0 * sd > tune.speed_bound)):
             tid = int(self.ids[i])
             if tid not in self._broke:
                 self._broke.add(tid)

@@ -80,7 +80,7 @@ def test_flight_defaults_are_the_documented_formulas():
     g = design_gains(w, z, 1.0, 0.3, CONTROL_HZ)
     assert (g.kp, g.ki, g.kd, g.tf, g.dt) == pytest.approx((w * w, 0.0, 2.0 * z * w - 0.3, 1.0 / (10.0 * w),
                                                             1.0 / CONTROL_HZ))
-    assert (w, z) == (2.0, 0.8)  # what the shipped flights fly (flight version 1)
+    assert (w, z) == (2.0, 0.8)  # what the shipped flights fly (flight versions 1 and 2)
 
 
 @pytest.mark.parametrize("kwargs, match", [

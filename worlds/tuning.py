@@ -9,7 +9,7 @@ lists every key with its reason in docs/worlds.md. The flight reads its
 numbers only from here (sim/decide/policy.py, sim/decide/safety.py,
 sim/sensing/tracker.py, sim/sensing/crossing.py, sim/sensing/prediction.py,
 sim/flight/builder.py); the defaults are the values the shipped flights fly
-(flight version 1). The seeds that showed why a number matters are named in
+(flight version 2). The seeds that showed why a number matters are named in
 the regression tests (tests/test_regressions.py), not here.
 
 The arguments below quote the shipped battlefield's vehicle (cruise 5 m/s,

@@ -1,39 +1,62 @@
-"""The reactive layer under the planner: predicted contact -> evasive command.
+"""The reactive layer under the planner (the shield): predicted contact -> evasive command.
 
 Mobile robots keep two layers of decision: a global planner that proposes
 a route, and under it a reactive layer that keeps the vehicle out of
 contact whatever the plan says. This module is that layer, and it reads
-only what the sensor saw (never the world file's truth): the occupancy of
-the bodies it cannot see through (sim/sensing/sensor.py's ``raw_opaque``; a radar's
-cylinder is a detection volume, and a missile crossing it stays in sight).
+only what the sensor saw (never the world file's truth):
 
-- :class:`~sim.sensing.tracker.ThreatTracker` (sim/sensing/tracker.py) finds the fronts of
-  moving threats and their velocities from every full scan.
-- :class:`SafetyMonitor` runs every control step. It predicts the next
-  ``horizon`` seconds of the motion the follower asks for (a double integrator
-  reaching the commanded velocity at the acceleration limit) and, when that
-  motion comes within ``clearance`` of a predicted front (widened by
-  ``spread`` m/s for the time it is extrapolated: a threat may turn), it
-  scores candidate manoeuvres (brake, and a move at full and half speed in
-  each of 16 directions: side-steps away from the threat's motion, retreat
-  along the way it came) by their least predicted clearance to the fronts and
-  to the sensed occupancy (the distance to the nearest occupied cell's
-  square), and returns the best one's velocity: the move nearest the command
-  among those that keep a buffer (of them, those that do not end where a front
-  fast enough to trap a vehicle at rest, ``trap_speed``, is coming in the
-  ``rest`` seconds after the horizon, when any); with none, the one whose
-  predicted contact comes latest, among the moves after which the vehicle can
-  still brake to a stop short of the sensed occupancy when any can (flown for
-  ``commit`` seconds, then braked: an obstacle is where it was seen, a threat
-  only may be where it is predicted). With no threat near, it checks only that
-  the command, flown for ``commit`` seconds and then braked, stops short of
-  the sensed occupancy (by half a cell: the cells are coarser than the
-  obstacles): a replanned corner a metre ahead of a vehicle at cruise speed is
-  overshot otherwise. The mission then overrides the follower, logs an
-  ``evade`` event, replans every sensing period once the evasion has lasted
-  ``sim.flight.loop.EVADE_PATIENCE`` (the command the layer filters is then the
-  latest plan's) and hands the plan back at the vehicle's speed when the
-  danger is over.
+- the moving threats (sim/sensing/perception.py's ``shield``): the fronts of
+  :class:`~sim.sensing.tracker.ThreatTracker` and the cells of the movers of
+  :class:`~sim.sensing.tracks.BodyTracker` (bodies of the opaque view, each a
+  constant-velocity Kalman filter), each with its velocity and the time seen;
+- the static map (perception's ``shield_static``): the sensor's samples that
+  hit (k x k a cell), less the cells of the tracked movers: a mover is not a
+  wall (the hunter's last scan standing in the static map caught A* on
+  battlefield 7081 dithering), and a sample is finer than the obstacle's cell.
+
+:class:`SafetyMonitor` runs every control step. It predicts the next
+``horizon`` seconds of the motion the follower asks for (a double integrator
+reaching the commanded velocity at the acceleration limit) and, when that
+motion comes within ``clearance`` of a predicted threat point (widened by
+``spread`` m/s for the time it is extrapolated: a threat may turn), it scores
+candidate manoeuvres (brake, and a move at full and half speed in each of 16
+directions) by their least predicted clearance to the threats and to the
+static map, and returns the best one's velocity: the move nearest the command
+among those that keep a buffer (of them, those that do not end where a threat
+fast enough to trap a vehicle at rest, ``trap_speed``, is coming in the
+``rest`` seconds after the horizon, when any); with none, the one whose
+predicted contact comes latest, among the moves after which the vehicle can
+still brake to a stop short of the static map (with none of those, the one
+that stops farthest from it: the last resort never moves toward what was
+seen). With no threat near, it checks that the command, flown for ``commit``
+seconds and then braked, stops short of the static map and never deeper than
+the vehicle already is (an agent steering straight at a pillar crept into it
+when each step was allowed a little deeper). The mission then overrides the
+follower, logs an ``evade`` event, replans every sensing period once the
+evasion has lasted ``[policy] evade_patience`` and hands the plan back at the
+vehicle's speed when the danger is over.
+
+What it assumes (each a field of the flight's tuning or the world's schema):
+
+- no threat moves faster than ``[tracks] speed_bound`` (5 m/s by default); a
+  track measured faster (``BodyTracker.over_bound``) breaks the assumption,
+  and a flight that then touches something says so in its reason. A threat
+  that moves past the association gate between two scans (above about
+  11 m/s at a scan every 0.5 s) is never measured: the check cannot see it;
+- a threat is sensed before it is within the vehicle's stopping distance:
+  the sensor's ``range`` and ``period`` (``[sensor]``), its ``dropout``, and
+  the line of sight (a threat coming round a building's corner at a vehicle
+  parked against it is seen too late: benchmarks/straight_agent.py finds one
+  on the battlefield);
+- the vehicle brakes and turns at ``[vehicle] max_accel`` and the command
+  takes hold within ``commit`` seconds at the control rate (48 Hz,
+  sim/world/vehicle.py's ``CONTROL_HZ``);
+- the static obstacles are where the sensor's samples hit, to within half a
+  sample pitch (the ``blind`` band).
+
+It does not yet check a command against each track's reachable set (its
+position grown by the speed bound over the horizon): a track's predicted
+motion, widened by ``spread``, is what it keeps clear of (issue 27, part 3).
 
 Units: metres, seconds; positions are world (x, y).
 """

@@ -3,7 +3,7 @@ the crossing map, the motion prediction and the control, with its unit, default,
 and the physical argument for the default.
 
 Each class is one optional table of a world file (``[policy]``, ``[safety]``,
-``[tracker]``, ``[crossing]``, ``[prediction]``, ``[control]``), read by the
+``[tracker]``, ``[tracks]``, ``[crossing]``, ``[prediction]``, ``[control]``), read by the
 same reader as the rest of the schema, so ``python -m worlds.schema_doc``
 lists every key with its reason in docs/worlds.md. The flight reads its
 numbers only from here (sim/decide/policy.py, sim/decide/safety.py,

@@ -3,6 +3,7 @@ they hold a path, and the checks of a closed-loop flight's safe arrival."""
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,14 @@ from planning.changes import random_grid
 from planning.grid import Grid
 
 DATA = Path(__file__).parent / "data"
+
+
+# The tests that Ctrl-C a child process need SIGINT not ignored in it. A suite started in the
+# background of a non-interactive shell (``make test &``) starts with SIGINT ignored (POSIX), and
+# an ignored signal stays ignored across exec: the child would fly on and exit 0. A handler is
+# not inherited, so the children start with the default and Python's own Ctrl-C.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def iterate_until_found(planner, at_least: int, cap: int, check=None) -> int:

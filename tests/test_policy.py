@@ -260,23 +260,3 @@ def test_a_bad_tuning_value_is_refused_naming_its_key():
     with pytest.raises(ValueError, match="PolicyTuning: .*'yield_ratio'"):
         PolicyTuning(yield_ratio=0.5)
     assert replace(PolicyTuning(), yield_ratio=2.0).yield_ratio == 2.0
-
-
-def test_a_plan_blocked_only_by_a_tracked_mover_is_waited_on_like_a_crossing():
-    # A mover's body (not a crossing) stands on the south corridor's exit: with it marked as
-    # passing the vehicle waits for it; as a still obstacle the plan is left for the way round.
-    body = np.zeros(FRAME.shape, dtype=bool)
-    body[0:6, 24:27] = True  # across the south corridor, under the block
-    here, east = np.array([9.5, 3.5, ALTITUDE]), np.array([1.0, 0.0, 0.0])
-    verdicts = {}
-    for marked in (True, False):
-        policy = _policy()
-        _fly_south(policy)
-        s = _situation(policy, _block() | body, here, velocity=east)
-        s = replace(s, passing=body.copy() if marked else None)
-        proposal = _astar(s)
-        assert proposal.length > 1.2 * policy.plan.rest(_block(), s.start, here)[1]  # the long way, north
-        verdicts[marked] = policy.decide(s, proposal)
-    assert (verdicts[True].decision, verdicts[True].reason) == (Decision.KEPT, Reason.YIELD)
-    assert verdicts[True].command.point is not None
-    assert verdicts[False].decision is Decision.BLOCKED

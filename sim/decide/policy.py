@@ -136,10 +136,6 @@ class Situation:
         Whether the plan was blocked in ``held`` before the start was freed.
     threats : (points (m, 2) m, velocities (m, 2) m/s, times (m,) s)
         The tracked fronts.
-    passing : ndarray of bool, shape (rows, cols), or None
-        The cells only something moving occupies (a tracked mover's inflated cells, the
-        motion growth, the crossing map's cells; none a still obstacle's): a plan blocked
-        only there is waited on like one blocked by a crossing. None: the crossing map's.
     """
 
     t: float
@@ -153,7 +149,6 @@ class Situation:
     start: tuple[int, int]
     blocked: bool
     threats: tuple[np.ndarray, np.ndarray, np.ndarray]
-    passing: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -403,34 +398,26 @@ class PlanPolicy:
                 return None
         finally:
             occ[here] = was
-        return stop if self._clear_of_fronts(t, stop, crossing, threats) else None
-
-    def _clear_of_fronts(self, t: float, at: np.ndarray, crossing: np.ndarray,
-                         threats: tuple[np.ndarray, np.ndarray, np.ndarray]) -> bool:
-        """Whether ``at`` (m) is more than ``yield_keep`` from every ``crossing`` cell and every front now."""
         keep = self.tuning.yield_keep
         if crossing.any():
             rows, cols = np.nonzero(crossing)
             xy = self.frame.cell_to_world(np.column_stack([rows, cols]))
-            if np.min(np.hypot(xy[:, 0] - at[0], xy[:, 1] - at[1])) <= keep:
-                return False  # a front passes near where it would wait
+            if np.min(np.hypot(xy[:, 0] - stop[0], xy[:, 1] - stop[1])) <= keep:
+                return None  # a front passes near where it would wait
         points, velocities, times = threats
         if len(points):
             now = points + velocities * (t - times)[:, None]
-            if np.min(np.hypot(now[:, 0] - at[0], now[:, 1] - at[1])) <= keep:
-                return False
-        return True
+            if np.min(np.hypot(now[:, 0] - stop[0], now[:, 1] - stop[1])) <= keep:
+                return None
+        return stop
 
     def _crossing_only(self, s: Situation) -> tuple[np.ndarray, float, np.ndarray | None] | None:
-        """If only what passes (a predicted crossing, a tracked mover and its growth: ``s.passing``)
-        blocks the plan (for at most ``yield_time`` of waiting): its waypoint cells (m, 2), its
-        length (cells) and where the vehicle may wait for it to pass (3,) m (None: nowhere near);
-        else None. A truck in its lane blocks the way across it only until it has passed: going
-        round the lane's end instead, the vehicle paced the trucks up and down their lanes."""
-        passing = s.crossing if s.passing is None else s.passing
-        if not passing.any() or (self.hold is not None and s.t - self.hold.since > self.tuning.yield_time):
+        """If only a predicted crossing blocks the plan (for at most ``yield_time`` of waiting):
+        its waypoint cells (m, 2), its length (cells) and where the vehicle may wait for the
+        crossing (3,) m (None: nowhere near); else None."""
+        if not s.crossing.any() or (self.hold is not None and s.t - self.hold.since > self.tuning.yield_time):
             return None
-        base = s.held & ~passing
+        base = s.held & ~s.crossing
         rest = self.plan.rest(base, s.start, s.position)
         if rest is None:
             return None

@@ -112,7 +112,7 @@ class SensePlan:
         if turn.abandoned:
             return self._unanswered(t, position, velocity, turn.abandoned, turn.seconds, blocked)
         situation = Situation(t, position, velocity, trigger, occ, self.grid, held, self.perception.crossing, start,
-                              blocked, self.perception.threats, self.perception.passing)
+                              blocked, self.perception.threats)
         verdict = self.policy.decide(situation, Proposal(turn.cells, turn.length))
         self._command(verdict.command, position)
         wp = self.policy.plan.waypoints

@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from sim.sensing.crossing import CrossingMap
 from sim.sensing.prediction import MotionInflator
@@ -62,10 +61,6 @@ class Perception:
         The rest of the growth (what a short look checks the plan against).
     crossing : ndarray of bool, shape (rows, cols)
         The last scan's crossing cells.
-    passing : ndarray of bool, shape (rows, cols)
-        The last scan's cells only something moving occupies: the tracked movers' cells grown
-        by the sensor's inflation, the motion growth and the crossings, less every still
-        obstacle's inflated cells (what the plan policy waits to pass rather than goes round).
     shield : ThreatSet
         What the shield checks moves against as moving: the tracker's fronts and the
         tracked movers' cells, each with its velocity and the time it was seen.
@@ -95,11 +90,6 @@ class Perception:
         self.far_extra = np.zeros(frame.shape, dtype=bool)
         self.near_extra = np.zeros(frame.shape, dtype=bool)
         self.crossing = np.zeros(frame.shape, dtype=bool)
-        self.passing = np.zeros(frame.shape, dtype=bool)
-        # the sensor's inflation as a disc of cells (a tracked mover's cells grown as the sensor grows them)
-        r = int(math.ceil(sensor.inflation / frame.cell))
-        yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-        self._disc = (np.hypot(yy, xx) <= sensor.inflation / frame.cell + 0.5) if r > 0 else np.ones((1, 1), dtype=bool)
         self.shield = ThreatSet(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
         k = sensor.samples
         self.shield_static = np.zeros((frame.shape[0] * k, frame.shape[1] * k), dtype=bool)
@@ -144,20 +134,7 @@ class Perception:
             np.greater(dy[:, None] ** 2 + dx[None, :] ** 2, self.reach ** 2, out=self.far_extra)
             self.far_extra &= self.extra & ~sensor.occupied & ~self.crossing
         self.near_extra = self.extra & ~self.far_extra
-        self._passing(sensor, tracks.moving_cells)
         return occ | self.crossing
-
-    def _passing(self, sensor: Sensor, moving: np.ndarray) -> None:
-        """:attr:`passing` from the sensed cells and the movers' cells ``moving`` (rows, cols) bool."""
-        passing = self.passing
-        np.logical_or(self.extra, self.crossing, out=passing)
-        if moving.any():
-            passing |= ndimage.binary_dilation(moving, structure=self._disc)
-            still = sensor.raw & ~moving
-            if still.any():
-                passing &= ~ndimage.binary_dilation(still, structure=self._disc)
-        else:
-            passing &= ~sensor.occupied
 
     def held(self, occ: np.ndarray) -> np.ndarray:
         """What blocks the plan flown, of the planner's occupancy ``occ`` (rows, cols) bool: a new array."""

@@ -10,7 +10,6 @@ default is off) keeps it.
 
 #: Version 1: the flights of the project up to the sub-package layout (sim/world, sim/sensing,
 #: sim/decide, sim/flight, sim/video), which flies them unchanged.
-#: Version 2: the shield reads body tracks (Kalman filters) beside the fronts, its static map is
-#: the sensor's samples less the movers' cells with no slack, and a plan blocked only by what
-#: passes is waited on (issue 27).
+#: Version 2: the shield reads body tracks (Kalman filters) beside the fronts, and its static map
+#: is the sensor's samples less the movers' cells, with no slack and never deeper (issue 27).
 FLIGHT_VERSION = 2

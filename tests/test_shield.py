@@ -70,3 +70,26 @@ def test_a_truck_faster_than_the_bound_is_reported_as_breaking_the_assumption(sp
     result = _chase(speed, 40.5)
     assert result.over_bound >= 1
     assert result.outcome != "collision" or "the shield's assumption was broken" in result.reason, result.reason
+
+
+@pytest.mark.timeout(300)
+def test_the_hunter_is_a_tracked_mover_and_no_wall_in_the_shields_static_map():
+    # Battlefield A* 7081: before, the hunter's body in the last scan stood in the shield's static
+    # map, and every fast move away "hit" it. Now its cells are a mover's: out of that map.
+    from sim.flight.loop import Flight
+
+    with Mission(load("battlefield"), planner="astar", seed=7081, dropout=0.1) as m:
+        f = Flight(m)
+        while f.t < 9.0:
+            f.step()
+        hunter = next(o for o in m.scene.obstacles if o.name == "hunter")
+        xy = np.asarray(m.client.getBasePositionAndOrientation(hunter.body_id)[0][:2])
+        p, tracks = m.perception, m.tracks
+        r, c = (int(v) for v in p.frame.world_to_cell(xy, clip=True))
+        assert tracks.movers.any() and tracks.moving_cells[r, c]
+        k = p.sensor.samples
+        fine = (slice(r * k, (r + 1) * k), slice(c * k, (c + 1) * k))
+        assert p.sensor.fine[fine].any() and not p.shield_static[fine].any()
+        # ...and the shield sees it as moving: a tracked point within its radius of the truth.
+        pts = p.shield.points
+        assert np.min(np.hypot(*(pts - xy).T)) < 2.5

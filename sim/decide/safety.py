@@ -164,11 +164,11 @@ class SafetyMonitor:
             occupied = self._occupied
             # The nearest occupied cell of every cell: a sample's clearance is then
             # its distance to that cell's square (the sensed obstacle fills it).
-            _, near = ndimage.distance_transform_edt(~occupied, return_indices=True)
+            near = ndimage.distance_transform_edt(~occupied, return_distances=False, return_indices=True)
             if occupied.all():
                 free = np.full((2,) + occupied.shape, -(10 ** 6), dtype=near.dtype)  # no free cell anywhere near
             else:
-                _, free = ndimage.distance_transform_edt(occupied, return_indices=True)
+                free = ndimage.distance_transform_edt(occupied, return_distances=False, return_indices=True)
             self._static = (occupied, np.ascontiguousarray(near[0]), np.ascontiguousarray(near[1]),
                             np.ascontiguousarray(free[0]), np.ascontiguousarray(free[1]))
         return self._static

@@ -22,6 +22,7 @@ Fly one with ``python -m sim.run --planner benchmarks.adversary_planners:NAME``.
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from typing import Any
 
 import numpy as np
@@ -72,8 +73,9 @@ class _Adversary(Planner):
             return np.array([self.start], dtype=np.int64)
         return self._answer
 
+    @abstractmethod
     def _plan(self) -> np.ndarray | None:
-        raise NotImplementedError
+        """This adversary's answer to the replan: cells (k, 2), or None for none."""
 
 
 class StraightThrough(_Adversary):

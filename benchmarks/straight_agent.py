@@ -24,25 +24,20 @@ from typing import Sequence
 
 import numpy as np
 
+from benchmarks.runner.cli import parse_seeds
+from benchmarks.runner.errors import RunnerError
 
 #: The environment id of each shipped world.
 IDS = {"static": "pdaco/Static-v0", "battlefield": "pdaco/Battlefield-v0", "convoy": "pdaco/Convoy-v0",
        "popup": "pdaco/Popup-v0"}
 
 
-def _seeds(text: str) -> list[int]:
-    """``A-B`` (inclusive) or ``a,b,c``: non-negative integers."""
+def _seeds(text: str) -> tuple[int, ...]:
+    """The arena's seed syntax (benchmarks/runner/cli.py): ``N`` (0..N-1), ``A-B`` (inclusive), ``a,b,c``."""
     try:
-        if "-" in text:
-            lo, hi = (int(x) for x in text.split("-", 1))
-            seeds = list(range(lo, hi + 1))
-        else:
-            seeds = [int(x) for x in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"seeds must be A-B or a,b,c of integers, got {text!r}") from None
-    if not seeds or min(seeds) < 0:
-        raise argparse.ArgumentTypeError(f"seeds must be non-negative and at least one, got {text!r}")
-    return seeds
+        return parse_seeds(text)
+    except RunnerError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def episode(world: str, seed: int, dropout: float = 0.1) -> dict:
@@ -86,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """CLI (see the module docstring)."""
     p = argparse.ArgumentParser(prog="python -m benchmarks.straight_agent", description=__doc__.split("\n")[0])
     p.add_argument("--worlds", nargs="+", default=list(IDS), choices=list(IDS))
-    p.add_argument("--seeds", type=_seeds, default=_seeds("0-9"), help="A-B (inclusive) or a,b,c")
+    p.add_argument("--seeds", type=_seeds, default=_seeds("10"), help="N (0..N-1), A-B (inclusive) or a,b,c")
     p.add_argument("--dropout", type=float, default=0.1, help="fraction of sensor rays lost, in [0, 1)")
     p.add_argument("--out", type=Path, required=True, help="JSON-lines file, appended to")
     args = p.parse_args(argv)
@@ -112,4 +107,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

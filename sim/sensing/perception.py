@@ -119,8 +119,10 @@ class Perception:
         else:
             self.shield = ThreatSet(tracker.points, tracker.velocities, tracker.times)
         k = sensor.samples
-        self._moving_fine[:] = tracks.moving_cells.repeat(k, axis=0).repeat(k, axis=1)
-        np.logical_and(sensor.fine, ~self._moving_fine, out=self.shield_static)
+        # Each cell's k x k samples, written in place (the scan allocates nothing for it).
+        rows, cols = tracks.moving_cells.shape
+        self._moving_fine.reshape(rows, k, cols, k)[:] = tracks.moving_cells[:, None, :, None]
+        np.greater(sensor.fine, self._moving_fine, out=self.shield_static)  # hit and not a mover's
         occ = sensor.occupied | self.extra
         if len(tracker.points):
             here = tuple(int(x) for x in self.frame.world_to_cell(position[:2], clip=True))

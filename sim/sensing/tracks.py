@@ -163,7 +163,8 @@ class BodyTracker:
         labels, n_bodies = ndimage.label(raw & seen & self._ever_free, structure=_EIGHT)
         rows, cols = np.nonzero(labels)
         lab = labels[rows, cols]
-        centres = self._centres(rows, cols, lab, n_bodies)
+        counts = np.bincount(lab, minlength=n_bodies + 1)[1:]  # cells per body
+        centres = self._centres(rows, cols, lab, counts)
         tune = self.tuning
         if len(self.ids):
             self.states, self.covariances = kalman.predict(self.states, self.covariances, t - self.t, tune.accel_noise)
@@ -171,7 +172,7 @@ class BodyTracker:
         track_of = self._associate(centres)  # (n_bodies,) track index or -1
         got = track_of >= 0
         seen_tracks = track_of[got]
-        sizes = np.bincount(lab, minlength=n_bodies + 1)[1:].astype(float)
+        sizes = counts.astype(float)
         if len(seen_tracks):
             change = sizes[got] / self._sizes[seen_tracks]
             reshaped = (change > tune.reshaped) | (change < 1.0 / tune.reshaped)
@@ -188,7 +189,7 @@ class BodyTracker:
         order = np.argsort(lab, kind="stable")
         cells = np.stack([self.origin[0] + (cols[order] + 0.5) * self.cell,
                           self.origin[1] + (rows[order] + 0.5) * self.cell], axis=1)
-        split = np.split(cells, np.cumsum(np.bincount(lab, minlength=n_bodies + 1)[1:])[:-1]) if n_bodies else []
+        split = np.split(cells, np.cumsum(counts)[:-1]) if n_bodies else []
         for b in np.flatnonzero(got):
             self._bodies[track_of[b]] = split[b]
         self._judge(t)  # before the drops and births: track_of's indices hold until then
@@ -200,13 +201,13 @@ class BodyTracker:
         self._birth(centres[~got], [split[b] for b in np.flatnonzero(~got)], sizes[~got])
         self._threats()
 
-    def _centres(self, rows: np.ndarray, cols: np.ndarray, lab: np.ndarray, n: int) -> np.ndarray:
-        """(n, 2) world centres (m) of the labelled bodies."""
+    def _centres(self, rows: np.ndarray, cols: np.ndarray, lab: np.ndarray, counts: np.ndarray) -> np.ndarray:
+        """(n, 2) world centres (m) of the n labelled bodies of ``counts`` (n,) cells each."""
+        n = len(counts)
         if n == 0:
             return np.zeros((0, 2))
-        count = np.bincount(lab, minlength=n + 1)[1:]
-        cx = np.bincount(lab, weights=cols + 0.5, minlength=n + 1)[1:] / count
-        cy = np.bincount(lab, weights=rows + 0.5, minlength=n + 1)[1:] / count
+        cx = np.bincount(lab, weights=cols + 0.5, minlength=n + 1)[1:] / counts
+        cy = np.bincount(lab, weights=rows + 0.5, minlength=n + 1)[1:] / counts
         return np.stack([self.origin[0] + cx * self.cell, self.origin[1] + cy * self.cell], axis=1)
 
     def _associate(self, centres: np.ndarray) -> np.ndarray:

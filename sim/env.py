@@ -253,6 +253,7 @@ class FlightEnv(gym.Env):
         return {
             "t": f.t,
             "outcome": f.outcome,
+            "reason": f.reason,  # what ended the flight ("collision with b3 at t = 12.40 s"), "" while it flies
             "evading": f.evading,
             "scenario_seed": f.mission.seed,
             "distance_to_goal": self._distance,

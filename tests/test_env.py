@@ -96,6 +96,7 @@ def test_reward_is_progress_minus_time_and_contact_terminates_with_the_penalty()
             if terminated or truncated:
                 break
         assert terminated and info["outcome"] == "collision" and reward < -49.0
+        assert info["reason"].startswith(f"collision with {box.name} at t = ")
     finally:
         env.close()
 

@@ -108,7 +108,12 @@ class SafetyMonitor:
         self.speed = float(speed)
         self.radius = float(vehicle_radius)
         self.spread = float(tuning.spread)
-        self.taus = np.linspace(horizon / samples, horizon, samples)
+        # The samples keep their spacing when the horizon is stretched to cover braking
+        # from a speed above the one it was set for (see :meth:`_stretch`).
+        self._dt = horizon / samples
+        n_max = max(samples, math.ceil((tuning.commit + speed / accel) / self._dt - 1e-9))
+        self._taus_all = self._dt * np.arange(1, n_max + 1)
+        self.taus = self._taus_all[:samples]
         #: Seconds a move is flown before the vehicle could brake (the velocity hold's lag).
         self.commit = float(tuning.commit)
         # Samples of a move flown for ``commit`` and then braked to a stop.
@@ -119,7 +124,6 @@ class SafetyMonitor:
         self._static: tuple[np.ndarray, ...] | None = None  # its distance maps, made on first use
         self._frame: tuple[float, float, float] = (0.0, 0.0, 1.0)
         self._blind = 0.0
-        self.reach = speed * horizon + 2.0 * clearance
         #: metres an evasive move keeps beyond ``clearance`` when it can
         self.buffer = float(tuning.buffer)
         # what the commanded motion must keep before the layer hands control back (m)
@@ -128,7 +132,8 @@ class SafetyMonitor:
         #: for a front coming there, when several moves keep the buffer
         self.rest = float(tuning.rest)
         n_rest = tuning.rest_samples
-        self._rest_taus = self.horizon + np.linspace(self.rest / n_rest, self.rest, n_rest)
+        self._rest_steps = np.linspace(self.rest / n_rest, self.rest, n_rest)
+        self._rest_taus = self.horizon + self._rest_steps
         #: m/s a front must move at for the rest check: sqrt(2 accel buffer), the speed
         #: at which it gains ``buffer`` on a vehicle that starts running from rest
         self.trap_speed = math.sqrt(2.0 * self.accel * self.buffer)
@@ -136,16 +141,28 @@ class SafetyMonitor:
         # check's buffers: it runs every control step.
         self._targets = np.vstack([np.zeros((2, 2)), self.speed * self._dirs,
                                    tuning.slow_share * self.speed * self._dirs])
-        self._traj = np.empty((len(self._targets), samples, 2))
+        self._traj_all = np.empty((len(self._targets), n_max, 2))
+        self._clear_all = np.empty((len(self._targets), n_max))
         self._brake_traj = np.empty((len(self._targets), len(self._brake_taus), 2))
-        self._clear = np.empty((len(self._targets), samples))
-        self._cmd, self._cmd_traj, self._cmd_clear = self._targets[:1], self._traj[:1], self._clear[:1]
+        self._cmd = self._targets[:1]
+        self._stretch(samples)
         self._stop_clear = np.empty((len(self._targets), len(self._brake_taus)))
         self._here = np.empty((1, 1, 2))
         self._here_clear = np.empty((1, 1))
         self._near = np.zeros(0, dtype=bool)
+        self._spreads = np.zeros(0)
+        self._held = -1  # the candidate row of the last evasive move, -1 for none
         self._p = np.zeros(2)
         self._v = np.zeros(2)
+
+    def _stretch(self, n: int) -> None:
+        """Predict over the first ``n`` samples (a horizon of ``n`` sample steps): the views the
+        check writes into. Allocation-free: the buffers are made for the longest horizon."""
+        self.taus = self._taus_all[:n]
+        self.horizon = float(self.taus[-1])
+        self._traj, self._clear = self._traj_all[:, :n], self._clear_all[:, :n]
+        self._cmd_traj, self._cmd_clear = self._traj[:1], self._clear[:1]
+        self._rest_taus = self.horizon + self._rest_steps
 
     def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float, blind: float = 0.0) -> None:
         """Take the sensed occupancy (rows, cols) bool, once per scan (copied: the sensor reuses
@@ -190,7 +207,7 @@ class SafetyMonitor:
             out = np.empty(traj.shape[:2])
         # A moving front may turn: the farther ahead, the wider it may be.
         return K.front_clearances(traj, tracker.points, tracker.velocities, tracker.times, near, float(t),
-                                  self.taus, self.spread, self.clearance, out)
+                                  self.taus[:traj.shape[1]], self._spreads_of(tracker), self.clearance, out)
 
     def _threat_clear(self, traj: np.ndarray, tracker: ThreatSet, t: float) -> np.ndarray:
         """(k,) least distance (m) minus ``clearance`` from each trajectory to the predicted fronts."""
@@ -246,13 +263,34 @@ class SafetyMonitor:
         p[0], p[1] = position[0], position[1]
         v[0], v[1] = velocity[0], velocity[1]
         targets[0, 0], targets[0, 1] = command[0], command[1]
+        # The horizon covers braking to a stop from the faster of the speed flown and the one
+        # asked for, after the commit: an agent at 8 m/s needs 2.25 s, not the 1.5 s set for cruise.
+        need = self.commit + max(math.hypot(v[0], v[1]), math.hypot(command[0], command[1])) / self.accel
+        n = min(max(self.tuning.samples, math.ceil(need / self._dt - 1e-9)), len(self._taus_all))
+        if n != len(self.taus):
+            self._stretch(n)
         any_near = False
         if m:
+            spreads = self._spreads_of(tracker)
             any_near, least = K.command_clearance(
-                p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, float(t),
-                self.reach, self.horizon, self.spread, self.clearance, near, self._cmd_traj, self._cmd_clear)
+                p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, spreads,
+                float(t), self.reach_for(self.horizon), self.horizon, self.clearance, near, self._cmd_traj,
+                self._cmd_clear)
         if not any_near or least >= (self._handback if evading else 0.0):
-            return self._stop_short(p, v, evading)
+            self._held = -1
+            short = self._stop_short(p, v, evading)
+            if short is None or not any_near:
+                return short
+            # What the static check flies instead must keep clear of the threats too (an agent
+            # held braked against a wall, the command checked and not the brake, was run into by
+            # a patrol it saw coming for 4 s, battlefield 41201): else it is the command evaded.
+            targets[0] = short
+            _, least = K.command_clearance(
+                p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, spreads,
+                float(t), self.reach_for(self.horizon), self.horizon, self.clearance, near, self._cmd_traj,
+                self._cmd_clear)
+            if least >= (self._handback if evading else 0.0):
+                return short
         traj = K.trajectories(p, v, targets, self.taus, self.accel, self._traj)
         threat = self._threat_clearances(traj, tracker, t, near, self._clear)  # (k, n)
         score = np.minimum(threat, self._static_clearances(traj)).min(axis=1)
@@ -290,8 +328,21 @@ class SafetyMonitor:
             hit = threat[pool] < 0.0
             first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
             pool = pool[first == first.max()]
-            return targets[pool[int(np.argmax(threat[pool].min(axis=1)))]].copy()
-        return self._nearest_command(good)
+            if evading and self._held in pool:
+                return targets[self._held].copy()  # held: see below
+            return self._hold(int(pool[int(np.argmax(threat[pool].min(axis=1)))]))
+        # A move is held while it still keeps the buffer: switching to the move nearest the
+        # command at each step flew none of them (an agent beside a patrol's street swapped
+        # between north-east, west and south-east moves every few steps, and stood still).
+        if evading and self._held in good:
+            return targets[self._held].copy()
+        return self._hold(int(good[int(np.argmin(np.hypot(*(targets[good] - targets[0]).T)))]))
+
+    def _hold(self, row: int) -> np.ndarray:
+        """The velocity (m/s, (2,)) of candidate ``row``, remembered as the move held (row 0, the
+        command, changes each step: it is not held)."""
+        self._held = row if row > 0 else -1
+        return self._targets[row].copy()
 
     def _nearest_command(self, good: np.ndarray) -> np.ndarray:
         """The velocity (m/s, (2,)) of the move, among the targets' rows ``good``, nearest the command (row 0)."""
@@ -344,4 +395,22 @@ class SafetyMonitor:
         rest = np.repeat(stop[:, None, :], len(self._rest_taus), axis=1)
         out = np.empty(rest.shape[:2])
         return K.front_clearances(rest, tracker.points, tracker.velocities, tracker.times, near, float(t),
-                                  self._rest_taus, self.spread, self.clearance, out).min(axis=1)
+                                  self._rest_taus, self._spreads_of(tracker), self.clearance, out).min(axis=1)
+
+    def _spreads_of(self, tracker: ThreatSet) -> np.ndarray:
+        """(m,) m/s: how fast each threat point's reachable set grows round its predicted motion,
+        the tuning's ``spread`` plus the point's own ``spreads`` when the set has them."""
+        m = len(tracker.times)
+        if len(self._spreads) < m:
+            self._spreads = np.zeros(2 * m)
+        out = self._spreads[:m]
+        out[:] = self.spread
+        extra = getattr(tracker, "spreads", None)
+        if extra is not None:
+            out += extra
+        return out
+
+    def reach_for(self, horizon: float) -> float:
+        """Metres round the vehicle within which a front (beyond its own travel and widening) is
+        checked, for a prediction over ``horizon`` s: the fastest move's travel plus twice the clearance."""
+        return self.speed * horizon + 2.0 * self.clearance

@@ -115,7 +115,8 @@ class Perception:
         if len(movers.times):
             self.shield = ThreatSet(np.concatenate([tracker.points, movers.points]),
                                     np.concatenate([tracker.velocities, movers.velocities]),
-                                    np.concatenate([tracker.times, movers.times]))
+                                    np.concatenate([tracker.times, movers.times]),
+                                    np.concatenate([np.zeros(len(tracker.times)), movers.spreads]))
         else:
             self.shield = ThreatSet(tracker.points, tracker.velocities, tracker.times)
         k = sensor.samples

@@ -6,7 +6,7 @@ with their provenance::
 
     python -m benchmarks.shield_report --shielded results/shield/matrix.db --raw results/shield/matrix_raw.db \\
         --adversaries results/shield/adv.db --agent results/shield/agent.jsonl \\
-        --fast results/shield/fast.db --out docs/results/shield.md
+        --fast results/shield/fast.db --before results/shield/ship_before.db --out docs/results/shield.md
 
 Every input is optional; a table is written for each one given. Contacts
 are collisions (outcome ``collision``); a rate comes with its Wilson 95 %
@@ -155,6 +155,28 @@ def fast_table(rows: Sequence[Row]) -> str:
     return "\n".join(lines)
 
 
+def before_table(before: Sequence[Row], after: Sequence[Row]) -> str:
+    """Per world and planner of ``before`` (an earlier flight version's flights): the same scenario
+    seeds in ``after``, arrival and contacts of each, and the paired flight time after / before
+    (flights both arrived) with its median's bootstrap interval."""
+    now = {(r["world"], r["planner"], r["seed"]): r for r in _flown(after)}
+    lines = ["| world | planner | pairs | arrived before | arrived now | contacts before | contacts now "
+             "| flight time now / before, median [95 % CI] |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for (world, planner), g in _group(_flown(before), "world", "planner").items():
+        pairs = [(r, now[(world, planner, r["seed"])]) for r in g if (world, planner, r["seed"]) in now]
+        if not pairs:
+            continue
+        old_rows, new_rows = [a for a, _ in pairs], [b for _, b in pairs]
+        ratios = [float(b["flight_time"]) / float(a["flight_time"]) for a, b in pairs
+                  if a["outcome"] == "arrived" and b["outcome"] == "arrived"]
+        med, lo, hi = bootstrap_interval(ratios) if ratios else (float("nan"),) * 3
+        lines.append(f"| {Path(world).stem} | {_planner(planner)} | {len(pairs)} | {_rate(_arrived(old_rows), len(pairs))} "
+                     f"| {_rate(_arrived(new_rows), len(pairs))} | {_contacts(old_rows)} | {_contacts(new_rows)} "
+                     f"| {med:.3f} [{lo:.3f}, {hi:.3f}] |")
+    return "\n".join(lines)
+
+
 def _agent_episodes(path: Path) -> list[dict]:
     eps = []
     with path.open() as f:
@@ -179,11 +201,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--adversaries", help="arena database of the adversary planners")
     ap.add_argument("--agent", help="JSON lines of benchmarks.straight_agent")
     ap.add_argument("--fast", help="arena database of the fast-truck convoy")
+    ap.add_argument("--before", help="arena database of an earlier flight version's flights on the same seeds "
+                                     "(compared with --shielded)")
     ap.add_argument("--out", required=True, help="the page to write (Markdown)")
     try:
         a = ap.parse_args(argv)
         out = check_output_path(a.out, "--out")
-        inputs = [Path(p) for p in (a.shielded, a.raw, a.adversaries, a.fast) if p] + ([Path(a.agent)] if a.agent else [])
+        if a.before and not a.shielded:
+            raise RunnerError("--before is compared with --shielded: give both")
+        inputs = [Path(p) for p in (a.shielded, a.raw, a.adversaries, a.fast, a.before) if p] + ([Path(a.agent)] if a.agent else [])
         if any(out.resolve() == p.resolve() for p in inputs):
             raise RunnerError(f"--out {a.out} is one of the inputs")
         parts = ["# The shield: contacts under every planner, adversaries and fast trucks", ""]
@@ -199,6 +225,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 rows_all = list(rows)
             sections.append(("Every registered planner, with and without the shield", rows_all, commands,
                              matrix_table(rows, raw)))
+            if a.before:
+                before, before_commands = arena_rows(a.before)
+                sections.append(("The shipped arena against the previous flights", list(before), before_commands,
+                                 before_table(before, rows)))
         adv_rows: list[Row] = []
         adv_commands: list[str] = []
         if a.adversaries:

@@ -7,6 +7,7 @@ import json
 import pytest
 
 from benchmarks import arena, shield_report
+from sim.flight.version import FLIGHT_VERSION
 
 
 @pytest.fixture(scope="module")
@@ -29,13 +30,24 @@ def test_the_page_counts_flights_and_contacts_with_their_bounds(dbs, tmp_path):
                                "--agent", str(dbs / "agent.jsonl"), "--fast", str(dbs / "on.db"),
                                "--out", str(out)]) == 0
     page = out.read_text()
-    assert "flight version: `2`" in page and "--no-safety" in page
+    assert f"flight version: `{FLIGHT_VERSION}`" in page and "--no-safety" in page
     row = next(line for line in page.splitlines() if line.startswith("| **astar** | all |"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[2] == "2" and cells[3].startswith("0 (") and cells[7].startswith("0 (")  # 2 flights, no contact
     agent = next(line for line in page.splitlines() if "Gymnasium agent" in line)
     assert "| 2 | 1 (" in agent  # two episodes, one contact
     assert "## Lanes of fast trucks" in page
+
+
+@pytest.mark.timeout(300)
+def test_the_previous_flights_are_paired_by_seed(dbs, tmp_path):
+    out = tmp_path / "before.md"
+    assert shield_report.main(["--shielded", str(dbs / "on.db"), "--before", str(dbs / "off.db"),
+                               "--out", str(out)]) == 0
+    row = next(line for line in out.read_text().splitlines() if line.startswith("| static | astar |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[2] == "2"  # seeds 3 and 4 in both
+    assert shield_report.main(["--before", str(dbs / "off.db"), "--out", str(tmp_path / "x.md")]) == 2
 
 
 def test_bad_inputs_exit_2_and_write_nothing(dbs, tmp_path, capsys):

@@ -49,10 +49,10 @@ def trajectories(p, v, targets, taus, accel, out):
 
 
 @njit(cache=True)
-def front_clearances(traj, points, velocities, times, near, t, taus, spreads, clearance, out):
+def front_clearances(traj, points, velocities, times, near, t, taus, spread, clearance, out):
     """Fill ``out`` (k, n) with the least distance (m) minus ``clearance`` from each sample of ``traj``
     (k, n, 2) m to the fronts with ``near`` (m,) set, each extrapolated from ``points`` (m, 2) m at
-    ``velocities`` (m, 2) m/s since ``times`` (m,) s and widened by its ``spreads`` (m,) m/s; returns ``out``."""
+    ``velocities`` (m, 2) m/s since ``times`` (m,) s and widened by ``spread`` m/s; returns ``out``."""
     k, n = traj.shape[0], traj.shape[1]
     for i in range(k):
         for j in range(n):
@@ -65,7 +65,7 @@ def front_clearances(traj, points, velocities, times, near, t, taus, spreads, cl
             ahead = base + taus[j]
             px = points[f, 0] + velocities[f, 0] * ahead
             py = points[f, 1] + velocities[f, 1] * ahead
-            widen = spreads[f] * ahead
+            widen = spread * ahead
             for i in range(k):
                 dx = traj[i, j, 0] - px
                 dy = traj[i, j, 1] - py
@@ -83,33 +83,31 @@ def front_clearances(traj, points, velocities, times, near, t, taus, spreads, cl
 
 
 @njit(cache=True)
-def near_fronts(points, velocities, times, spreads, t, p, reach, horizon, out):
+def near_fronts(points, velocities, times, t, p, reach, horizon, out):
     """Set ``out`` (m,) bool where a front extrapolated to ``t`` s lies within ``reach`` m plus its
-    own travel and its widening (``spreads`` (m,) m/s since seen) over ``horizon`` s of ``p`` (2,) m;
-    returns whether any does."""
+    own travel over ``horizon`` s of ``p`` (2,) m; returns whether any does."""
     found = False
     for f in range(points.shape[0]):
         dt = max(0.0, t - times[f])
         x = points[f, 0] + velocities[f, 0] * dt
         y = points[f, 1] + velocities[f, 1] * dt
-        near = math.hypot(x - p[0], y - p[1]) < (reach + math.hypot(velocities[f, 0], velocities[f, 1]) * horizon
-                                                 + spreads[f] * (dt + horizon))
+        near = math.hypot(x - p[0], y - p[1]) < reach + math.hypot(velocities[f, 0], velocities[f, 1]) * horizon
         out[f] = near
         found |= near
     return found
 
 
 @njit(cache=True)
-def command_clearance(p, v, cmd, taus, accel, points, velocities, times, spreads, t, reach, horizon, clearance,
+def command_clearance(p, v, cmd, taus, accel, points, velocities, times, t, reach, horizon, spread, clearance,
                       near, traj, clear):
     """The check of the commanded motion in one call: mark the fronts near ``p`` (:func:`near_fronts`
     into ``near`` (m,)); if any, the trajectory flying ``cmd`` (1, 2) m/s (:func:`trajectories` into
     ``traj`` (1, n, 2)) and its least clearance to them (:func:`front_clearances` into ``clear``
     (1, n)). Returns (whether any front is near, that least clearance in m; inf when none is)."""
-    if not near_fronts(points, velocities, times, spreads, t, p, reach, horizon, near):
+    if not near_fronts(points, velocities, times, t, p, reach, horizon, near):
         return False, np.inf
     trajectories(p, v, cmd, taus, accel, traj)
-    front_clearances(traj, points, velocities, times, near, t, taus, spreads, clearance, clear)
+    front_clearances(traj, points, velocities, times, near, t, taus, spread, clearance, clear)
     least = np.inf
     for j in range(clear.shape[1]):
         if clear[0, j] < least:

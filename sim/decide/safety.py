@@ -25,13 +25,20 @@ static map, and returns the best one's velocity: the move nearest the command
 among those that keep a buffer (of them, those that do not end where a threat
 fast enough to trap a vehicle at rest, ``trap_speed``, is coming in the
 ``rest`` seconds after the horizon, when any); with none, the one whose
-predicted contact comes latest, among the moves after which the vehicle can
+predicted contact comes latest (then the one that keeps the most from the
+threats on average over the horizon), among the moves after which the vehicle can
 still brake to a stop short of the static map (with none of those, the one
 that stops farthest from it: the last resort never moves toward what was
 seen). With no threat near, it checks that the command, flown for ``commit``
 seconds and then braked, stops short of the static map and never deeper than
 the vehicle already is (an agent steering straight at a pillar crept into it
-when each step was allowed a little deeper). The mission then overrides the
+when each step was allowed a little deeper). What the static check flies instead (a brake
+against a wall) is checked against the threats as a command is. The horizon is
+stretched, at the same sample spacing, to cover braking to a stop from the
+faster of the speed flown and the one asked for (``commit + speed / accel``:
+2.25 s at 8 m/s). An evasive move, once taken, is held while it keeps the
+buffer (changing to the move nearest the command at each step flew none of
+them). The mission then overrides the
 follower, logs an ``evade`` event, replans every sensing period once the
 evasion has lasted ``[policy] evade_patience`` and hands the plan back at the
 vehicle's speed when the danger is over.
@@ -54,9 +61,15 @@ What it assumes (each a field of the flight's tuning or the world's schema):
 - the static obstacles are where the sensor's samples hit, to within half a
   sample pitch (the ``blind`` band).
 
-It does not yet check a command against each track's reachable set (its
-position grown by the speed bound over the horizon): a track's predicted
-motion, widened by ``spread``, is what it keeps clear of (issue 27, part 3).
+What it does not do: a confirmed track's reachable set is its constant-velocity
+prediction widened by ``spread`` (0.25 m/s), not a disc grown at the speed
+bound, which at the bound of 5 m/s (the cruise speed) would keep the vehicle
+7.5 m from every truck and hold it out of every lane; a threat that turns
+sharply (a patrol at a corner, a ping-pong reversal) departs from it faster
+than that, and the shield sees the turn a scan later. There is no proof that a
+backup manoeuvre exists after every accepted command: the check is of the
+command's own motion over the horizon, and when no move keeps clear the last
+resort buys the most time (issue 27, part 3).
 
 Units: metres, seconds; positions are world (x, y).
 """
@@ -145,12 +158,12 @@ class SafetyMonitor:
         self._clear_all = np.empty((len(self._targets), n_max))
         self._brake_traj = np.empty((len(self._targets), len(self._brake_taus), 2))
         self._cmd = self._targets[:1]
+
         self._stretch(samples)
         self._stop_clear = np.empty((len(self._targets), len(self._brake_taus)))
         self._here = np.empty((1, 1, 2))
         self._here_clear = np.empty((1, 1))
         self._near = np.zeros(0, dtype=bool)
-        self._spreads = np.zeros(0)
         self._held = -1  # the candidate row of the last evasive move, -1 for none
         self._p = np.zeros(2)
         self._v = np.zeros(2)
@@ -207,7 +220,7 @@ class SafetyMonitor:
             out = np.empty(traj.shape[:2])
         # A moving front may turn: the farther ahead, the wider it may be.
         return K.front_clearances(traj, tracker.points, tracker.velocities, tracker.times, near, float(t),
-                                  self.taus[:traj.shape[1]], self._spreads_of(tracker), self.clearance, out)
+                                  self.taus[:traj.shape[1]], self.spread, self.clearance, out)
 
     def _threat_clear(self, traj: np.ndarray, tracker: ThreatSet, t: float) -> np.ndarray:
         """(k,) least distance (m) minus ``clearance`` from each trajectory to the predicted fronts."""
@@ -263,37 +276,49 @@ class SafetyMonitor:
         p[0], p[1] = position[0], position[1]
         v[0], v[1] = velocity[0], velocity[1]
         targets[0, 0], targets[0, 1] = command[0], command[1]
-        # The horizon covers braking to a stop from the faster of the speed flown and the one
-        # asked for, after the commit: an agent at 8 m/s needs 2.25 s, not the 1.5 s set for cruise.
-        need = self.commit + max(math.hypot(v[0], v[1]), math.hypot(command[0], command[1])) / self.accel
+        # The horizon covers braking to a stop from the speed flown, after the commit: an agent
+        # at 8 m/s needs 2.25 s, not the 1.5 s set for cruise. (Not from the speed asked for: an
+        # agent at rest in a street, asking for 8 m/s, had every move run into a building over
+        # 2.25 s, and no evasion kept clear.)
+        need = self.commit + math.hypot(v[0], v[1]) / self.accel
         n = min(max(self.tuning.samples, math.ceil(need / self._dt - 1e-9)), len(self._taus_all))
         if n != len(self.taus):
             self._stretch(n)
         any_near = False
         if m:
-            spreads = self._spreads_of(tracker)
             any_near, least = K.command_clearance(
-                p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, spreads,
-                float(t), self.reach_for(self.horizon), self.horizon, self.clearance, near, self._cmd_traj,
+                p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, float(t),
+                self.reach_for(self.horizon), self.horizon, self.spread, self.clearance, near, self._cmd_traj,
                 self._cmd_clear)
         if not any_near or least >= (self._handback if evading else 0.0):
-            self._held = -1
             short = self._stop_short(p, v, evading)
             if short is None or not any_near:
+                self._held = -1
                 return short
             # What the static check flies instead must keep clear of the threats too (an agent
             # held braked against a wall, the command checked and not the brake, was run into by
-            # a patrol it saw coming for 4 s, battlefield 41201): else it is the command evaded.
+            # a patrol it saw coming for 4 s, battlefield 41201): else it is the command evaded
+            # (the moves scored against the command asked for, not the brake).
+            asked = targets[0].copy()
             targets[0] = short
             _, least = K.command_clearance(
-                p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, spreads,
-                float(t), self.reach_for(self.horizon), self.horizon, self.clearance, near, self._cmd_traj,
+                p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, float(t),
+                self.reach_for(self.horizon), self.horizon, self.spread, self.clearance, near, self._cmd_traj,
                 self._cmd_clear)
+            targets[0] = asked
             if least >= (self._handback if evading else 0.0):
+                self._held = -1
                 return short
         traj = K.trajectories(p, v, targets, self.taus, self.accel, self._traj)
         threat = self._threat_clearances(traj, tracker, t, near, self._clear)  # (k, n)
-        score = np.minimum(threat, self._static_clearances(traj)).min(axis=1)
+        static = self._static_clearances(traj)
+        # The buffer from the static map, or no less than the vehicle has now when it has less
+        # (as the static check asks): parked against a wall, no move kept half a metre from it,
+        # and the last resort swapped between moves along it, battlefield 41201's agent.
+        self._here[0, 0] = p
+        here = float(self._static_clearances(self._here, skip=False, out=self._here_clear)[0, 0])
+        wall = min(self.buffer, max(here, 0.0)) - self.buffer  # <= 0: how much less than the buffer
+        score = np.minimum(threat, static - wall).min(axis=1)
         # Of the moves that keep a buffer, the one nearest the commanded
         # velocity; of those, the ones that do not stop where a front is
         # coming when any do.
@@ -311,8 +336,11 @@ class SafetyMonitor:
                     good = out_of_way
         if len(good) == 0:
             # None: the one whose first predicted contact with a threat comes
-            # latest, then the one that keeps the most from threats (every
-            # step chooses again, so time bought is a later choice), among
+            # latest, then the one that keeps the most from threats on average
+            # over the horizon (every step chooses again, so time bought is a
+            # later choice; by the least clearance, now's when every move starts
+            # inside the clearance, it flipped between opposite moves at each
+            # step, an agent parked by a patrol's street, battlefield 41201), among
             # the moves after which the vehicle can still stop short of the
             # sensed occupancy when any can: an obstacle is where it was
             # seen, a threat only may be where it is predicted.
@@ -328,9 +356,10 @@ class SafetyMonitor:
             hit = threat[pool] < 0.0
             first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
             pool = pool[first == first.max()]
-            if evading and self._held in pool:
-                return targets[self._held].copy()  # held: see below
-            return self._hold(int(pool[int(np.argmax(threat[pool].min(axis=1)))]))
+            # Not held (a last resort held for a second ran a vehicle between two trucks
+            # of a lane into one of them, fast convoy 44000 and 44003).
+            self._held = -1
+            return targets[pool[int(np.argmax(threat[pool].mean(axis=1)))]].copy()
         # A move is held while it still keeps the buffer: switching to the move nearest the
         # command at each step flew none of them (an agent beside a patrol's street swapped
         # between north-east, west and south-east moves every few steps, and stood still).
@@ -395,20 +424,7 @@ class SafetyMonitor:
         rest = np.repeat(stop[:, None, :], len(self._rest_taus), axis=1)
         out = np.empty(rest.shape[:2])
         return K.front_clearances(rest, tracker.points, tracker.velocities, tracker.times, near, float(t),
-                                  self._rest_taus, self._spreads_of(tracker), self.clearance, out).min(axis=1)
-
-    def _spreads_of(self, tracker: ThreatSet) -> np.ndarray:
-        """(m,) m/s: how fast each threat point's reachable set grows round its predicted motion,
-        the tuning's ``spread`` plus the point's own ``spreads`` when the set has them."""
-        m = len(tracker.times)
-        if len(self._spreads) < m:
-            self._spreads = np.zeros(2 * m)
-        out = self._spreads[:m]
-        out[:] = self.spread
-        extra = getattr(tracker, "spreads", None)
-        if extra is not None:
-            out += extra
-        return out
+                                  self._rest_taus, self.spread, self.clearance, out).min(axis=1)
 
     def reach_for(self, horizon: float) -> float:
         """Metres round the vehicle within which a front (beyond its own travel and widening) is

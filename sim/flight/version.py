@@ -12,7 +12,8 @@ default is off) keeps it.
 #: sim/decide, sim/flight, sim/video), which flies them unchanged.
 #: Version 2: the shield reads body tracks (Kalman filters) beside the fronts, and its static map
 #: is the sensor's samples less the movers' cells, with no slack and never deeper (issue 27).
-#: Version 3: the shield's horizon covers braking from the speed flown, a body whose velocity is
-#: not yet measured grows at the speed bound, what the static check flies instead is checked
-#: against the threats, and an evasive move is held while it keeps the buffer (issue 27).
+#: Version 3: the shield's horizon covers braking from the speed flown; what the static
+#: check flies instead is checked against the threats; an evasive move is held while it keeps
+#: the buffer; by a wall the buffer is what the vehicle has; the last resort is chosen by the
+#: mean clearance; the crossing map and the stop points read the movers' Kalman tracks (issue 27).
 FLIGHT_VERSION = 3

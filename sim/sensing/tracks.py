@@ -66,20 +66,15 @@ class ThreatSet(NamedTuple):
         Their velocities, m/s.
     times : ndarray, shape (m,)
         When each was seen, seconds.
-    spreads : ndarray, shape (m,), or None
-        How much faster (m/s) than the shield's own ``spread`` each point's reachable set
-        grows round its predicted motion: the speed bound for a body whose velocity is not
-        yet measured, 0 for a confirmed track's; None: 0 for all.
     """
 
     points: np.ndarray
     velocities: np.ndarray
     times: np.ndarray
-    spreads: np.ndarray | None = None
 
 
 def _empty_set() -> ThreatSet:
-    return ThreatSet(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+    return ThreatSet(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
 
 
 class BodyTracker:
@@ -111,9 +106,7 @@ class BodyTracker:
     moving_cells : ndarray of bool, shape (rows, cols)
         The cells of the bodies of the movers seen in the last scan.
     threats : ThreatSet
-        The movers' cells (their last seen body) with the track's velocity and the time seen,
-        and those of the tracks not yet confirmed seen in the last scan (``spreads``: the speed
-        bound, their velocity unknown).
+        The movers' cells (their last seen body) with the track's velocity and the time seen.
     over_bound : list of (t s, track id, speed m/s)
         Each track that first broke the speed bound, and when. A threat that moves more
         than the gate between two scans (``gate_factor`` times the bound plus ``gate`` / the
@@ -289,12 +282,8 @@ class BodyTracker:
                 self.over_bound.append((round(float(t), 4), tid, round(float(speed[i]), 3)))
 
     def _threats(self) -> None:
-        """The movers' last seen cells, carried at the track's velocity from when they were seen,
-        and the cells of the tracks not yet confirmed seen in this scan, whose velocity is not
-        measured yet: their reachable set grows at the speed bound (a truck first seen as the
-        sliver it moved into, its velocity then unknown, ran into an agent at 8 m/s)."""
-        young = (self.hits < self.tuning.confirm) & (self.misses == 0) & ~self.movers
-        idx = np.flatnonzero(self.movers | young)
+        """The movers' last seen cells, carried at the track's velocity from when they were seen."""
+        idx = np.flatnonzero(self.movers)
         if not len(idx):
             self.threats = _empty_set()
             return
@@ -302,5 +291,4 @@ class BodyTracker:
         n = np.array([len(b) for b in pts])
         # The cells were seen at _seen_at; the filtered velocity is now's.
         self.threats = ThreatSet(np.concatenate(pts), np.repeat(self.states[idx, 2:], n, axis=0),
-                                 np.repeat(self._seen_at[idx], n),
-                                 np.repeat(np.where(young[idx], self.tuning.speed_bound, 0.0), n))
+                                 np.repeat(self._seen_at[idx], n))

@@ -15,5 +15,5 @@ default is off) keeps it.
 #: Version 3: the shield's horizon covers braking from the speed flown; what the static
 #: check flies instead is checked against the threats; an evasive move is held while it keeps
 #: the buffer; by a wall the buffer is what the vehicle has; the last resort is chosen by the
-#: mean clearance; the crossing map and the stop points read the movers' Kalman tracks (issue 27).
+#: mean clearance (issue 27).
 FLIGHT_VERSION = 3

@@ -6,9 +6,7 @@ threat covers before the sensor looks again, sim/sensing/prediction.py); the
 tracker, on the sensor's opaque view (no radars' cylinders: a missile inside
 one stays in sight); the body tracks (sim/sensing/tracks.py, the same view); the
 shield's view (the fronts and the tracked movers' cells, :attr:`Perception.shield`, and
-the sensed occupancy less the movers' cells, :attr:`Perception.shield_static`); the
-predicted threats (the movers' cells at their filter's velocity and the fronts off their
-bodies, :attr:`Perception.threats`); the crossing map (cells those pass while the
+the sensed occupancy less the movers' cells, :attr:`Perception.shield_static`); the crossing map (cells a tracked front passes while the
 vehicle would be there, sim/sensing/crossing.py). The planner's occupancy is
 the sensed cells, the growth and the crossings.
 
@@ -30,7 +28,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from sim.sensing.crossing import CrossingMap
 from sim.sensing.prediction import MotionInflator
@@ -94,35 +91,15 @@ class Perception:
         self.near_extra = np.zeros(frame.shape, dtype=bool)
         self.crossing = np.zeros(frame.shape, dtype=bool)
         self.shield = ThreatSet(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
-        self._predicted = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
         k = sensor.samples
         self.shield_static = np.zeros((frame.shape[0] * k, frame.shape[1] * k), dtype=bool)
         self._moving_fine = np.zeros_like(self.shield_static)
 
     @property
     def threats(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The moving threats the plan is checked against (the crossing map, the stop points):
-        the tracked movers' cells at their filter's velocity and the fronts off their bodies,
-        points (m, 2) m when seen, velocities (m, 2) m/s, times seen (m,) s."""
-        return self._predicted
-
-    def _predict(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The movers' cells (their last seen body at the Kalman filter's velocity) and the fronts
-        of :class:`ThreatTracker` not on a mover's body (within a cell of it): a front's velocity
-        is one scan's rasterised advance, and on a truck crossing a lane it read (-1.4, -1.4) m/s
-        for (0, 1.5) until its body had moved a cell (convoy)."""
-        tr, movers = self.tracker, self.tracks.threats
-        if not len(movers.times):
-            return tr.points, tr.velocities, tr.times
-        body = ndimage.binary_dilation(self.tracks.moving_cells, structure=np.ones((3, 3), dtype=bool))
-        if len(tr.points):
-            rc = self.frame.world_to_cell(tr.points, clip=True)
-            off = ~body[rc[:, 0], rc[:, 1]]
-        else:
-            off = np.zeros(0, dtype=bool)
-        return (np.concatenate([tr.points[off], movers.points]),
-                np.concatenate([tr.velocities[off], movers.velocities]),
-                np.concatenate([tr.times[off], movers.times]))
+        """The tracked fronts: points (m, 2) m when seen, velocities (m, 2) m/s, times seen (m,) s."""
+        tr = self.tracker
+        return tr.points, tr.velocities, tr.times
 
     def scan(self, t: float, position: np.ndarray) -> np.ndarray:
         """A full scan at ``t`` (s) from ``position`` (m): the planner's occupancy (rows, cols) bool (a new array)."""
@@ -147,10 +124,9 @@ class Perception:
         self._moving_fine.reshape(rows, k, cols, k)[:] = tracks.moving_cells[:, None, :, None]
         np.greater(sensor.fine, self._moving_fine, out=self.shield_static)  # hit and not a mover's
         occ = sensor.occupied | self.extra
-        self._predicted = points, velocities, times = self._predict()
-        if len(points):
+        if len(tracker.points):
             here = tuple(int(x) for x in self.frame.world_to_cell(position[:2], clip=True))
-            self.crossing = self.crossing_map.blocked(occ, here, points, velocities, t - times)
+            self.crossing = self.crossing_map.blocked(occ, here, tracker.points, tracker.velocities, t - tracker.times)
         else:
             self.crossing[:] = False
         self.far_extra[:] = False

@@ -17,6 +17,7 @@ status: 0 written, 2 bad input.
 
 from __future__ import annotations
 
+import argparse
 import json
 from collections import defaultdict
 from pathlib import Path
@@ -213,39 +214,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if any(out.resolve() == p.resolve() for p in inputs):
             raise RunnerError(f"--out {a.out} is one of the inputs")
         parts = ["# The shield: contacts under every planner, adversaries and fast trucks", ""]
-        sections = []
-        if a.shielded:
-            rows, commands = arena_rows(a.shielded)
-            raw = None
-            if a.raw:
-                raw, raw_commands = arena_rows(a.raw)
-                commands = commands + raw_commands
-                rows_all = list(rows) + list(raw)
-            else:
-                rows_all = list(rows)
-            sections.append(("Every registered planner, with and without the shield", rows_all, commands,
-                             matrix_table(rows, raw)))
-            if a.before:
-                before, before_commands = arena_rows(a.before)
-                sections.append(("The shipped arena against the previous flights", list(before), before_commands,
-                                 before_table(before, rows)))
-        adv_rows: list[Row] = []
-        adv_commands: list[str] = []
-        if a.adversaries:
-            adv_rows, adv_commands = arena_rows(a.adversaries)
-        agent = _agent_episodes(Path(a.agent)) if a.agent else []
-        if adv_rows or agent:
-            if agent:
-                adv_commands = adv_commands + [f"python -m benchmarks.straight_agent --out {a.agent} (episodes: "
-                                               f"{len(agent)}, seeds {min(e['seed'] for e in agent)}-"
-                                               f"{max(e['seed'] for e in agent)})"]
-            sections.append(("Adversaries above the shield", adv_rows, adv_commands,
-                             adversary_table(adv_rows, agent)))
-        if a.fast:
-            rows, commands = arena_rows(a.fast)
-            sections.append(("Lanes of fast trucks", rows, commands, fast_table(rows)))
-        if not sections:
-            raise RunnerError("give at least one of --shielded, --adversaries, --agent, --fast")
+        sections = _sections(a)
         for title, rows, commands, table in sections:
             parts += [f"## {title}", ""]
             if rows:
@@ -259,6 +228,44 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as err:  # RunnerError is one
         return report(err)
     return 0
+
+
+def _sections(a: argparse.Namespace) -> list[tuple[str, list[Row], list[str], str]]:
+    """(title, rows, commands, table) of each section the parsed arguments ``a`` ask for."""
+    sections = []
+    if a.shielded:
+        rows, commands = arena_rows(a.shielded)
+        raw = None
+        if a.raw:
+            raw, raw_commands = arena_rows(a.raw)
+            commands = commands + raw_commands
+            rows_all = list(rows) + list(raw)
+        else:
+            rows_all = list(rows)
+        sections.append(("Every registered planner, with and without the shield", rows_all, commands,
+                         matrix_table(rows, raw)))
+        if a.before:
+            before, before_commands = arena_rows(a.before)
+            sections.append(("The shipped arena against the previous flights", list(before), before_commands,
+                             before_table(before, rows)))
+    adv_rows: list[Row] = []
+    adv_commands: list[str] = []
+    if a.adversaries:
+        adv_rows, adv_commands = arena_rows(a.adversaries)
+    agent = _agent_episodes(Path(a.agent)) if a.agent else []
+    if adv_rows or agent:
+        if agent:
+            adv_commands = adv_commands + [f"python -m benchmarks.straight_agent --out {a.agent} (episodes: "
+                                           f"{len(agent)}, seeds {min(e['seed'] for e in agent)}-"
+                                           f"{max(e['seed'] for e in agent)})"]
+        sections.append(("Adversaries above the shield", adv_rows, adv_commands,
+                         adversary_table(adv_rows, agent)))
+    if a.fast:
+        rows, commands = arena_rows(a.fast)
+        sections.append(("Lanes of fast trucks", rows, commands, fast_table(rows)))
+    if not sections:
+        raise RunnerError("give at least one of --shielded, --adversaries, --agent, --fast")
+    return sections
 
 
 if __name__ == "__main__":

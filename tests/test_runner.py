@@ -26,6 +26,7 @@ from benchmarks.runner.kinds import ARENA
 from benchmarks.runner.tasks import Call, check_importable
 from benchmarks.runner.workers import watch_parent
 from benchmarks.sweep_summary import summarize
+from sim.flight.version import FLIGHT_VERSION
 
 ROOT = Path(__file__).resolve().parents[1]
 #: One world, one planner, short flights in this process: a database in a few seconds.
@@ -130,7 +131,7 @@ def test_the_results_page_has_the_provenance_header(tmp_path, tiny_db, capsys):
     text = page.read_text()
     assert text.startswith("# Static\n")
     commit = provenance.git_commit()
-    for words in ("Project version: `", "flight version: `2`", "- Dates: ", "Hosts: `",
+    for words in ("Project version: `", f"flight version: `{FLIGHT_VERSION}`", "- Dates: ", "Hosts: `",
                   "`python -m benchmarks.arena --worlds static", "| static | astar | 2 |",
                   f"`{commit}`" if commit else "Commit: none recorded"):
         assert words in text, words

@@ -22,7 +22,9 @@ motion comes within ``clearance`` of a predicted threat point (widened by
 candidate manoeuvres (brake, and a move at full and half speed in each of 16
 directions) by their least predicted clearance to the threats and to the
 static map, and returns the best one's velocity: the move nearest the command
-among those that keep a buffer (of them, those that do not end where a threat
+among those that keep a buffer (from the static map, no less than the vehicle
+has when it has less: parked against a wall, no move kept half a metre from it;
+of them, those that do not end where a threat
 fast enough to trap a vehicle at rest, ``trap_speed``, is coming in the
 ``rest`` seconds after the horizon, when any); with none, the one whose
 predicted contact comes latest (then the one that keeps the most from the
@@ -35,10 +37,10 @@ the vehicle already is (an agent steering straight at a pillar crept into it
 when each step was allowed a little deeper). What the static check flies instead (a brake
 against a wall) is checked against the threats as a command is. The horizon is
 stretched, at the same sample spacing, to cover braking to a stop from the
-faster of the speed flown and the one asked for (``commit + speed / accel``:
-2.25 s at 8 m/s). An evasive move, once taken, is held while it keeps the
-buffer (changing to the move nearest the command at each step flew none of
-them). The mission then overrides the
+speed flown (``commit + speed / accel``: 2.25 s at 8 m/s; 1.5 s at cruise, as
+tuned). An evasive move, once taken, is held while it keeps the buffer
+(changing to the move nearest the command at each step flew none of them); the
+last resort is chosen again at every step. The mission then overrides the
 follower, logs an ``evade`` event, replans every sensing period once the
 evasion has lasted ``[policy] evade_patience`` and hands the plan back at the
 vehicle's speed when the danger is over.
@@ -50,11 +52,16 @@ What it assumes (each a field of the flight's tuning or the world's schema):
   and a flight that then touches something says so in its reason. A threat
   that moves past the association gate between two scans (above about
   11 m/s at a scan every 0.5 s) is never measured: the check cannot see it;
-- a threat is sensed before it is within the vehicle's stopping distance:
-  the sensor's ``range`` and ``period`` (``[sensor]``), its ``dropout``, and
-  the line of sight (a threat coming round a building's corner at a vehicle
-  parked against it is seen too late: benchmarks/straight_agent.py finds one
-  on the battlefield);
+- a threat is sensed, and tracked as a mover (``[tracks] confirm`` scans and
+  ``moved`` metres: about a second), before it is within the vehicle's
+  stopping distance plus what it covers meanwhile: the sensor's ``range`` and
+  ``period`` (``[sensor]``), its ``dropout``, and the line of sight. Broken by a
+  Gymnasium agent accelerating to 8 m/s at a convoy truck first seen 6.6 m off
+  (its velocity not yet measured), and at a ping-pong reversal, when the
+  filter's track is lost and the body is new again (A* on battlefield 7081, the
+  hunter). Growing an unconfirmed body at the speed bound kept that agent clear
+  but cost the fast convoy's planners 8 contacts in 200 flights against 2 (the
+  bodies reborn after each occlusion or reversal left no move clear): not kept;
 - the vehicle brakes and turns at ``[vehicle] max_accel`` and the command
   takes hold within ``commit`` seconds at the control rate (48 Hz,
   sim/world/vehicle.py's ``CONTROL_HZ``);
@@ -309,6 +316,13 @@ class SafetyMonitor:
             if least >= (self._handback if evading else 0.0):
                 self._held = -1
                 return short
+        return self._evade(p, v, tracker, t, near, evading)
+
+    def _evade(self, p: np.ndarray, v: np.ndarray, tracker: ThreatSet, t: float, near: np.ndarray,
+               evading: bool) -> np.ndarray:
+        """The evasive velocity (m/s, (2,)) for the vehicle at ``p``, ``v`` (2,) against the threat
+        points with ``near`` (m,) set, the command in the targets' row 0 (see :meth:`check`)."""
+        targets = self._targets
         traj = K.trajectories(p, v, targets, self.taus, self.accel, self._traj)
         threat = self._threat_clearances(traj, tracker, t, near, self._clear)  # (k, n)
         static = self._static_clearances(traj)
@@ -335,37 +349,41 @@ class SafetyMonitor:
                 if len(out_of_way):
                     good = out_of_way
         if len(good) == 0:
-            # None: the one whose first predicted contact with a threat comes
-            # latest, then the one that keeps the most from threats on average
-            # over the horizon (every step chooses again, so time bought is a
-            # later choice; by the least clearance, now's when every move starts
-            # inside the clearance, it flipped between opposite moves at each
-            # step, an agent parked by a patrol's street, battlefield 41201), among
-            # the moves after which the vehicle can still stop short of the
-            # sensed occupancy when any can: an obstacle is where it was
-            # seen, a threat only may be where it is predicted.
-            stop = K.brake_after(p, v, targets, self.commit, self._brake_taus, self.accel, self._brake_traj)
-            # Already inside a sensed cell (they are coarser than the obstacle):
-            # then the moves that go no deeper.
-            floor = min(0.0, float(self._static_clearances(p.reshape(1, 1, 2), skip=False)[0, 0]))
-            stop_clear = self._static_clearances(stop, skip=False).min(axis=1)
-            pool = np.flatnonzero(stop_clear >= floor - 1e-9)
-            if len(pool) == 0:
-                # None can: the one that stops farthest from it, never one toward it.
-                pool = np.array([int(np.argmax(stop_clear))])
-            hit = threat[pool] < 0.0
-            first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
-            pool = pool[first == first.max()]
             # Not held (a last resort held for a second ran a vehicle between two trucks
             # of a lane into one of them, fast convoy 44000 and 44003).
             self._held = -1
-            return targets[pool[int(np.argmax(threat[pool].mean(axis=1)))]].copy()
+            return self._last_resort(p, v, threat)
         # A move is held while it still keeps the buffer: switching to the move nearest the
         # command at each step flew none of them (an agent beside a patrol's street swapped
         # between north-east, west and south-east moves every few steps, and stood still).
         if evading and self._held in good:
             return targets[self._held].copy()
         return self._hold(int(good[int(np.argmin(np.hypot(*(targets[good] - targets[0]).T)))]))
+
+    def _last_resort(self, p: np.ndarray, v: np.ndarray, threat: np.ndarray) -> np.ndarray:
+        """With no move keeping the buffer, the velocity (m/s, (2,)) of the move whose first predicted
+        contact (``threat`` (k, n), m beyond the clearance) comes latest, then the one that keeps the
+        most from the threats on average over the horizon, among those after which the vehicle at
+        ``p``, ``v`` (2,) can still stop short of the sensed occupancy when any can."""
+        targets = self._targets
+        # Every step chooses again, so time bought is a later choice; by the least
+        # clearance, now's when every move starts inside the clearance, it flipped between
+        # opposite moves at each step (an agent parked by a patrol's street, battlefield
+        # 41201). An obstacle is where it was seen, a threat only may be where it is
+        # predicted: the moves that can stop short of it first.
+        stop = K.brake_after(p, v, targets, self.commit, self._brake_taus, self.accel, self._brake_traj)
+        # Already inside a sensed cell (they are coarser than the obstacle):
+        # then the moves that go no deeper.
+        floor = min(0.0, float(self._static_clearances(p.reshape(1, 1, 2), skip=False)[0, 0]))
+        stop_clear = self._static_clearances(stop, skip=False).min(axis=1)
+        pool = np.flatnonzero(stop_clear >= floor - 1e-9)
+        if len(pool) == 0:
+            # None can: the one that stops farthest from it, never one toward it.
+            pool = np.array([int(np.argmax(stop_clear))])
+        hit = threat[pool] < 0.0
+        first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
+        pool = pool[first == first.max()]
+        return targets[pool[int(np.argmax(threat[pool].mean(axis=1)))]].copy()
 
     def _hold(self, row: int) -> np.ndarray:
         """The velocity (m/s, (2,)) of candidate ``row``, remembered as the move held (row 0, the

@@ -289,6 +289,10 @@ class _Parser(Reader):
             raise self.fail(W, f"key 'name' {v['name']!r} must be 1-64 characters of letters, digits, '.', '_' "
                                f"or '-', starting with a letter or digit (it names the video and log files)")
         cell, self.origin, self.extent = v["cell_size"], v["origin"], v["extent"]
+        cells = (self.extent[0] / cell) * (self.extent[1] / cell)
+        if not cells <= MAX_CELLS * (1 + 1e-6):  # before rounding: a tiny cell makes it inf (hypothesis: 2e-308 m)
+            raise self.fail(W, f"extent {self.extent[0]:g} x {self.extent[1]:g} m in cells of {cell:g} m is more than "
+                               f"the {MAX_CELLS:,} cells this testbed plans and senses in real time; use a larger cell_size")
         for axis, size in zip("xy", self.extent):
             n = size / cell
             if abs(n - round(n)) > 1e-6 * max(1.0, n):

@@ -165,7 +165,6 @@ class SafetyMonitor:
         self._clear_all = np.empty((len(self._targets), n_max))
         self._brake_traj = np.empty((len(self._targets), len(self._brake_taus), 2))
         self._cmd = self._targets[:1]
-
         self._stretch(samples)
         self._stop_clear = np.empty((len(self._targets), len(self._brake_taus)))
         self._here = np.empty((1, 1, 2))

@@ -74,7 +74,7 @@ def test_quick_arena_writes_one_row_per_flight_with_provenance(short_run):
         assert Path(r["world_file"]) == world_file.resolve()
         assert r["world_sha256"] == hashlib.sha256(world_file.read_bytes()).hexdigest()
         assert r["python"].count(".") == 2 and r["numpy"] == np.__version__
-        assert r["host"] and r["version"] and r["flight_version"] == "3"
+        assert r["host"] and r["version"] and r["flight_version"] == "4"
         assert datetime.datetime.fromisoformat(r["date"]).tzinfo is not None
         assert r["commit"] == "" or len(r["commit"]) == 40
         assert r["dirty"] in (("",) if r["commit"] == "" else ("True", "False"))

@@ -165,7 +165,7 @@ def test_one_run_id_and_one_full_parameter_set():
                 arena.expand(["static"], ["astar"], [0], 0.2)[0].run_id,
                 arena.expand(["static"], ["astar"], [0], 0.1, nominal=True)[0].run_id,
                 arena.expand(["static"], ["pdaco"], [0], 0.1)[0].run_id}) == 5
-    assert a.flight_version == provenance.flight_version() == 3 and a.version == provenance.project_version()
+    assert a.flight_version == provenance.flight_version() == 4 and a.version == provenance.project_version()
 
 
 def test_provenance_block(tmp_path):
@@ -175,7 +175,7 @@ def test_provenance_block(tmp_path):
     assert identity.file_sha256(f) == hashlib.sha256(b"abc").hexdigest()
     p = provenance.provenance()
     assert set(p) | {"date"} == set(provenance.PROVENANCE_COLUMNS)
-    assert p["flight_version"] == 3 and p["numpy"] == np.__version__
+    assert p["flight_version"] == 4 and p["numpy"] == np.__version__
 
 
 def test_tasks_from_main_are_refused_before_any_run():

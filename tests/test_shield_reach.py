@@ -1,6 +1,6 @@
 """The shield's reach (flight version 3): the horizon covers braking from the speed flown, what the
-static check flies instead keeps clear of the threats, an evasive move is held, and by a wall the
-buffer is what the vehicle has (sim/decide/safety.py)."""
+static check flies instead keeps clear of the threats, and by a wall the buffer is what the vehicle
+has (sim/decide/safety.py)."""
 
 from __future__ import annotations
 
@@ -58,22 +58,6 @@ def test_the_brake_the_static_check_asks_for_is_checked_against_the_threats():
     assert brake is not None and np.hypot(*brake) < 1e-9  # no threat: the static check brakes
     out = mon.check(0.0, here, still, east, patrol)
     assert out is not None and out[1] > 1.0  # with it: away up the street, ahead of the patrol
-
-
-def test_an_evasive_move_is_held_while_it_keeps_the_buffer():
-    # A head-on front and a command at it: side-steps keep the buffer, and the command swings
-    # from a little north to a little south. Evading, the move taken first is held; not
-    # evading, the one nearest the command.
-    mon = _monitor()
-    front = ThreatSet(np.array([[4.0, 0.0]]), np.array([[-3.0, 0.0]]), np.zeros(1))
-    here, still = np.zeros(2), np.zeros(2)
-    north, south = np.array([5.0, 0.5]), np.array([5.0, -0.5])
-    first = mon.check(0.0, here, still, north, front)
-    assert first is not None and first[1] > 0.0
-    held = mon.check(0.0, here, still, south, front, evading=True)
-    assert np.allclose(held, first)
-    fresh = mon.check(0.0, here, still, south, front, evading=False)
-    assert fresh is not None and fresh[1] < 0.0
 
 
 def test_parked_by_a_wall_the_vehicle_evades_along_it_and_holds_the_move():

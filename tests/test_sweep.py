@@ -295,7 +295,7 @@ def test_the_run_id_covers_defaults_world_file_and_version(tmp_path, monkeypatch
     monkeypatch.setattr(sr, "project_version", lambda: "9.9.9")
     assert RunSpec("grid:10x10:0.2", "pdaco", 0, 5).run_id != a.run_id
     monkeypatch.undo()
-    monkeypatch.setattr(sr, "flight_version", lambda: 4)
+    monkeypatch.setattr(sr, "flight_version", lambda: 5)
     assert RunSpec("grid:10x10:0.2", "pdaco", 0, 5).run_id != a.run_id
 
 

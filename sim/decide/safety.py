@@ -38,9 +38,9 @@ when each step was allowed a little deeper). What the static check flies instead
 against a wall) is checked against the threats as a command is. The horizon is
 stretched, at the same sample spacing, to cover braking to a stop from the
 speed flown (``commit + speed / accel``: 2.25 s at 8 m/s; 1.5 s at cruise, as
-tuned). An evasive move, once taken, is held while it keeps the buffer
-(changing to the move nearest the command at each step flew none of them); the
-last resort is chosen again at every step. The mission then overrides the
+tuned). Every step chooses again: a move held while it kept the buffer dashed
+across a convoy lane ahead of a truck, and a held last resort ran a vehicle
+between two trucks of a lane. The mission then overrides the
 follower, logs an ``evade`` event, replans every sensing period once the
 evasion has lasted ``[policy] evade_patience`` and hands the plan back at the
 vehicle's speed when the danger is over.
@@ -170,7 +170,6 @@ class SafetyMonitor:
         self._here = np.empty((1, 1, 2))
         self._here_clear = np.empty((1, 1))
         self._near = np.zeros(0, dtype=bool)
-        self._held = -1  # the candidate row of the last evasive move, -1 for none
         self._p = np.zeros(2)
         self._v = np.zeros(2)
 
@@ -299,7 +298,6 @@ class SafetyMonitor:
         if not any_near or least >= (self._handback if evading else 0.0):
             short = self._stop_short(p, v, evading)
             if short is None or not any_near:
-                self._held = -1
                 return short
             # What the static check flies instead must keep clear of the threats too (an agent
             # held braked against a wall, the command checked and not the brake, was run into by
@@ -313,7 +311,6 @@ class SafetyMonitor:
                 self._cmd_clear)
             targets[0] = asked
             if least >= (self._handback if evading else 0.0):
-                self._held = -1
                 return short
         return self._evade(p, v, tracker, t, near, evading)
 
@@ -350,14 +347,10 @@ class SafetyMonitor:
         if len(good) == 0:
             # Not held (a last resort held for a second ran a vehicle between two trucks
             # of a lane into one of them, fast convoy 44000 and 44003).
-            self._held = -1
             return self._last_resort(p, v, threat)
-        # A move is held while it still keeps the buffer: switching to the move nearest the
-        # command at each step flew none of them (an agent beside a patrol's street swapped
-        # between north-east, west and south-east moves every few steps, and stood still).
-        if evading and self._held in good:
-            return targets[self._held].copy()
-        return self._hold(int(good[int(np.argmin(np.hypot(*(targets[good] - targets[0]).T)))]))
+        # Not held either: a move held while it kept the buffer dashed across a convoy lane
+        # ahead of a truck (PDACO 43008, Dijkstra 43036) and held A* 43084 from the goal.
+        return self._nearest_command(good)
 
     def _last_resort(self, p: np.ndarray, v: np.ndarray, threat: np.ndarray) -> np.ndarray:
         """With no move keeping the buffer, the velocity (m/s, (2,)) of the move whose first predicted
@@ -383,12 +376,6 @@ class SafetyMonitor:
         first = np.where(hit.any(axis=1), hit.argmax(axis=1), hit.shape[1])
         pool = pool[first == first.max()]
         return targets[pool[int(np.argmax(threat[pool].mean(axis=1)))]].copy()
-
-    def _hold(self, row: int) -> np.ndarray:
-        """The velocity (m/s, (2,)) of candidate ``row``, remembered as the move held (row 0, the
-        command, changes each step: it is not held)."""
-        self._held = row if row > 0 else -1
-        return self._targets[row].copy()
 
     def _nearest_command(self, good: np.ndarray) -> np.ndarray:
         """The velocity (m/s, (2,)) of the move, among the targets' rows ``good``, nearest the command (row 0)."""

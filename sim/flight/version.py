@@ -15,5 +15,7 @@ default is off) keeps it.
 #: Version 3: the shield's horizon covers braking from the speed flown; what the static
 #: check flies instead is checked against the threats; an evasive move is held while it keeps
 #: the buffer; by a wall the buffer is what the vehicle has; the last resort is chosen by the
-#: mean clearance (issue 27).
-FLIGHT_VERSION = 3
+#: mean clearance (issue 27; docs/results/shield.md's first tables are its flights).
+#: Version 4: no evasive move is held (version 3's hold dashed across convoy lanes ahead of
+#: trucks: 2 contacts and a time-out in its arena of every planner); the rest as version 3.
+FLIGHT_VERSION = 4

@@ -42,17 +42,23 @@ def test_the_horizon_covers_braking_from_the_speed_flown(speed, horizon):
     assert mon.horizon == pytest.approx(1.5)  # from the speed flown, not the one asked for
 
 
+def _by_a_wall(patrol_x: float) -> tuple[SafetyMonitor, ThreatSet]:
+    """A monitor whose static map is a wall from x = 1 m (cells of 1 m, origin -20 m), and a
+    5-cell patrol at ``patrol_x`` m coming north up the street beside it at 3 m/s from y = -9 m."""
+    mon = _monitor()
+    occ = np.zeros((40, 40), dtype=bool)
+    occ[:, 21:] = True
+    mon.set_static(occ, (-20.0, -20.0), 1.0)
+    ys = np.arange(-9.0, -4.0)
+    return mon, ThreatSet(np.stack([np.full(5, patrol_x), ys], axis=1), np.tile([0.0, 3.0], (5, 1)), np.zeros(5))
+
+
 def test_the_brake_the_static_check_asks_for_is_checked_against_the_threats():
     # A vehicle at rest against a wall on its east, asked to go on into it (an agent steering
     # at the goal), with a patrol coming up the street beside the wall at 3 m/s: braking is what
     # the static check would fly, and the patrol runs into a braked vehicle.
-    mon = _monitor()
-    occ = np.zeros((40, 40), dtype=bool)
-    occ[:, 21:] = True  # the wall from x = 1 m (origin -20 m)
-    mon.set_static(occ, (-20.0, -20.0), 1.0)
+    mon, patrol = _by_a_wall(-0.6)
     here, still, east = np.array([0.55, 0.0]), np.zeros(2), np.array([8.0, 0.0])
-    ys = np.arange(-9.0, -4.0)
-    patrol = ThreatSet(np.stack([np.full(5, -0.6), ys], axis=1), np.tile([0.0, 3.0], (5, 1)), np.zeros(5))
     quiet = ThreatSet(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
     brake = mon.check(0.0, here, still, east, quiet)
     assert brake is not None and np.hypot(*brake) < 1e-9  # no threat: the static check brakes
@@ -65,14 +71,9 @@ def test_parked_by_a_wall_the_vehicle_evades_along_it_and_holds_the_move():
     # wall at 3 m/s. No move keeps half a metre from the wall, which once left only the last
     # resort, swapping between moves at each step (battlefield 41201's agent stood still until
     # the patrol struck); a move no nearer the wall than the vehicle is must be good.
-    mon = _monitor()
-    occ = np.zeros((40, 40), dtype=bool)
-    occ[:, 21:] = True  # the wall from x = 1 m (origin -20 m)
-    mon.set_static(occ, (-20.0, -20.0), 1.0)
+    mon, patrol = _by_a_wall(-0.3)
     here, still, east = np.array([0.7, 0.0]), np.zeros(2), np.array([8.0, 0.0])
     assert mon._static_clearances(here.reshape(1, 1, 2), skip=False)[0, 0] == pytest.approx(0.05)
-    ys = np.arange(-9.0, -4.0)
-    patrol = ThreatSet(np.stack([np.full(5, -0.3), ys], axis=1), np.tile([0.0, 3.0], (5, 1)), np.zeros(5))
     first = mon.check(0.0, here, still, east, patrol)
     assert first is not None and first[1] > 1.0  # up the street, ahead of the patrol
     p, v, k, out = here.copy(), still.copy(), 0, first

@@ -172,6 +172,7 @@ class SafetyMonitor:
         self._near = np.zeros(0, dtype=bool)
         self._p = np.zeros(2)
         self._v = np.zeros(2)
+        self._asked = np.zeros(2)  # the command, while the static check's replacement is checked
 
     def _stretch(self, n: int) -> None:
         """Predict over the first ``n`` samples (a horizon of ``n`` sample steps): the views the
@@ -291,10 +292,7 @@ class SafetyMonitor:
             self._stretch(n)
         any_near = False
         if m:
-            any_near, least = K.command_clearance(
-                p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, float(t),
-                self.reach_for(self.horizon), self.horizon, self.spread, self.clearance, near, self._cmd_traj,
-                self._cmd_clear)
+            any_near, least = self._command_least(p, v, tracker, t, near)
         if not any_near or least >= (self._handback if evading else 0.0):
             short = self._stop_short(p, v, evading)
             if short is None or not any_near:
@@ -303,16 +301,23 @@ class SafetyMonitor:
             # held braked against a wall, the command checked and not the brake, was run into by
             # a patrol it saw coming for 4 s, battlefield 41201): else it is the command evaded
             # (the moves scored against the command asked for, not the brake).
-            asked = targets[0].copy()
+            self._asked[:] = targets[0]
             targets[0] = short
-            _, least = K.command_clearance(
-                p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, float(t),
-                self.reach_for(self.horizon), self.horizon, self.spread, self.clearance, near, self._cmd_traj,
-                self._cmd_clear)
-            targets[0] = asked
+            _, least = self._command_least(p, v, tracker, t, near)
+            targets[0] = self._asked
             if least >= (self._handback if evading else 0.0):
                 return short
         return self._evade(p, v, tracker, t, near, evading)
+
+    def _command_least(self, p: np.ndarray, v: np.ndarray, tracker: ThreatSet, t: float,
+                       near: np.ndarray) -> tuple[bool, float]:
+        """Mark in ``near`` (m,) the threat points near the vehicle at ``p``, ``v`` (2,); return whether
+        any is, and the least clearance (m beyond ``clearance``; inf with none) of the command in
+        the targets' row 0 to them over the horizon."""
+        return K.command_clearance(
+            p, v, self._cmd, self.taus, self.accel, tracker.points, tracker.velocities, tracker.times, float(t),
+            self.reach_for(self.horizon), self.horizon, self.spread, self.clearance, near, self._cmd_traj,
+            self._cmd_clear)
 
     def _evade(self, p: np.ndarray, v: np.ndarray, tracker: ThreatSet, t: float, near: np.ndarray,
                evading: bool) -> np.ndarray:
@@ -347,16 +352,17 @@ class SafetyMonitor:
         if len(good) == 0:
             # Not held (a last resort held for a second ran a vehicle between two trucks
             # of a lane into one of them, fast convoy 44000 and 44003).
-            return self._last_resort(p, v, threat)
+            return self._last_resort(p, v, threat, here)
         # Not held either: a move held while it kept the buffer dashed across a convoy lane
         # ahead of a truck (PDACO 43008, Dijkstra 43036) and held A* 43084 from the goal.
         return self._nearest_command(good)
 
-    def _last_resort(self, p: np.ndarray, v: np.ndarray, threat: np.ndarray) -> np.ndarray:
+    def _last_resort(self, p: np.ndarray, v: np.ndarray, threat: np.ndarray, here: float) -> np.ndarray:
         """With no move keeping the buffer, the velocity (m/s, (2,)) of the move whose first predicted
         contact (``threat`` (k, n), m beyond the clearance) comes latest, then the one that keeps the
         most from the threats on average over the horizon, among those after which the vehicle at
-        ``p``, ``v`` (2,) can still stop short of the sensed occupancy when any can."""
+        ``p``, ``v`` (2,) (``here`` m from the sensed occupancy, negative inside it) can still stop
+        short of the sensed occupancy when any can."""
         targets = self._targets
         # Every step chooses again, so time bought is a later choice; by the least
         # clearance, now's when every move starts inside the clearance, it flipped between
@@ -366,7 +372,7 @@ class SafetyMonitor:
         stop = K.brake_after(p, v, targets, self.commit, self._brake_taus, self.accel, self._brake_traj)
         # Already inside a sensed cell (they are coarser than the obstacle):
         # then the moves that go no deeper.
-        floor = min(0.0, float(self._static_clearances(p.reshape(1, 1, 2), skip=False)[0, 0]))
+        floor = min(0.0, here)
         stop_clear = self._static_clearances(stop, skip=False).min(axis=1)
         pool = np.flatnonzero(stop_clear >= floor - 1e-9)
         if len(pool) == 0:

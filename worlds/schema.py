@@ -306,6 +306,44 @@ class VehicleSpec:
                           default_doc="the middle of the flight band")
 
 
+#: How a replan's result takes effect (sim/decide/latency.py): at once (the world waits for the
+#: planner), after the planner's modelled cost (deterministic), or after its measured wall time.
+LATENCY_MODES = ("none", "model", "wall")
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """Faults of the flight, each seeded from the mission seed: wind on the vehicle, noise on
+    the sensor's cells, noise on the state the planner and the follower read (the monitor
+    keeps the truth). The defaults are no faults."""
+
+    wind_speed: float = key("number", "mean wind speed", 0.0, unit="m/s", nonneg=True, maximum=30.0,
+                            reason="a strong gale is 20 m/s; a small quadrotor cannot hold station past it")
+    wind_direction: float = key("number", "direction the mean wind blows towards, counter-clockwise from +x",
+                                0.0, unit="deg", minimum=-360.0, maximum=360.0)
+    gust: float = key("number", "standard deviation of the gusts about the mean, each horizontal axis",
+                      0.0, unit="m/s", nonneg=True, maximum=15.0,
+                      reason="light air turbulence is about 10 % of the mean wind, severe about 30 %")
+    gust_time: float = key("number", "correlation time of the gusts (a first-order coloured-noise process)",
+                           2.0, unit="s", minimum=0.05, maximum=60.0,
+                           reason="the Dryden model's length scale over airspeed at low altitude: "
+                                  "about 10 m at 5 m/s")
+    false_occupied: float = key("number", "chance per scan that an observed free cell is reported occupied",
+                                0.0, nonneg=True, maximum=0.5)
+    false_free: float = key("number", "chance per scan that an observed occupied cell is reported free",
+                            0.0, nonneg=True, maximum=0.5)
+    position_noise: float = key("number", "standard deviation of the noise on the position the planner "
+                                          "and the follower read, each axis", 0.0, unit="m", nonneg=True,
+                                maximum=5.0, reason="consumer GNSS is good to about 1-2 m, RTK to 2 cm")
+    velocity_noise: float = key("number", "standard deviation of the noise on the velocity they read, each "
+                                          "axis", 0.0, unit="m/s", nonneg=True, maximum=5.0)
+
+    @property
+    def any(self) -> bool:
+        """Whether any fault is switched on."""
+        return any(getattr(self, f.name) > 0 for f in fields(self) if f.name not in ("wind_direction", "gust_time"))
+
+
 @dataclass(frozen=True)
 class MissionSpec:
     """Time limit, seed and arrival tolerance."""
@@ -328,6 +366,16 @@ class MissionSpec:
         reason="a hung planner must not hang the flight, and a slow one must not be cut: the shipped "
                "planners' longest replan on the battlefield is under 0.1 s on 2 cores, a first compile of "
                "a planner's kernels a few seconds; the budget (--replan-budget) is what bounds a slow one")
+    latency: str = key(
+        "string", "when a replan's result takes effect: 'none' at once (simulated time waits for the "
+                  "planner), 'model' after the planner's modelled cost (its work units times its "
+                  "calibration, times latency_scale: the same on every machine), 'wall' after the "
+                  "measured wall time times latency_scale (sim/decide/latency.py)", "none",
+        choices=LATENCY_MODES)
+    latency_scale: float = key(
+        "number", "factor on a replan's cost in 'model' and 'wall' latency (0: no delay)", 1.0, nonneg=True,
+        maximum=1000.0, reason="1 is this machine's cost; larger factors stand in for a slower flight "
+                               "computer (an embedded ARM board is 5-20 times slower than a desktop core)")
 
 
 @dataclass(frozen=True)
@@ -413,6 +461,7 @@ class WorldSpec:
     crossing: CrossingTuning = table("crossing", CrossingTuning, "tuning of the crossing map")
     prediction: PredictionTuning = table("prediction", PredictionTuning, "tuning of the motion prediction")
     control: ControlTuning = table("control", ControlTuning, "tuning of the autopilot")
+    faults: FaultSpec = table("faults", FaultSpec, "wind, sensor noise and state noise (none by default)")
     #: the seed this spec was drawn with (None: the file's nominal values)
     drawn_seed: int | None = None
     #: goal draws of that seed refused for lying within the goal tolerance of the drawn start

@@ -58,6 +58,7 @@ from benchmarks.runner.flight_task import DEFAULT_FLIGHT_LIMIT, FlightRun
 from benchmarks.runner.kinds import ARENA
 from benchmarks.runner.paths import Outputs, outputs_for
 from sim.decide.planner_guard import check_limit
+from worlds.schema import LATENCY_MODES, MAX_LATENCY_SCALE
 
 __all__ = ["ArenaError", "COLUMNS", "KEY_COLUMNS", "VOLATILE_COLUMNS", "REFERENCE", "expand", "run_arena",
            "summarize", "summary_markdown", "write_summary", "plot", "main"]
@@ -84,8 +85,10 @@ class ArenaError(RunnerError):
 
 def expand(worlds_: Sequence[str], planners: Sequence[str], seeds: Sequence[int], dropout: float,
            nominal: bool = False, max_time: float | None = None,
-           flight_limit: float | None = DEFAULT_FLIGHT_LIMIT, safety: bool = True) -> list[FlightRun]:
-    """The arena's flights, world-major, in a fixed order (``safety`` False: without the safety layer).
+           flight_limit: float | None = DEFAULT_FLIGHT_LIMIT, safety: bool = True, latency: str | None = None,
+           latency_scale: float | None = None) -> list[FlightRun]:
+    """The arena's flights, world-major, in a fixed order (``safety`` False: without the safety layer;
+    ``latency``, ``latency_scale``: sim/decide/latency.py, the world's unless given).
 
     Raises
     ------
@@ -109,6 +112,10 @@ def expand(worlds_: Sequence[str], planners: Sequence[str], seeds: Sequence[int]
         check_limit(flight_limit, "--flight-limit")
     except ValueError as err:
         raise ArenaError(str(err)) from None
+    if latency is not None and latency not in LATENCY_MODES:
+        raise ArenaError(f"--latency must be one of {', '.join(LATENCY_MODES)}, got {latency!r}")
+    if latency_scale is not None and not (math.isfinite(latency_scale) and 0 <= latency_scale <= MAX_LATENCY_SCALE):
+        raise ArenaError(f"--latency-scale must be a factor in [0, {MAX_LATENCY_SCALE:g}], got {latency_scale!r}")
     try:
         names = [canonical_name(p) for p in planners]
     except ValueError as err:
@@ -117,7 +124,8 @@ def expand(worlds_: Sequence[str], planners: Sequence[str], seeds: Sequence[int]
     for w in dict.fromkeys(worlds_):
         for name in dict.fromkeys(names):
             try:
-                first = FlightRun.make(w, name, 0, dropout, nominal, max_time, flight_limit, safety)
+                first = FlightRun.make(w, name, 0, dropout, nominal, max_time, flight_limit, safety, latency,
+                                       latency_scale)
             except (OSError, TypeError, ValueError) as err:  # WorldError is a ValueError
                 raise ArenaError(f"world {w!r}, planner {name!r}: {err}") from None
             flights += [FlightRun(**{**first.__dict__, "seed": int(s)}) for s in seeds]
@@ -158,6 +166,10 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--no-safety", action="store_true",
                     help="fly without the reactive safety layer: each planner's own safety (recorded as the "
                          "flights' safety setting and in their run ids)")
+    ap.add_argument("--latency", choices=LATENCY_MODES,
+                    help="when a replan's result is flown: none (the world waits), model (its modelled cost), "
+                         "wall (its wall time); default the world's [mission] latency")
+    ap.add_argument("--latency-scale", type=float, help="factor on a replan's cost (default the world's)")
     ap.add_argument("--flight-limit", type=float, default=DEFAULT_FLIGHT_LIMIT,
                     help=f"wall seconds one flight may take, in (0, 3600]; past them it is an error row "
                          f"(default {DEFAULT_FLIGHT_LIMIT:g}; not part of a flight's run id)")
@@ -191,7 +203,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             seeds = parse_seeds(a.seeds if a.seeds is not None else (QUICK_SEEDS if a.quick else DEFAULT_SEEDS))
             flights = expand(split(a.worlds or DEFAULT_WORLDS), split(a.planners or DEFAULT_PLANNERS), seeds,
                              a.dropout, nominal=a.nominal, max_time=a.max_time, flight_limit=a.flight_limit,
-                             safety=not a.no_safety)
+                             safety=not a.no_safety, latency=a.latency, latency_scale=a.latency_scale)
             rows = run_arena(flights, out, a.jobs, a.executor, a.scheduler, retry_failed=a.retry_failed,
                              progress=not a.quiet, command=command)
     except RunnerError as err:  # ArenaError is one

@@ -88,7 +88,14 @@ class Planner(ABC):
     - ``panel`` (one of :data:`PANELS`): what the flight panel can draw;
     - ``parameters`` (tuple of :class:`~planning._params.Param`): every
       keyword argument, its type, range and default. The constructor checks
-      them and keeps the values in ``self.params``.
+      them and keeps the values in ``self.params``;
+    - ``work_unit`` (str) and ``work_seconds`` (float, s per unit): what one
+      unit of its work is (ant steps, node expansions, particles, episodes;
+      default one iteration) and what a unit costs on the calibration machine
+      (``python -m benchmarks.latency_calibration``). A flight with ``[mission]
+      latency = "model"`` waits ``units x work_seconds x latency_scale`` for a
+      replan's result, so a seed flies the same on every machine; ``_work()``
+      says how many units the last iteration did.
 
     Attributes
     ----------
@@ -109,6 +116,10 @@ class Planner(ABC):
     period_param: str | None = None
     panel = "none"
     parameters: tuple[Param, ...] = ()
+    work_unit = "iteration"
+    #: Seconds per work unit on the calibration machine (docs/results/latency_calibration.md; a
+    #: planner from outside measures its own with python -m benchmarks.latency_calibration).
+    work_seconds = 1e-3
 
     def __init_subclass__(cls, **kw: Any) -> None:
         super().__init_subclass__(**kw)
@@ -128,6 +139,9 @@ class Planner(ABC):
             raise TypeError(f"{cls.__name__}.panel must be one of {', '.join(PANELS)}, got {cls.panel!r}")
         if cls.period_param is not None and cls.period_param not in {p.name for p in cls.parameters}:
             raise TypeError(f"{cls.__name__}.period_param {cls.period_param!r} is not one of its parameters")
+        cost = cls.work_seconds
+        if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not (0 < cost < 1e3):
+            raise TypeError(f"{cls.__name__}.work_seconds must be positive seconds per {cls.work_unit}, got {cost!r}")
 
     def __init__(self, seed: int | np.random.Generator | None = 0, **params: Any):
         self.rng = np.random.default_rng(check_seed(seed, owner=self.name))
@@ -138,6 +152,8 @@ class Planner(ABC):
         self.best: np.ndarray | None = None
         self.best_length = float("inf")
         self.period_iteration = 0
+        #: Work units done since construction (``work_unit``; the latency model's count).
+        self.work_done = 0.0
 
     # -- what it says about itself --------------------------------------------
     @classmethod
@@ -214,6 +230,7 @@ class Planner(ABC):
             self._changed(old)
         path = self._iterate()
         self.period_iteration += 1
+        self.work_done += self._work()
         if path is None:
             return float("inf")
         path = check_path(path, self.grid.shape, "path")
@@ -233,6 +250,10 @@ class Planner(ABC):
 
     def _changed(self, old_grid: Grid) -> None:
         """Hook: the grid or start changed; learnt state is kept by default."""
+
+    def _work(self) -> float:
+        """Hook: work units (``work_unit``) the last iteration did; by default 1 (an iteration)."""
+        return 1.0
 
 
 def normalise(name: str) -> str:

@@ -499,6 +499,8 @@ class ACOPlanner(Planner):
     colour = "tab:green"
     panel = "pheromone"
     parameters = COLONY_PARAMETERS
+    work_unit = "ant step"
+    work_seconds = 1.9e-8
 
     def __init__(self, seed: int | np.random.Generator | None = 0, **params):
         super().__init__(seed, **params)
@@ -529,6 +531,9 @@ class ACOPlanner(Planner):
         seed = int(self.rng.integers(0, 2**63 - 1))
         return self.colony.iterate(self.period_iteration + 1, seed)
 
+    def _work(self) -> float:
+        return float(self.colony.counts.sum())  # every ant's steps this pass
+
 
 class PDACOPlanner(ACOPlanner):
     """PDACO: ACO with pheromone diffusion (eq. 4) and the dynamic factor (eq. 5)."""
@@ -536,6 +541,7 @@ class PDACOPlanner(ACOPlanner):
     name = "pdaco"
     label = "PDACO"
     colour = "tab:red"
+    work_seconds = 2.6e-8  # eq. 4's diffusion adds to each step
     period_param = "period"
     parameters = with_defaults(COLONY_PARAMETERS, diffusion=True)
 
@@ -547,5 +553,6 @@ class PDACOPlusPlanner(ACOPlanner):
     aliases = ("pdaco+",)
     label = "PDACO-plus"
     colour = "tab:orange"
+    work_seconds = 3.4e-8
     period_param = "period"
     parameters = with_defaults(COLONY_PARAMETERS, diffusion=True, **PLUS_DEFAULTS)

@@ -65,6 +65,8 @@ class PSOPlanner(Planner):
     label = "PSO"
     colour = "tab:blue"
     panel = "swarm"
+    work_unit = "particle evaluation"
+    work_seconds = 9.4e-6
     parameters = (
         Param("n_particles", "int", 20, 1, MAX_PARTICLES, doc="particles in the swarm"),
         Param("n_via", "int", None, 1, MAX_VIA, optional=True,
@@ -180,3 +182,6 @@ class PSOPlanner(Planner):
         if not np.isfinite(length[i]):
             return None
         return self._decode(self.pos[i])
+
+    def _work(self) -> float:
+        return float(len(self.pos)) if self.start != self.goal else 1.0

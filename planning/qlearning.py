@@ -59,6 +59,8 @@ class QLearningPlanner(Planner):
     aliases = ("q-learning",)
     label = "Q-learning"
     colour = "tab:purple"
+    work_unit = "episode step"
+    work_seconds = 4.2e-8
     parameters = (
         Param("alpha", "real", 0.5, 0.0, 1.0, lo_open=True, doc="learning rate"),
         Param("gamma", "real", 0.99, 0.0, 1.0, doc="discount factor"),
@@ -114,3 +116,6 @@ class QLearningPlanner(Planner):
         self.episodes += 1
         path = K.greedy_path(self.grid.allowed, self.q, s, g)
         return path if len(path) else None
+
+    def _work(self) -> float:
+        return float(max(self.last_steps, 1)) if self.start != self.goal else 1.0

@@ -56,6 +56,8 @@ class RRTPlanner(Planner):
     name = "rrt"
     label = "RRT"
     colour = "black"
+    work_unit = "tree"
+    work_seconds = 8.6e-5
     parameters = (
         Param("n_trees", "int", 5, 1, MAX_TREES, doc="trees grown per iteration"),
         Param("step", "real", 2.0, MIN_STEP, MAX_STEP, doc="largest extension (cells)"),
@@ -93,3 +95,6 @@ class RRTPlanner(Planner):
         if len(path) == 0:
             return None
         return path
+
+    def _work(self) -> float:
+        return float(self.n_trees)

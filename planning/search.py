@@ -165,12 +165,18 @@ class AStarPlanner(Planner):
     label = "A*"
     colour = "tab:cyan"
     one_shot = True
+    #: The kernel does not count its expansions: the free cells bound them (a full search's count).
+    work_unit = "free cell"
+    work_seconds = 2.8e-8
 
     def _reset(self) -> None:
         pass
 
     def _iterate(self) -> np.ndarray | None:
         return astar(self.grid, self.start, self.goal)[0]
+
+    def _work(self) -> float:
+        return float(self.grid.occupied.size - np.count_nonzero(self.grid.occupied))
 
 
 class DijkstraPlanner(AStarPlanner):
@@ -179,6 +185,7 @@ class DijkstraPlanner(AStarPlanner):
     name = "dijkstra"
     label = "Dijkstra"
     colour = "tab:olive"
+    work_seconds = 7.7e-8  # with no heuristic it expands more of the free cells than A*
 
     def _iterate(self) -> np.ndarray | None:
         return dijkstra(self.grid, self.start, self.goal)[0]
@@ -192,6 +199,8 @@ class DStarLitePlanner(Planner):
     label = "D* Lite"
     colour = "tab:pink"
     one_shot = True
+    work_unit = "node expansion"
+    work_seconds = 2.4e-6
 
     def __init__(self, seed: int | np.random.Generator | None = 0, **params):
         super().__init__(seed, **params)
@@ -205,3 +214,6 @@ class DStarLitePlanner(Planner):
 
     def _iterate(self) -> np.ndarray | None:
         return self.dstar.plan()[0]
+
+    def _work(self) -> float:
+        return float(max(self.dstar.expanded, 1))  # a plan that repairs nothing still answers

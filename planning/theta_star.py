@@ -104,6 +104,9 @@ class ThetaStarPlanner(Planner):
     label = "Theta*"
     colour = "tab:grey"
     one_shot = True
+    #: As A*'s kernel, Theta*'s does not count expansions: the free cells bound them.
+    work_unit = "free cell"
+    work_seconds = 4.7e-8
     parameters = (Param("astar_guard", "bool", True, doc="never return an any-angle length above A*'s optimum"),)
 
     def __init__(self, seed: int | np.random.Generator | None = 0, **params):
@@ -123,3 +126,6 @@ class ThetaStarPlanner(Planner):
             return None
         self.waypoints, self.any_angle_length, self.used_astar = res["waypoints"], res["any_angle_length"], res["used_astar"]
         return res["cells"]
+
+    def _work(self) -> float:
+        return float(self.grid.occupied.size - np.count_nonzero(self.grid.occupied))

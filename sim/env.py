@@ -55,7 +55,7 @@ from sim.world.vehicle import CONTROL_HZ
 from sim.world.frame import GridFrame
 from worlds import load
 from worlds.keys import keys_of
-from worlds.schema import MissionSpec
+from worlds.schema import MAX_LATENCY_SCALE, MissionSpec
 from worlds.spec import MAX_TIME
 
 #: The registered ids and the shipped world each flies.
@@ -125,6 +125,10 @@ class FlightEnv(gym.Env):
     safety : bool
         Let the reactive safety layer (sim/decide/safety.py) override the agent's
         command when it predicts contact (default False: the agent flies alone).
+    latency : {"none", "model", "wall"}, optional
+        When the planner's replans take effect (sim/decide/latency.py); default the world's.
+    latency_scale : float, optional
+        Factor on a replan's cost, in [0, 1e6]; default the world's.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_HZ}
@@ -132,7 +136,8 @@ class FlightEnv(gym.Env):
     def __init__(self, world: str | Path = "battlefield", planner: str | None = None, render_mode: str | None = None,
                  window: int = 15, max_time: float | None = None, dropout: float | None = None,
                  progress_weight: float = 1.0, time_penalty: float = 0.1, contact_penalty: float = 100.0,
-                 size: tuple[int, int] = (320, 240), camera: str = "chase", safety: bool = False):
+                 size: tuple[int, int] = (320, 240), camera: str = "chase", safety: bool = False,
+                 latency: str | None = None, latency_scale: float | None = None):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or not 1 <= window <= MAX_WINDOW:
@@ -149,10 +154,12 @@ class FlightEnv(gym.Env):
             raise ValueError(f"safety must be True or False, got {safety!r}")
         check_size(size)
         check_camera(camera)
+        if latency_scale is not None:
+            latency_scale = _number("latency_scale", latency_scale, 0.0, MAX_LATENCY_SCALE)
         self.render_mode = render_mode
         self.window = int(window)
         self._options = dict(planner=planner, dropout=dropout, safety=safety, frames=render_mode == "rgb_array",
-                             fps=CONTROL_HZ, size=size, camera=camera)
+                             fps=CONTROL_HZ, size=size, camera=camera, latency=latency, latency_scale=latency_scale)
         self._define_spaces()
         self.flight: Flight | None = None
         self._build(self.spec_world.mission.seed)  # builds the world once here, so a bad option fails now

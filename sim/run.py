@@ -63,7 +63,7 @@ from worlds import WorldError, available, load, loads
 from worlds.spec import MAX_TIME
 
 from worlds.keys import keys_of
-from worlds.schema import MissionSpec
+from worlds.schema import LATENCY_MODES, MAX_LATENCY_SCALE, MissionSpec
 
 #: The longest ``--replan-limit`` (s): the world schema's bound of ``[mission] replan_limit``.
 MAX_REPLAN_LIMIT: float = dict(keys_of(MissionSpec))["replan_limit"].maximum
@@ -148,6 +148,12 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
                     help=f"wall seconds after which a replan still running is abandoned, in (0, {MAX_REPLAN_LIMIT:g}]; the plan "
                          "flown (or a hover) holds and the planner is not called again until it returns "
                          "(default: the world's [mission] replan_limit, 30 s)")
+    ap.add_argument("--latency", default=None, choices=LATENCY_MODES,
+                    help="when a replan's result is flown: none (simulated time waits for the planner), model "
+                         "(after its modelled cost: the same on every machine), wall (after its measured time); "
+                         "default: the world's [mission] latency")
+    ap.add_argument("--latency-scale", default=None, help="factor on a replan's cost with --latency model or wall, "
+                                                          f"in [0, {MAX_LATENCY_SCALE:g}] (default: the world's, 1)")
     ap.add_argument("--camera", default="chase", choices=("chase", "overview"), help="3-D view of the video")
     ap.add_argument("--fps", default="24", help=f"video frames per simulated second (1-{CONTROL_HZ})")
     ap.add_argument("--size", default="640x480", help="3-D view size WxH in pixels (the map panel is HxH beside it)")
@@ -186,7 +192,8 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
     if a.replay is not None:
         given = [f for f, v in (("--world", a.world), ("--planner", a.planner), ("--seed", a.seed),
                                 ("--dropout", a.dropout), ("--max-time", a.max_time),
-                                ("--replan-budget", a.replan_budget), ("--replan-limit", a.replan_limit))
+                                ("--replan-budget", a.replan_budget), ("--replan-limit", a.replan_limit),
+                                ("--latency", a.latency), ("--latency-scale", a.latency_scale))
                  if v is not None]
         if a.nominal:
             given.append("--nominal")
@@ -206,7 +213,8 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
     kw = dict(planner=a.planner, seed=_integer("--seed", a.seed, 0, 2**63 - 1),
               dropout=_real("--dropout", a.dropout, 0.0, 1.0, hi_open=True), nominal=a.nominal,
               replan_budget=_real("--replan-budget", a.replan_budget, 0.0, MAX_REPLAN_BUDGET, lo_open=True),
-              replan_limit=_real("--replan-limit", a.replan_limit, 0.0, MAX_REPLAN_LIMIT, lo_open=True))
+              replan_limit=_real("--replan-limit", a.replan_limit, 0.0, MAX_REPLAN_LIMIT, lo_open=True),
+              latency=a.latency, latency_scale=_real("--latency-scale", a.latency_scale, 0.0, MAX_LATENCY_SCALE))
     return spec, kw, _real("--max-time", a.max_time, 0.0, MAX_TIME, lo_open=True), text, spec.source, None
 
 

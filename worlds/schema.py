@@ -309,6 +309,8 @@ class VehicleSpec:
 #: How a replan's result takes effect (sim/decide/latency.py): at once (the world waits for the
 #: planner), after the planner's modelled cost (deterministic), or after its measured wall time.
 LATENCY_MODES = ("none", "model", "wall")
+#: Largest factor on a replan's cost: a planner a million times the calibration's cost.
+MAX_LATENCY_SCALE = 1e6
 
 
 @dataclass(frozen=True)
@@ -374,8 +376,10 @@ class MissionSpec:
         choices=LATENCY_MODES)
     latency_scale: float = key(
         "number", "factor on a replan's cost in 'model' and 'wall' latency (0: no delay)", 1.0, nonneg=True,
-        maximum=1000.0, reason="1 is this machine's cost; larger factors stand in for a slower flight "
-                               "computer (an embedded ARM board is 5-20 times slower than a desktop core)")
+        maximum=MAX_LATENCY_SCALE,
+        reason="1 is the calibration machine's cost (a desktop core); larger factors stand in for a slower "
+               "flight computer (an embedded board is 5-20 times slower) or a larger problem (a planner's "
+               "cost grows with its grid and its iterations)")
 
 
 @dataclass(frozen=True)

@@ -53,7 +53,9 @@ class FlightRun:
     ``flight_limit`` (wall seconds, None: none) bounds the flight, not its
     definition: it is left out of the run id. ``safety`` False flies without the
     reactive safety layer (the planner's own safety); it is in the run id only
-    then, so the flights recorded before it existed keep their ids.
+    then, so the flights recorded before it existed keep their ids. ``latency`` and
+    ``latency_scale`` (sim/decide/latency.py; the world's unless given) are in the run
+    id only when the latency is not "none", for the same reason.
     """
 
     world: str
@@ -69,14 +71,17 @@ class FlightRun:
     flight_version: int = 0
     flight_limit: float | None = DEFAULT_FLIGHT_LIMIT
     safety: bool = True
+    latency: str = "none"
+    latency_scale: float = 1.0
 
     @property
     def run_id(self) -> str:
         """16 hex digits of everything above but the file's path (its bytes are in the hash) and the
-        flight limit; ``safety`` only when off."""
+        flight limit; ``safety`` only when off, the latency only when not "none"."""
         return run_hash({"kind": "flight", **{k: v for k, v in self.__dict__.items()
                                               if k not in ("world_file", "flight_limit")
-                                              and not (k == "safety" and v is True)}})
+                                              and not (k == "safety" and v is True)
+                                              and not (k.startswith("latency") and self.latency == "none")}})
 
     def run(self) -> dict[str, Any]:
         return fly(self)
@@ -84,9 +89,10 @@ class FlightRun:
     @classmethod
     def make(cls, world: str, planner: str, seed: int, dropout: float, nominal: bool = False,
              max_time: float | None = None, flight_limit: float | None = DEFAULT_FLIGHT_LIMIT,
-             safety: bool = True) -> "FlightRun":
+             safety: bool = True, latency: str | None = None, latency_scale: float | None = None) -> "FlightRun":
         """The flight of ``planner`` in ``world`` (a name or a TOML path) at ``seed``
-        (``safety`` False: without the reactive safety layer).
+        (``safety`` False: without the reactive safety layer; ``latency``, ``latency_scale``:
+        the world's unless given).
 
         Raises
         ------
@@ -100,10 +106,14 @@ class FlightRun:
         path = Path(spec.source)
         if not path.is_file():
             raise ValueError(f"world {world!r}: its file {spec.source} is not a file")
+        from sim.decide.latency import Latency
+
         params = settings_json(planner_settings(planner, world_planner_kwargs(spec, planner)))
+        lat = Latency(spec.mission.latency if latency is None else latency,
+                      float(spec.mission.latency_scale if latency_scale is None else latency_scale))
         return cls(world, str(path.resolve()), file_sha256(path), planner, params, int(seed), float(dropout),
                    bool(nominal), None if max_time is None else float(max_time), project_version(), flight_version(),
-                   None if flight_limit is None else float(flight_limit), bool(safety))
+                   None if flight_limit is None else float(flight_limit), bool(safety), lat.mode, lat.scale)
 
 
 def world_planner_kwargs(spec: Any, name: str) -> dict[str, Any]:
@@ -131,7 +141,8 @@ def fly(flight: FlightRun) -> dict[str, Any]:
             raise RuntimeError(f"{flight.world_file} changed since the run started; run it again")
         spec = worlds.load(flight.world_file)
         with Mission(spec, planner=flight.planner, seed=flight.seed, dropout=flight.dropout,
-                     nominal=flight.nominal, safety=flight.safety) as mission:
+                     nominal=flight.nominal, safety=flight.safety, latency=flight.latency,
+                     latency_scale=flight.latency_scale) as mission:
             flown = settings_json(dict(mission.planner.params))
             if flown != flight.planner_params:
                 raise RuntimeError(f"the mission's planner has parameters {flown}, "

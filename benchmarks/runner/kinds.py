@@ -35,13 +35,14 @@ class ArenaKind:
     layout = Layout(
         kind="arena",
         experiment=_cols("world:TEXT world_file:TEXT world_sha256:TEXT dropout:REAL nominal:BOOLEAN max_time:REAL "
-                         "flight_version:INTEGER safety:BOOLEAN"),
+                         "flight_version:INTEGER safety:BOOLEAN latency:TEXT latency_scale:REAL"),
         runs=MEASURED_TYPES + PROVENANCE + (Column("error", "TEXT"),),
         progress=_cols("x:REAL y:REAL speed:REAL distance:REAL clearance:REAL"),
         enums={"outcome": OUTCOMES},
         # Issue 27's columns: an arena database written before them reads with the safety
         # layer on and no share or count known, and gains them when written to again.
-        later={"safety": True, "intervention_share": None, "invalid": None, "over_bound": None},
+        later={"safety": True, "intervention_share": None, "invalid": None, "over_bound": None,
+               "latency": "none", "latency_scale": 1.0},
     )
     #: The columns that name a flight in the export (before issue 27: without ``safety``).
     KEY_COLUMNS: tuple[str, ...] = ("world", "world_sha256", "planner", "planner_params", "seed", "dropout",
@@ -61,7 +62,7 @@ class ArenaKind:
         experiment = {"name": spec.world, "timelimit": spec.max_time, "world": spec.world,
                       "world_file": spec.world_file, "world_sha256": spec.world_sha256, "dropout": spec.dropout,
                       "nominal": spec.nominal, "max_time": spec.max_time, "flight_version": spec.flight_version,
-                      "safety": spec.safety}
+                      "safety": spec.safety, "latency": spec.latency, "latency_scale": spec.latency_scale}
         values = dict(result)
         progress = values.pop("progress", None) or ()
         return Record(spec.run_id, spec.seed, experiment, (spec.planner, spec.planner_params, spec.planner),

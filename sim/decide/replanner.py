@@ -33,8 +33,9 @@ ABANDONED, BUSY = "abandoned", "busy"
 @dataclass(frozen=True)
 class PlannerTurn:
     """One replan's planning: best path (n, 2) or None, its length (cells, inf if none),
-    iterations run, wall seconds, whether the budget cut it short, and "" or why the
-    planner gave no answer (:data:`ABANDONED`, :data:`BUSY`)."""
+    iterations run, wall seconds, whether the budget cut it short, "" or why the
+    planner gave no answer (:data:`ABANDONED`, :data:`BUSY`), and the work units
+    its iterations did (``Planner.work_unit``; the latency model's count)."""
 
     cells: np.ndarray | None
     length: float
@@ -42,6 +43,7 @@ class PlannerTurn:
     seconds: float
     cut: bool
     abandoned: str = ""
+    work: float = 0.0
 
 
 def check_budget(budget: Any) -> float | None:
@@ -119,6 +121,7 @@ class Replanner:
         planner = self.planner
         t0 = time.perf_counter()
         length, n, cut = math.inf, 0, False
+        work0 = planner.work_done
         if not grid.occupied[goal]:
             if not self._started:
                 self._stage = "reset"
@@ -142,4 +145,4 @@ class Replanner:
         best = planner.best
         cells = None if best is None else check_path(best, grid.shape, "best")
         seconds = time.perf_counter() - t0
-        return PlannerTurn(cells, length, n, seconds, cut)
+        return PlannerTurn(cells, length, n, seconds, cut, work=float(planner.work_done - work0))

@@ -39,6 +39,7 @@ from controllers.gains import design_gains
 from planning.api import Planner
 from planning.warmup import warm_up
 from sim.decide.autopilot import Autopilot, VelocityHold
+from sim.decide.latency import Latency
 from sim.decide.planner_guard import check_limit
 from sim.decide.policy import PlanPolicy
 from sim.decide.replanner import Replanner, check_budget
@@ -97,6 +98,10 @@ class Mission:
         Wall seconds a replan (or the planner's warm-up) may run at all before it is
         abandoned (sim/decide/planner_guard.py); default the world's ``[mission]
         replan_limit``. Unlike the budget it stops a hung planner, not a slow one.
+    latency : {"none", "model", "wall"}, optional
+        When a replan's result is flown (sim/decide/latency.py); default the world's ``[mission] latency``.
+    latency_scale : float, optional
+        Factor on a replan's cost; default the world's ``[mission] latency_scale``.
     nominal : bool
         Fly the world file's values (no scenario draw); the planner and the
         sensor are still seeded by ``seed``.
@@ -128,7 +133,8 @@ class Mission:
 
     def __init__(self, spec: WorldSpec, planner: str | Planner | None = None, seed: int | None = None,
                  dropout: float | None = None, iterations: int | None = None, replan_budget: float | None = None,
-                 replan_limit: float | None = None, nominal: bool = False, route: Any = None, safety: bool = True, record: str | Path | None = None,
+                 replan_limit: float | None = None, latency: str | None = None, latency_scale: float | None = None,
+                 nominal: bool = False, route: Any = None, safety: bool = True, record: str | Path | None = None,
                  fps: int = 24, size: tuple[int, int] = (640, 480), camera: str = "chase", egl: bool | None = None,
                  frames: bool = False):
         seed = check_seed(spec.mission.seed if seed is None else seed)
@@ -138,7 +144,7 @@ class Mission:
         self.replan_budget = check_budget(replan_budget)
         self.replan_limit = check_limit(spec.mission.replan_limit if replan_limit is None else replan_limit)
         self._options = dict(planner=planner, dropout=dropout, iterations=iterations, replan_budget=replan_budget,
-                             replan_limit=replan_limit, nominal=nominal, route=route, safety=safety, record=record, fps=fps, size=size,
+                             replan_limit=replan_limit, latency=latency, latency_scale=latency_scale, nominal=nominal, route=route, safety=safety, record=record, fps=fps, size=size,
                              camera=camera, egl=egl, frames=frames)
         self.seed = seed
         self.nominal = bool(nominal) and spec.drawn_seed is None
@@ -148,6 +154,9 @@ class Mission:
         choice = choose_planner(spec, planner, planner_seed, route_xy is not None, iterations)
         self.planner, self.planner_name, self.planner_params = choice.planner, choice.name, choice.params
         self.iterations = choice.iterations
+        self.latency = Latency(spec.mission.latency if latency is None else latency,
+                               spec.mission.latency_scale if latency_scale is None else latency_scale,
+                               type(self.planner).work_seconds if self.planner is not None else 1e-3)
         with ExitStack() as undo:  # a failed set-up releases what it built
             self.client = BulletClient(connection_mode=pybullet.DIRECT)
             undo.callback(self._disconnect)
@@ -216,7 +225,7 @@ class Mission:
         replanner = None if self.planner is None else Replanner(self.planner, self.iterations, self.replan_budget,
                                                                 self.replan_limit)
         self.cycle = SensePlan(self.perception, self.policy, self.follower, self.goal_cell, replanner, self.safety,
-                               route, spec.policy.watch_range)
+                               route, spec.policy.watch_range, self.latency)
 
     def _make_video(self, record: str | Path | None, frames: bool, fps: int, size: tuple[int, int], camera: str) -> None:
         """The video process (``record``) and the in-process frame maker (``frames``)."""
@@ -250,6 +259,8 @@ class Mission:
                 "seed": self.seed, "nominal": self.nominal, "planner": self.planner_name,
                 "params": dict(self.planner_params), "dropout": self.dropout, "iterations": self.iterations,
                 "replan_budget": self.replan_budget, "replan_limit": self.replan_limit,
+                "latency": self.latency.mode, "latency_scale": self.latency.scale,
+                "work_seconds": self.latency.work_seconds,
             },
         }
 

@@ -13,9 +13,17 @@ keeps the plan flown unless it is blocked, else brakes to a hover; a
 planner's fault (sim/decide/planner_guard.py) goes up to the flight loop.
 A path that is no way to fly (sim/decide/plan_check.py) is not flown: the
 policy's verdict is ``invalid``, and the record says why.
+
+With a latency (sim/decide/latency.py) a turn's result waits: :meth:`SensePlan.replan`
+plans from where the vehicle will be when it takes effect (the last delay ahead along
+the path flown), keeps the result :attr:`SensePlan.pending` and returns None; the loop
+calls :meth:`SensePlan.apply` once it is due, which decides and commands then, with
+the vehicle's state of that moment and the scan the planner planned on.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
@@ -23,11 +31,27 @@ from scipy import ndimage
 from controllers.follower import WaypointFollower
 from planning.grid import Grid
 from sim.decide.autopilot import brake_point
+from sim.decide.latency import Latency, ahead
 from sim.decide.policy import Command, Decision, PlanPolicy, Proposal, Reason, Situation
-from sim.decide.replanner import Replanner
+from sim.decide.replanner import PlannerTurn, Replanner
 from sim.decide.safety import SafetyMonitor
 from sim.flight.result import Replan
 from sim.sensing.perception import Perception
+
+
+@dataclass(frozen=True)
+class PendingPlan:
+    """A turn's result waiting for its latency: the scan it planned on (``t`` s; occupancy,
+    grid and held cells), its start cell, why it ran, the turn, and when it is flown (``ready`` s)."""
+
+    t: float
+    ready: float
+    trigger: Reason | None
+    occ: np.ndarray
+    grid: Grid
+    held: np.ndarray
+    start: tuple[int, int]
+    turn: PlannerTurn
 
 
 class SensePlan:
@@ -48,16 +72,20 @@ class SensePlan:
         Waypoints (m) flown instead of planning.
     watch_range : float
         Metres a short look between scans reaches.
+    latency : Latency, optional
+        When a turn's result is flown (default: at once).
 
     Attributes
     ----------
     grid : Grid or None
         The planner's grid of the last replan.
+    pending : PendingPlan or None
+        A turn's result waiting for its latency.
     """
 
     def __init__(self, perception: Perception, policy: PlanPolicy, follower: WaypointFollower,
                  goal_cell: tuple[int, int], replanner: Replanner | None, safety: SafetyMonitor | None,
-                 route: np.ndarray | None, watch_range: float):
+                 route: np.ndarray | None, watch_range: float, latency: Latency | None = None):
         self.perception = perception
         self.policy = policy
         self.follower = follower
@@ -74,6 +102,9 @@ class SensePlan:
         self._blind = 0.5 * frame.cell / perception.sensor.samples
         self.grid: Grid | None = None
         self._route_flown = False
+        self.latency = Latency() if latency is None else latency
+        self.pending: PendingPlan | None = None
+        self._expected = 0.0  # the last turn's delay (s): how far ahead the next one plans from
 
     @property
     def waypoints(self) -> np.ndarray | None:
@@ -96,14 +127,16 @@ class SensePlan:
         return self.policy.watch(occ, self.perception.crossing, position)
 
     def replan(self, t: float, position: np.ndarray, trigger: Reason | None = None,
-               velocity: np.ndarray | None = None) -> Replan:
+               velocity: np.ndarray | None = None) -> Replan | None:
         """Scan, plan and decide at ``t`` (s), the vehicle at ``position`` (m) flying ``velocity`` (m/s;
         None: unknown); ``trigger`` says why (None: the sensing period; watch, evade or evading).
-        Returns the log's record."""
+        Returns the log's record, or None when the result waits for its latency (:attr:`pending`)."""
+        if self.pending is not None:
+            raise RuntimeError("a replan's result is still pending: apply() it before the next replan")
         occ = self.sense(t, position)
         held = self.perception.held(occ)
         blocked = self.policy.plan.blocked(held, position)
-        start = self._start_cell(occ, position[:2])
+        start = self._start_cell(occ, self._plan_from(position, velocity)[:2])
         occ[start] = held[start] = False  # escaping a predicted volume beats standing in it
         self.grid = Grid(occ)
         if self.replanner is None:
@@ -111,13 +144,40 @@ class SensePlan:
         turn = self.replanner.turn(self.grid, start, self.goal_cell)
         if turn.abandoned:
             return self._unanswered(t, position, velocity, turn.abandoned, turn.seconds, blocked)
-        situation = Situation(t, position, velocity, trigger, occ, self.grid, held, self.perception.crossing, start,
-                              blocked, self.perception.threats)
+        delay = self._expected = self.latency.delay(turn.work, turn.seconds)
+        pending = PendingPlan(t, t + delay, trigger, occ, self.grid, held, start, turn)
+        if delay > 0:
+            self.pending = pending
+            return None
+        return self._decide(pending, t, position, velocity, blocked)
+
+    def apply(self, t: float, position: np.ndarray, velocity: np.ndarray | None) -> Replan:
+        """Fly the pending result now, at ``t`` (s), the vehicle at ``position`` (m) flying ``velocity``
+        (m/s): the plan decisions on the scan it planned on, with the vehicle's state of now."""
+        pending, self.pending = self.pending, None
+        if pending is None:
+            raise RuntimeError("no replan's result is pending")
+        return self._decide(pending, t, position, velocity, self.policy.plan.blocked(pending.held, position))
+
+    def _decide(self, p: PendingPlan, t: float, position: np.ndarray, velocity: np.ndarray | None,
+                blocked: bool) -> Replan:
+        situation = Situation(t, position, velocity, p.trigger, p.occ, p.grid, p.held, self.perception.crossing,
+                              p.start, blocked, self.perception.threats)
+        turn = p.turn
         verdict = self.policy.decide(situation, Proposal(turn.cells, turn.length))
         self._command(verdict.command, position)
         wp = self.policy.plan.waypoints
-        return Replan(round(t, 4), verdict.reason, turn.iterations, turn.seconds, turn.length,
-                      0 if wp is None else len(wp), verdict.decision, turn.cut, verdict.why)
+        return Replan(round(p.t, 4), verdict.reason, turn.iterations, turn.seconds, turn.length,
+                      0 if wp is None else len(wp), verdict.decision, turn.cut, verdict.why, round(t - p.t, 4))
+
+    def _plan_from(self, position: np.ndarray, velocity: np.ndarray | None) -> np.ndarray:
+        """Where the vehicle will be when this turn's result is flown: the last delay ahead, at the
+        speed it flies (m/s), along the path it follows (the position itself without a latency)."""
+        if not self.latency.waits or self._expected <= 0 or velocity is None:
+            return position
+        f = self.follower
+        speed = min(float(np.hypot(velocity[0], velocity[1])), f.speed)
+        return ahead(position, f.waypoints, f.progress, speed * self._expected)
 
     def _unanswered(self, t: float, position: np.ndarray, velocity: np.ndarray | None, why: str, seconds: float,
                     blocked: bool) -> Replan:

@@ -18,7 +18,10 @@ over, what the next period starts with: a full scan and replan every
 sensing period (during an evasion once it has lasted the policy's
 ``evade_patience``; before that, scans without planning), and a short look
 every ``watch_period`` that replans at once when the remaining plan is
-blocked (worlds/tuning.py: ``[policy]``).
+blocked (worlds/tuning.py: ``[policy]``). With a latency (``[mission] latency``:
+sim/decide/latency.py) a replan's result is flown once its cost has passed in
+simulated time; meanwhile the vehicle flies the plan it has, the scans go on,
+and the planner is not called again.
 
 A planner's fault at a replan (it raised, SystemExit and KeyboardInterrupt
 included, or answered outside the protocol: sim/decide/planner_guard.py)
@@ -190,6 +193,8 @@ class Flight:
             if k >= self._next_scan:  # no planning after a fault; the safety layer still needs its map
                 m.cycle.sense(t, pos)
                 self._next_scan = k + self._steps_per_scan
+        elif m.cycle.pending is not None:
+            self._await(t, pos)
         elif k >= self._next_scan and self._evading and t - self._evade_start < self._patience:
             m.cycle.sense(t, pos)  # a short evasion: the plan stays (replanning at once made routes flip)
             self._next_scan = k + self._steps_per_scan
@@ -202,13 +207,26 @@ class Flight:
             # start a new sensing period from here.
             self._replan(t, pos, Reason.WATCH)
 
-    def _replan(self, t: float, pos: np.ndarray, trigger: Reason | None = None) -> None:
-        if self.fault:
-            return
+    def _await(self, t: float, pos: np.ndarray) -> None:
+        """A turn's result waits for its latency: flown once due; meanwhile the plan flown goes
+        on and the sensing periods scan (the safety layer's map), with no planning."""
         m = self.mission
+        if t >= m.cycle.pending.ready - 1e-9:
+            vel = m.vehicle.read_state()[1].copy()
+            self.log.replans.append(m.cycle.apply(t, pos.copy(), vel))
+        elif self.k >= self._next_scan:
+            m.cycle.sense(t, pos)
+            self._next_scan = self.k + self._steps_per_scan
+
+    def _replan(self, t: float, pos: np.ndarray, trigger: Reason | None = None) -> None:
+        m = self.mission
+        if self.fault or m.cycle.pending is not None:  # the planner is busy: its result comes first
+            return
         vel = m.vehicle.read_state()[1].copy()  # the state ``pos`` was read with
         try:
-            self.log.replans.append(m.cycle.replan(t, pos.copy(), trigger, vel))
+            record = m.cycle.replan(t, pos.copy(), trigger, vel)
+            if record is not None:
+                self.log.replans.append(record)
         except PlannerFault as fault:
             # Planning is over: hover where braking ends, and end the flight once there.
             self.fault, self._fault_step = str(fault), self.k

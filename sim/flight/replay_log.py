@@ -90,11 +90,14 @@ class ReplayLog:
     distance: float
     notes: tuple[str, ...] = ()
     replan_limit: float | None = None
+    latency: str = "none"
+    latency_scale: float = 1.0
 
     def mission_kwargs(self) -> dict[str, Any]:
         """The keyword arguments of :class:`~sim.flight.builder.Mission` that fly it again."""
         return dict(planner=self.planner, seed=self.seed, dropout=self.dropout, iterations=self.iterations,
-                    nominal=self.nominal, replan_budget=self.replan_budget, replan_limit=self.replan_limit)
+                    nominal=self.nominal, replan_budget=self.replan_budget, replan_limit=self.replan_limit,
+                    latency=self.latency, latency_scale=self.latency_scale)
 
 
 class _LogReader(Reader):
@@ -177,11 +180,14 @@ def read_replay_log(path: str | Path, allow_import: bool = False) -> ReplayLog:
     limit = inp.get("replan_limit")  # logs written before the replan limit have none: the world's
     if limit is not None:
         limit = r.number("inputs", "replan_limit", limit, _key(MissionSpec, "replan_limit"))
+    # Logs written before the latency have none: the world waited for the planner.
+    latency = r.string("inputs", "latency", inp.get("latency", "none"), _key(MissionSpec, "latency"))
+    scale = r.number("inputs", "latency_scale", inp.get("latency_scale", 1.0), _key(MissionSpec, "latency_scale"))
     max_time = r.number("top level", "max_time", data["max_time"], _key(MissionSpec, "time_limit"))
     outcome, flight_time, distance = _check_result(r, data["result"], spec, seed, max_time)
     _check_scenario(r, data["scenario"], spec, seed, nominal, hashed=not notes)
     return ReplayLog(path, text, source, spec, seed, nominal, planner, dropout, iterations, budget, max_time,
-                     outcome, flight_time, distance, notes, limit)
+                     outcome, flight_time, distance, notes, limit, latency, scale)
 
 
 def _check_hash(r: _LogReader, data: Mapping[str, Any], text: str) -> tuple[str, ...]:

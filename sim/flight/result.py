@@ -29,6 +29,8 @@ class Replan:
     #: What is wrong with the planner's path when the decision is "invalid" ("" otherwise; a log
     #: written before this field reads as "").
     why: str = ""
+    #: Simulated seconds from the scan to when the result was flown ([mission] latency; 0 with none).
+    delay: float = 0.0
     # Reasons of a replan the planner gave no answer to: "abandoned" (past the replan
     # limit), "busy" (still running an abandoned one); "error": the planner failed.
 

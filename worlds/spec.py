@@ -9,7 +9,7 @@ the fields of worlds/schema.py; docs/worlds.md is generated from it
 generic :class:`worlds.reader.Reader`; the checks here are what no single
 key can say (a cruise speed above the speed limit, a radar that vanishes
 before it appears, a start inside a building). ``[[radar_field]]`` tables
-are expanded by :mod:`worlds.generate`.
+are expanded by :mod:`worlds.radar_field`.
 
 Every problem raises one :class:`WorldError` whose message names the file,
 the table and key, and what is wrong.
@@ -27,7 +27,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from worlds.generate import expand_field, nominal_position, pops_up_on_route
+from worlds.radar_field import expand_field, nominal_position, pops_up_on_route
 from worlds.reader import Reader, WorldError
 from worlds.schema import (
     MAX_BODIES,

@@ -178,3 +178,9 @@ def test_a_flight_on_a_generated_town_arrives_without_contact():
         result, _ = mission.run()
     assert result.outcome == "arrived", result.reason
     assert result.min_clearance > 0.0
+
+
+def test_the_generator_reference_is_current():
+    from worlds import town_doc
+
+    assert town_doc.main(["--check"]) == 0, "run python -m worlds.town_doc"

@@ -40,7 +40,8 @@ and move at constant speed along the polyline. Every problem in a file is
 one error naming the file, the table, the key and what is wrong.
 
 The shipped worlds are `worlds/*.toml`; `python -m sim.run --world FILE`
-flies any file.
+flies any file. `python -m worlds.generate` writes town worlds from difficulty
+settings and a seed ([generated_worlds.md](generated_worlds.md)).
 """
 
 

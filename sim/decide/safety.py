@@ -86,9 +86,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from sim.decide import _safety_kernels as K
+from sim.decide.static_map import StaticMap
 from sim.sensing.tracks import ThreatSet
 from worlds.tuning import SafetyTuning
 
@@ -141,7 +141,9 @@ class SafetyMonitor:
         a = np.linspace(0.0, 2.0 * math.pi, tuning.directions, endpoint=False)
         self._dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
         self._occupied: np.ndarray | None = None  # the last sensed occupancy (rows, cols), None if empty
-        self._static: tuple[np.ndarray, ...] | None = None  # its distance maps, made on first use
+        # Its nearest-cell maps, made row by row as read (two full distance transforms a
+        # scan were most of a battlefield flight's safety check: sim/decide/static_map.py).
+        self._map: StaticMap | None = None
         self._frame: tuple[float, float, float] = (0.0, 0.0, 1.0)
         self._blind = 0.0
         #: metres an evasive move keeps beyond ``clearance`` when it can
@@ -186,28 +188,15 @@ class SafetyMonitor:
     def set_static(self, occupied: np.ndarray, origin: tuple[float, float], cell: float, blind: float = 0.0) -> None:
         """Take the sensed occupancy (rows, cols) bool, once per scan (copied: the sensor reuses
         its buffer); ``blind`` (m): how far an obstacle may reach past its sensed cells unseen
-        (half the sensor's sample pitch). Its distance maps are made when a check first needs them."""
-        self._occupied = occupied.copy() if occupied.any() else None
-        self._static = None
+        (half the sensor's sample pitch). Its distance maps are made as the checks read them."""
+        self._occupied = None
+        if occupied.any():
+            if self._map is None or self._map.shape != occupied.shape:
+                self._map = StaticMap(occupied.shape)
+            self._map.take(occupied)
+            self._occupied = self._map.occupied
         self._frame = (float(origin[0]), float(origin[1]), float(cell))
         self._blind = float(blind)
-
-    def _static_maps(self) -> tuple[np.ndarray, ...] | None:
-        """(occupied, nearest occupied rows, cols, nearest free rows, cols), each (rows, cols), of
-        the last occupancy taken, or None when it had nothing: made once per scan, on first use
-        (most scans need none, as no threat comes near)."""
-        if self._static is None and self._occupied is not None:
-            occupied = self._occupied
-            # The nearest occupied cell of every cell: a sample's clearance is then
-            # its distance to that cell's square (the sensed obstacle fills it).
-            near = ndimage.distance_transform_edt(~occupied, return_distances=False, return_indices=True)
-            if occupied.all():
-                free = np.full((2,) + occupied.shape, -(10 ** 6), dtype=near.dtype)  # no free cell anywhere near
-            else:
-                free = ndimage.distance_transform_edt(occupied, return_distances=False, return_indices=True)
-            self._static = (occupied, np.ascontiguousarray(near[0]), np.ascontiguousarray(near[1]),
-                            np.ascontiguousarray(free[0]), np.ascontiguousarray(free[1]))
-        return self._static
 
     def _trajectories(self, p: np.ndarray, v: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """(k, n, 2) positions over ``taus`` when velocity ``v`` is driven to each of ``targets`` (k, 2):
@@ -240,11 +229,11 @@ class SafetyMonitor:
         elsewhere by then). Written into ``out`` (k, n) when given."""
         if out is None:
             out = np.empty(traj.shape[:2])
-        maps = self._static_maps()
-        if maps is None:
+        if self._occupied is None:
             out[:] = np.inf
             return out
         x0, y0, cell = self._frame
+        maps = self._map.prepare(traj, x0, y0, cell)
         val = K.static_clearances(traj, *maps, x0, y0, cell, self.radius + self._blind, out)
         if skip and val.shape[1] > 2:
             val[:, :2] = np.inf

@@ -30,8 +30,8 @@ def _full(occupied: np.ndarray, feature: bool) -> tuple[np.ndarray, np.ndarray]:
     col = np.empty((rows, cols), dtype=np.int32)
     above = np.empty_like(col)
     out_r, out_c = np.empty_like(col), np.empty_like(col)
-    SK.column_pass(occupied, feature, above, col)
     g = np.empty(cols, dtype=np.int64)
+    SK.column_pass(occupied, feature, above, g, col)
     for r in range(rows):
         SK.row_pass(r, col, out_r, out_c, g)
     return out_r, out_c

@@ -22,35 +22,35 @@ from numba import njit
 
 
 @njit(cache=True)
-def column_pass(occupied, feature, above, out):
+def column_pass(occupied, feature, above, below, out):
     """Fill ``out`` (rows, cols) int32 with the row of the nearest feature cell in each cell's column
     (features: the cells where ``occupied`` equals ``feature``), -1 when the column has none; of
     two equally near, the upper one (smaller row), as ``_VoronoiFT`` along a column settles it.
-    ``above`` (rows, cols) int32 is scratch. Returns whether any cell is a feature."""
+    ``above`` (rows, cols) int32 and ``below`` (cols,) int64 are scratch. Returns whether any cell
+    is a feature. Both sweeps go row by row (the arrays' order): down for the nearest feature
+    above each cell, then up for the one below."""
     rows, cols = occupied.shape
-    any_feature = False
     for c in range(cols):
         above[0, c] = 0 if occupied[0, c] == feature else -1
+        below[c] = -1
     for r in range(1, rows):
         for c in range(cols):
             above[r, c] = r if occupied[r, c] == feature else above[r - 1, c]
-    for c in range(cols):
-        out[rows - 1, c] = above[rows - 1, c]
-        if out[rows - 1, c] >= 0:
-            any_feature = True
-    for c in range(cols):
-        below = -1
-        for r in range(rows - 1, -1, -1):
+    for r in range(rows - 1, -1, -1):
+        for c in range(cols):
             if occupied[r, c] == feature:
-                below = r
+                below[c] = r
             up = above[r, c]
             if up < 0:
-                out[r, c] = below
-            elif below < 0 or r - up <= below - r:
+                out[r, c] = below[c]
+            elif below[c] < 0 or r - up <= below[c] - r:
                 out[r, c] = up
             else:
-                out[r, c] = below
-    return any_feature
+                out[r, c] = below[c]
+    for c in range(cols):
+        if below[c] >= 0:
+            return True
+    return False
 
 
 @njit(cache=True)
@@ -63,15 +63,18 @@ def row_pass(r, colrow, out_r, out_c, g):
     l = -1
     for ii in range(cols):
         if fr[ii] >= 0:
-            wr = float(fr[ii] - r) ** 2
+            t = float(fr[ii] - r)
+            wr = t * t
             while l >= 1:
                 idx1 = g[l]
                 idx2 = g[l - 1]
                 a = float(idx1 - idx2)
                 b = float(ii - idx1)
                 c = a + b
-                ur = float(fr[idx2] - r) ** 2
-                vr = float(fr[idx1] - r) ** 2
+                tu = float(fr[idx2] - r)
+                tv = float(fr[idx1] - r)
+                ur = tu * tu
+                vr = tv * tv
                 if c * vr - b * ur - a * wr - a * b * c <= 0.0:
                     break
                 l -= 1
@@ -108,11 +111,11 @@ def _ensure(r, colrow, out_r, out_c, done, g):
 
 
 @njit(cache=True)
-def _first_pass(occupied, feature, col, out_r, out_c, done, above):
+def _first_pass(occupied, feature, col, out_r, out_c, done, above, below):
     """The first pass of one map (features: cells where ``occupied`` equals ``feature``); with no
     feature anywhere, every cell names the cell (-10**6, -10**6), as the safety layer's full
     transforms did (no free cell anywhere near)."""
-    if not column_pass(occupied, feature, above, col):
+    if not column_pass(occupied, feature, above, below, col):
         out_r[:] = -(10 ** 6)
         out_c[:] = -(10 ** 6)
         done[:] = True
@@ -127,7 +130,8 @@ def ensure_rows(traj, occupied, x0, y0, cell, made, near_col, near_r, near_c, ne
     when the cell is occupied, else the occupied map's. ``made`` (2,) bool: whether each map's
     first pass is made (made here on first need). Each map: ``*_col`` its first pass, ``*_r``,
     ``*_c`` (rows, cols) int32 the transform's indices, ``*_done`` (rows,) bool the rows made;
-    ``above`` (rows, cols) int32 and ``g`` (cols,) int64 scratch."""
+    ``above`` (rows, cols) int32 and ``g`` (cols,) int64 scratch (``g`` of both passes: each is
+    done with it before the next begins)."""
     rows, cols = occupied.shape
     for i in range(traj.shape[0]):
         for j in range(traj.shape[1]):
@@ -139,11 +143,11 @@ def ensure_rows(traj, occupied, x0, y0, cell, made, near_col, near_r, near_c, ne
             r = min(int((y - y0) / cell), rows - 1)
             if occupied[r, c]:
                 if not made[1]:
-                    _first_pass(occupied, False, free_col, free_r, free_c, free_done, above)
+                    _first_pass(occupied, False, free_col, free_r, free_c, free_done, above, g)
                     made[1] = True
                 _ensure(r, free_col, free_r, free_c, free_done, g)
             else:
                 if not made[0]:
-                    _first_pass(occupied, True, near_col, near_r, near_c, near_done, above)
+                    _first_pass(occupied, True, near_col, near_r, near_c, near_done, above, g)
                     made[0] = True
                 _ensure(r, near_col, near_r, near_c, near_done, g)

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -54,6 +54,7 @@ from sim.flight import Flight, Mission
 from sim.world.vehicle import CONTROL_HZ
 from sim.world.frame import GridFrame
 from worlds import load
+from worlds.faults import with_faults
 from worlds.keys import keys_of
 from worlds.schema import MissionSpec
 from worlds.spec import MAX_TIME
@@ -125,6 +126,11 @@ class FlightEnv(gym.Env):
     safety : bool
         Let the reactive safety layer (sim/decide/safety.py) override the agent's
         command when it predicts contact (default False: the agent flies alone).
+    faults : mapping of str to number, optional
+        ``[faults]`` keys to set (``{"wind_speed": 4.0, "gust": 1.0}``, worlds/schema.py's
+        FaultSpec), each checked against its key's range; the others stay the world's.
+        The observation is the truth; the planner, the follower and the safety layer
+        read the noisy state.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_HZ}
@@ -132,12 +138,15 @@ class FlightEnv(gym.Env):
     def __init__(self, world: str | Path = "battlefield", planner: str | None = None, render_mode: str | None = None,
                  window: int = 15, max_time: float | None = None, dropout: float | None = None,
                  progress_weight: float = 1.0, time_penalty: float = 0.1, contact_penalty: float = 100.0,
-                 size: tuple[int, int] = (320, 240), camera: str = "chase", safety: bool = False):
+                 size: tuple[int, int] = (320, 240), camera: str = "chase", safety: bool = False,
+                 faults: Mapping[str, float] | None = None):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or not 1 <= window <= MAX_WINDOW:
             raise ValueError(f"window must be a whole number of cells in [1, {MAX_WINDOW}], got {window!r}")
         self.spec_world = load(world)  # WorldError (a ValueError) names what is wrong
+        if faults is not None:
+            self.spec_world = with_faults(self.spec_world, faults, "FlightEnv(faults=...)")
         self.max_time = None if max_time is None else _number("max_time", max_time, 0.0, MAX_TIME, low_open=True)
         if dropout is not None:
             dropout = _number("dropout", dropout, 0.0, 1.0)

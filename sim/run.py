@@ -22,7 +22,11 @@ after the current control period: the log of the flight so far is written
 beside the log path as ``NAME.partial.json`` (outcome ``interrupted``; an
 earlier ``NAME.json`` is kept), one line on stderr says what was kept.
 ``--replan-limit`` abandons a replan still running after that many wall
-seconds (the plan flown, or a hover, holds meanwhile).
+seconds (the plan flown, or a hover, holds meanwhile). ``--wind``,
+``--wind-direction``, ``--gust``, ``--sensor-noise``, ``--state-noise`` and
+``--velocity-noise`` set the world's ``[faults]`` (each drawn from its own
+stream of the seed); the log records the faults flown, and ``--replay``
+flies them again.
 
 Exit status:
 
@@ -62,11 +66,26 @@ from sim.world.vehicle import CONTROL_HZ
 from worlds import WorldError, available, load, loads
 from worlds.spec import MAX_TIME
 
+from worlds.faults import with_faults
 from worlds.keys import keys_of
-from worlds.schema import MissionSpec
+from worlds.schema import FaultSpec, MissionSpec
 
 #: The longest ``--replan-limit`` (s): the world schema's bound of ``[mission] replan_limit``.
 MAX_REPLAN_LIMIT: float = dict(keys_of(MissionSpec))["replan_limit"].maximum
+
+#: The fault flags: (flag, its argparse destination, the [faults] keys it sets, what it is).
+FAULT_FLAGS: tuple[tuple[str, str, tuple[str, ...], str], ...] = (
+    ("--wind", "wind", ("wind_speed",), "mean wind speed, m/s"),
+    ("--wind-direction", "wind_direction", ("wind_direction",), "direction the wind blows towards, degrees "
+                                                                  "counter-clockwise from +x"),
+    ("--gust", "gust", ("gust",), "standard deviation of the gusts about the mean wind, m/s each horizontal axis"),
+    ("--sensor-noise", "sensor_noise", ("false_occupied", "false_free"), "chance per scan that an observed cell "
+                                                                         "is reported the wrong way (both ways)"),
+    ("--state-noise", "state_noise", ("position_noise", "velocity_noise"), "standard deviation of the noise on the "
+                                                                           "state the planner and the follower read: "
+                                                                           "m on the position, m/s on the velocity"),
+    ("--velocity-noise", "velocity_noise", ("velocity_noise",), "the velocity's alone, m/s (after --state-noise)"),
+)
 
 if TYPE_CHECKING:
     from tqdm import tqdm
@@ -148,6 +167,10 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
                     help=f"wall seconds after which a replan still running is abandoned, in (0, {MAX_REPLAN_LIMIT:g}]; the plan "
                          "flown (or a hover) holds and the planner is not called again until it returns "
                          "(default: the world's [mission] replan_limit, 30 s)")
+    for flag, dest, names, what in FAULT_FLAGS:
+        k = dict(keys_of(FaultSpec))[names[0]]
+        ap.add_argument(flag, dest=dest, default=None, help=f"{what}, in [{k.minimum or 0:g}, {k.maximum:g}] "
+                                                            f"(default: the world's [faults] {', '.join(names)})")
     ap.add_argument("--camera", default="chase", choices=("chase", "overview"), help="3-D view of the video")
     ap.add_argument("--fps", default="24", help=f"video frames per simulated second (1-{CONTROL_HZ})")
     ap.add_argument("--size", default="640x480", help="3-D view size WxH in pixels (the map panel is HxH beside it)")
@@ -186,7 +209,8 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
     if a.replay is not None:
         given = [f for f, v in (("--world", a.world), ("--planner", a.planner), ("--seed", a.seed),
                                 ("--dropout", a.dropout), ("--max-time", a.max_time),
-                                ("--replan-budget", a.replan_budget), ("--replan-limit", a.replan_limit))
+                                ("--replan-budget", a.replan_budget), ("--replan-limit", a.replan_limit),
+                                *((f[0], getattr(a, f[1])) for f in FAULT_FLAGS))
                  if v is not None]
         if a.nominal:
             given.append("--nominal")
@@ -201,6 +225,7 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
                          "--planner takes such a name without it")
     spec = load(a.world or "battlefield")
     text = Path(spec.source).read_text(encoding="utf-8")
+    spec = _with_fault_flags(a, spec)
     if a.planner is not None:
         planner_class(a.planner)  # an unknown name or a reference that does not import: one line, exit 2
     kw = dict(planner=a.planner, seed=_integer("--seed", a.seed, 0, 2**63 - 1),
@@ -208,6 +233,17 @@ def _missions_args(a: argparse.Namespace) -> tuple[Any, dict[str, Any], float | 
               replan_budget=_real("--replan-budget", a.replan_budget, 0.0, MAX_REPLAN_BUDGET, lo_open=True),
               replan_limit=_real("--replan-limit", a.replan_limit, 0.0, MAX_REPLAN_LIMIT, lo_open=True))
     return spec, kw, _real("--max-time", a.max_time, 0.0, MAX_TIME, lo_open=True), text, spec.source, None
+
+
+def _with_fault_flags(a: argparse.Namespace, spec: Any) -> Any:
+    """``spec`` with the ``[faults]`` keys the fault flags set (each checked against its key's range)."""
+    keys, values = dict(keys_of(FaultSpec)), {}
+    for flag, dest, names, _ in FAULT_FLAGS:
+        k = keys[names[0]]
+        v = _real(flag, getattr(a, dest), k.minimum or 0.0, k.maximum)
+        if v is not None:
+            values.update(dict.fromkeys(names, v))
+    return with_faults(spec, values, "the command line") if values else spec
 
 
 def help_planner(name: str | None) -> str:

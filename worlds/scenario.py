@@ -28,14 +28,17 @@ ranges its random parts are drawn from (docs/worlds.md lists the keys).
 One seed gives three independent streams (:func:`streams`): the scenario's,
 the planner's and the sensor's, so one seed reproduces one flight exactly
 and ``--nominal`` keeps the planner's and sensor's dice while flying the
-file's values. This module imports nothing of the project but worlds.spec.
+file's values. The faults of ``[faults]`` (wind, sensor noise, state noise)
+draw from streams of their own (:func:`fault_streams`), spawned from the seed
+beside these three, so switching a fault on changes no other draw. This
+module imports nothing of the project but worlds.spec.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -66,6 +69,31 @@ def streams(seed: int) -> tuple[np.random.SeedSequence, int, int]:
     scen, plan, sens = np.random.SeedSequence(int(seed)).spawn(3)
     return scen, int(plan.generate_state(2, np.uint64)[0] >> np.uint64(1)), \
         int(sens.generate_state(2, np.uint64)[0] >> np.uint64(1))
+
+
+#: The second word of the faults' seed sequence: ``SeedSequence([seed, FAULT_STREAM])`` is not the
+#: sequence of :func:`streams` (``SeedSequence(seed)``), so the faults' draws leave those untouched.
+FAULT_STREAM = 0xFA17
+
+
+class FaultStreams(NamedTuple):
+    """The Generators of a flight's faults (:func:`fault_streams`)."""
+
+    wind: np.random.Generator
+    sensor: np.random.Generator
+    state: np.random.Generator
+
+
+def fault_streams(seed: int) -> FaultStreams:
+    """The faults' Generators of one seed: the gusts', the sensor noise's and the state noise's.
+
+    Spawned from ``SeedSequence([seed, FAULT_STREAM])``: :func:`streams` of the same seed stays
+    as it was, so a world without faults flies as before.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    wind, sensor, state = np.random.SeedSequence([int(seed), FAULT_STREAM]).spawn(3)
+    return FaultStreams(np.random.default_rng(wind), np.random.default_rng(sensor), np.random.default_rng(state))
 
 
 def _disk(rng: np.random.Generator, radius: float) -> np.ndarray:

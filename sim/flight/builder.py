@@ -6,11 +6,14 @@ order:
 
 - the scenario (unless ``nominal``, the seed first draws one from the world's
   ``[scenario]`` ranges, worlds/scenario.py; the planner and the sensor take
-  their own streams of the same seed) and the planner (sim/flight/planner_choice.py);
-- the PyBullet world: the scene's bodies (sim/world/scene.py) and the vehicle;
+  their own streams of the same seed, the faults of ``[faults]`` theirs) and the planner
+  (sim/flight/planner_choice.py);
+- the PyBullet world: the scene's bodies (sim/world/scene.py) and the vehicle, in its wind
+  (sim/world/wind.py);
 - what the vehicle knows (sim/sensing/): the ray-cast sensor, the motion
   prediction, the threat tracker and the crossing map, as one
-  :class:`~sim.sensing.perception.Perception`;
+  :class:`~sim.sensing.perception.Perception`, and the noisy state the planner, the follower
+  and the safety layer read (sim/sensing/state_estimate.py; None without state noise);
 - what it does about it (sim/decide/): the plan policy, the planner's turn at
   each replan, the reactive safety layer, the autopilot (follower -> PID) and
   the evasive velocity hold;
@@ -27,6 +30,7 @@ from __future__ import annotations
 import functools
 import math
 from contextlib import ExitStack
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Callable
 
@@ -60,8 +64,10 @@ from sim.video.frames import FrameMaker
 from sim.video.process import VideoProcess
 from sim.video.replay import VehicleLook
 from sim.world.scene import Scene
+from sim.sensing.state_estimate import StateEstimate
 from sim.world.vehicle import CONTROL_HZ, PHYSICS_HZ, Vehicle
-from worlds.scenario import describe, draw, streams
+from sim.world.wind import Wind
+from worlds.scenario import describe, draw, fault_streams, streams
 from worlds.spec import WorldSpec
 
 __all__ = ["CONTROL_HZ", "PHYSICS_HZ", "Mission"]
@@ -144,6 +150,7 @@ class Mission:
         self.nominal = bool(nominal) and spec.drawn_seed is None
         self.spec = spec = draw(spec, seed) if spec.drawn_seed is None and not nominal else spec
         _, planner_seed, sensor_seed = streams(seed)
+        self._fault_rngs = fault_streams(seed)  # the faults' own streams: the three above stay as they were
         route_xy = None if route is None else np.asarray(route, dtype=float).reshape(-1, 2)
         choice = choose_planner(spec, planner, planner_seed, route_xy is not None, iterations)
         self.planner, self.planner_name, self.planner_params = choice.planner, choice.name, choice.params
@@ -152,7 +159,8 @@ class Mission:
             self.client = BulletClient(connection_mode=pybullet.DIRECT)
             undo.callback(self._disconnect)
             self._make_world(frames, egl)
-            self.sensor = Sensor(self.scene, dropout=dropout, rng=sensor_seed)
+            self.sensor = Sensor(self.scene, dropout=dropout, rng=sensor_seed, noise_rng=self._fault_rngs.sensor)
+            self.estimate = StateEstimate.of(spec.faults, self._fault_rngs.state)
             self.dropout = self.sensor.dropout
             self.grid_frame = self.sensor.frame
             self._make_control(safety, route_xy)
@@ -177,7 +185,8 @@ class Mission:
         v = spec.vehicle
         self.altitude = v.altitude if v.altitude > 0 else 0.5 * (spec.altitude[0] + spec.altitude[1])
         self.vehicle = Vehicle(self.client, (spec.start[0], spec.start[1], self.altitude), radius=v.radius,
-                               mass=v.mass, physics_hz=PHYSICS_HZ, control_hz=CONTROL_HZ)
+                               mass=v.mass, physics_hz=PHYSICS_HZ, control_hz=CONTROL_HZ,
+                               wind=Wind.of(spec.faults, 1.0 / CONTROL_HZ, self._fault_rngs.wind))
         # Missiles and radars (kinds not solid) are kill and detection volumes:
         # the vehicle must not bounce off them (a radar switching on around it
         # would fling it away); PyBullet still measures the distance to them.
@@ -250,6 +259,7 @@ class Mission:
                 "seed": self.seed, "nominal": self.nominal, "planner": self.planner_name,
                 "params": dict(self.planner_params), "dropout": self.dropout, "iterations": self.iterations,
                 "replan_budget": self.replan_budget, "replan_limit": self.replan_limit,
+                "faults": asdict(self.spec.faults),
             },
         }
 

@@ -135,7 +135,7 @@ class Flight:
                                      reaction=reaction)
         self.writer = LogWriter(m.scene.names, self.n_steps, LOG_CHUNK_SECONDS * m.vehicle.control_hz)
         self.writer.log.ambushes = self.monitor.ambushes  # one list, kept by the monitor
-        self._schedule(0.0, pos)
+        self._schedule(0.0, self._sensed(pos))
 
     @property
     def evading(self) -> bool:
@@ -168,6 +168,8 @@ class Flight:
             raise RuntimeError(f"the flight is over ({self.outcome}); reset() it to fly again")
         m = self.mission
         pos, vel = m.vehicle.read_state()
+        if m.estimate is not None:  # state noise: the estimate drawn at the last period's end (the books keep the truth)
+            pos, vel = m.estimate.position, m.estimate.velocity
         t = self.k * self.dt
         sp, u = self._control(t, pos, vel, velocity)
         self.setpoint = sp
@@ -180,8 +182,14 @@ class Flight:
         pos = self._books(t + self.dt, sp.position)
         self.k += 1
         if not self.done:
-            self._schedule(self.k * self.dt, pos)
+            self._schedule(self.k * self.dt, self._sensed(pos))
         return self.done
+
+    def _sensed(self, pos: np.ndarray) -> np.ndarray:
+        """The position (m, (3,)) the planner, the follower and the safety layer read from here: the true
+        ``pos``, or this period's draw of the state estimate (sim/sensing/state_estimate.py)."""
+        est = self.mission.estimate
+        return pos if est is None else est.update(*self.mission.vehicle.read_state())[0]
 
     def _schedule(self, t: float, pos: np.ndarray) -> None:
         """What the period starting at ``t`` (s) starts with: scan and replan, scan, or a short look."""
@@ -206,7 +214,7 @@ class Flight:
         if self.fault:
             return
         m = self.mission
-        vel = m.vehicle.read_state()[1].copy()  # the state ``pos`` was read with
+        vel = (m.vehicle.read_state()[1] if m.estimate is None else m.estimate.velocity).copy()  # ``pos``'s state
         try:
             self.log.replans.append(m.cycle.replan(t, pos.copy(), trigger, vel))
         except PlannerFault as fault:

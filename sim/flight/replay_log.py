@@ -5,7 +5,9 @@
 or flown: each number against the range the world schema gives its key
 (``inputs.seed`` as ``[mission] seed``, ``inputs.iterations`` as
 ``[planner] iterations_per_period``, ``inputs.dropout`` as ``[sensor]
-dropout``, ``max_time`` as ``[mission] time_limit``; the checks are the
+dropout``, ``inputs.faults`` as the ``[faults]`` table (the faults flown: a
+log without them, written before faults, flies the world text's),
+``max_time`` as ``[mission] time_limit``; the checks are the
 world reader's, :class:`worlds.reader.Reader`), the world text as a world
 file (worlds/spec.py's ``loads``), the world text against its logged
 SHA-256 (:func:`world_hash`), the logged seed against the seed its scenario
@@ -28,6 +30,7 @@ from typing import Any, Mapping
 from planning.api import canonical_name, known_names
 from sim.world.vehicle import CONTROL_HZ
 from worlds.keys import Key, keys_of
+from worlds.faults import with_faults
 from worlds.reader import Reader
 from worlds.scenario import describe, draw
 from worlds.schema import MissionSpec, PlannerSpec, SensorSpec
@@ -177,6 +180,11 @@ def read_replay_log(path: str | Path, allow_import: bool = False) -> ReplayLog:
     limit = inp.get("replan_limit")  # logs written before the replan limit have none: the world's
     if limit is not None:
         limit = r.number("inputs", "replan_limit", limit, _key(MissionSpec, "replan_limit"))
+    if inp.get("faults") is not None:  # the faults flown (the command line's may differ from the world text's)
+        try:
+            spec = with_faults(spec, r.table("inputs", "faults", inp["faults"]), f"{r.source}: inputs")
+        except WorldError as err:
+            raise ReplayLogError(str(err)) from None
     max_time = r.number("top level", "max_time", data["max_time"], _key(MissionSpec, "time_limit"))
     outcome, flight_time, distance = _check_result(r, data["result"], spec, seed, max_time)
     _check_scenario(r, data["scenario"], spec, seed, nominal, hashed=not notes)

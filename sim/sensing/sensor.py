@@ -37,6 +37,15 @@ and movers (the kinds ``sensed_as_box`` in :data:`sim.world.threats.KINDS`) the
 bounding box is the box itself, so samples more than :data:`EDGE` inside one
 are known hits (``exact_boxes``). Rays are cast for all other samples: near
 box edges and over missiles, radars and other round kinds.
+
+Sensor noise (``[faults] false_occupied`` and ``false_free``): after each
+scan, every observed cell the scan found free is reported occupied with
+chance ``false_occupied`` (all its samples set), every observed occupied
+cell reported free with chance ``false_free`` (all its samples cleared),
+drawn afresh per scan from their own Generator (the still bodies' cached
+rays stay true). The noisy samples are what the sensor knows: the planner's
+occupancy, the tracker's opaque view and the safety layer's static map all
+read them, until the cell is observed again.
 """
 
 from __future__ import annotations
@@ -55,6 +64,7 @@ from sim.sensing.broadphase import EDGE, Broadphase  # noqa: F401
 from sim.sensing.rays import MAX_BATCH, cast_down  # noqa: F401
 from sim.world.frame import GridFrame
 from sim.world.scene import MOVING_GROUP, STILL_GROUP, ZONE_GROUP, Scene
+from worlds.scenario import fault_streams
 from worlds.spec import SensorSpec, WorldSpec
 
 
@@ -86,6 +96,9 @@ class Sensor:
         broadphase instead of casting a ray there; rays still go near
         their edges and everywhere else. False casts a ray at every sample
         that lies in some bounding box.
+    noise_rng : numpy.random.Generator, optional
+        Source of the false occupied and false free cells (``spec.faults``); default the
+        sensor stream of ``fault_streams(spec.mission.seed)`` (worlds/scenario.py).
 
     Attributes
     ----------
@@ -109,6 +122,8 @@ class Sensor:
         Cells seen by the last scan.
     rays_cast : int
         Rays sent to pybullet by the last scan.
+    false_cells : tuple of (int, int)
+        Cells the last scan reported falsely (occupied, free).
     """
 
     def __init__(
@@ -123,6 +138,7 @@ class Sensor:
         corner_cutting: bool = False,
         exclude: Sequence[int] = (),
         exact_boxes: bool = True,
+        noise_rng: np.random.Generator | None = None,
     ):
         if isinstance(scene, Scene):
             self.scene: Scene | None = scene
@@ -152,6 +168,11 @@ class Sensor:
         if not 0.0 <= self.dropout < 1.0:
             raise ValueError(f"dropout must be a fraction in [0, 1), got {self.dropout}")
         self.rng = np.random.default_rng(spec.mission.seed if rng is None else rng)
+        self.false_occupied, self.false_free = float(spec.faults.false_occupied), float(spec.faults.false_free)
+        self._noisy = self.false_occupied > 0 or self.false_free > 0
+        self.noise_rng = noise_rng if noise_rng is not None or not self._noisy else \
+            fault_streams(spec.mission.seed).sensor
+        self.false_cells = (0, 0)
         self.corner_cutting = bool(corner_cutting)
         exclude = tuple(int(b) for b in exclude)  # body ids, checked here: before the lay-out
         self.exact_boxes = bool(exact_boxes)
@@ -286,9 +307,28 @@ class Sensor:
                     hits[ii, jj] |= zone
             fine = self.fine[r0 * k:r1 * k, c0 * k:c1 * k]
             fine[seen] = hits[seen]
+            if self._noisy:
+                self._add_noise(win, window)
             self.observed |= mask
             self._rasterize(window)
         return Grid(self.occupied, corner_cutting=self.corner_cutting)
+
+    def _add_noise(self, win: np.ndarray, window: tuple[int, int, int, int]) -> None:
+        """Report the observed cells ``win`` ((r1 - r0, c1 - c0) bool) of ``window`` falsely: a free
+        one occupied with chance :attr:`false_occupied`, an occupied one free with :attr:`false_free`."""
+        r0, r1, c0, c1 = window
+        k, nr, nc = self.samples, r1 - r0, c1 - c0
+        fine = self.fine[r0 * k:r1 * k, c0 * k:c1 * k].reshape(nr, k, nc, k)  # a view: split axes
+        occupied = fine.any(axis=(1, 3))
+        u = self.noise_rng.random((nr, nc))
+        on = win & ~occupied & (u < self.false_occupied)
+        off = win & occupied & (u < self.false_free)
+        views = (fine, self.fine_opaque[r0 * k:r1 * k, c0 * k:c1 * k].reshape(nr, k, nc, k)) if self._zones \
+            else (fine,)
+        for f in views:
+            f |= on[:, None, :, None]
+            f &= ~off[:, None, :, None]
+        self.false_cells = (int(on.sum()), int(off.sum()))
 
     def _still_hits(self, fwin: tuple[int, int, int, int], ii: np.ndarray,
                     jj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -7,7 +7,9 @@ controller commands an acceleration; :meth:`Vehicle.command` turns it into a
 thrust with gravity compensation, a tilt limit and a total thrust limit, and
 :meth:`Vehicle.apply_forces` applies that thrust plus linear drag ``-b v``
 before every physics step (PyBullet's own damping is switched off so that
-the drag is exactly the one the gain design assumes).
+the drag is exactly the one the gain design assumes). A :class:`~sim.world.wind.Wind`
+makes the drag ``-b (v - w)``: the wind adds ``b w``, stepped once per
+control period; the controller is not told of it.
 
 Orientation carries no physics here: the sphere's pose is reset to the
 travel yaw (with zero angular velocity) once per control step, which also
@@ -23,6 +25,8 @@ from typing import Sequence
 import numpy as np
 import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
+
+from sim.world.wind import Wind
 
 GRAVITY = 9.81
 #: The simulation's clock: physics steps and control periods per second (a flight
@@ -60,6 +64,8 @@ class Vehicle:
         Must divide ``physics_hz``.
     yaw_min_speed : float, default 0.3
         Below this speed [m/s] the visual keeps its last yaw.
+    wind : Wind, optional
+        The wind the drag acts against (stepped once per control period); None: still air.
 
     Attributes
     ----------
@@ -94,6 +100,7 @@ class Vehicle:
         physics_hz: int = 240,
         control_hz: int = 48,
         yaw_min_speed: float = 0.3,
+        wind: Wind | None = None,
     ):
         pos = np.asarray(position, dtype=float)
         _check_parameters(pos, position, radius, mass, drag, max_thrust_ratio, max_tilt_deg, yaw_min_speed)
@@ -110,6 +117,7 @@ class Vehicle:
         self.substeps = physics_hz // control_hz
         self.dt = 1.0 / control_hz
         self.yaw_min_speed = float(yaw_min_speed)
+        self.wind = wind
         self.yaw = 0.0
         self.saturated = False
         self.thrust = np.array([0.0, 0.0, self.mass * GRAVITY])
@@ -232,6 +240,9 @@ class Vehicle:
         v = self._get_velocity()[0]
         b = self.drag
         t = self.thrust
+        if self.wind is not None:  # the drag acts on the airspeed v - w
+            w = self.wind.velocity
+            v = (v[0] - w[0], v[1] - w[1], v[2])
         # Applied at the last known position: any lever arm only spins the
         # sphere, whose orientation is reset each control step anyway.
         self._apply_force(
@@ -269,6 +280,8 @@ class Vehicle:
         """
         if accel is not None:
             self.command(accel)
+        if self.wind is not None:
+            self.wind.step()
         self.update_attitude()
         for _ in range(self.substeps):
             self.apply_forces()

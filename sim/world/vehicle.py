@@ -118,8 +118,7 @@ class Vehicle:
         self.dt = 1.0 / control_hz
         self.yaw_min_speed = float(yaw_min_speed)
         self.wind = wind
-        self.yaw = 0.0
-        self.saturated = False
+        self.yaw, self.saturated = 0.0, False
         self.thrust = np.array([0.0, 0.0, self.mass * GRAVITY])
         self._pos = pos.copy()
         self._vel = np.zeros(3)

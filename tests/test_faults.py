@@ -265,3 +265,19 @@ def test_a_logged_faulty_flight_replays_the_same(capsys, tmp_path):
     bad.write_text(json.dumps(data))
     assert sim.run.main(["--replay", str(bad), "--quiet"]) == 2
     assert "inputs: [faults]: key 'gust'" in capsys.readouterr().err
+
+
+def test_flight_env_takes_faults_checked():
+    pytest.importorskip("gymnasium")
+    from sim.env import FlightEnv
+
+    with pytest.raises(ValueError, match="did you mean 'gust'"):
+        FlightEnv("static", faults={"gusts": 1.0})
+    env = FlightEnv("static", faults={"wind_speed": 2.0, "position_noise": 0.1})
+    try:
+        m = env.flight.mission
+        assert m.vehicle.wind is not None and m.estimate is not None
+        env.reset(seed=4)
+        assert env.flight.mission.vehicle.wind is not None  # kept across resets
+    finally:
+        env.close()

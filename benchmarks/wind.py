@@ -94,7 +94,7 @@ def plot(rows: Sequence[Row], path: Path, title: str) -> None:
     ax2.set_ylim(-0.05, 1.05)
     ax2.set_ylabel("arrival rate")
     lines = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
-    ax.legend(lines, [ln.get_label() for ln in lines], loc="upper left", fontsize=8)
+    ax.legend(lines, [ln.get_label() for ln in lines], loc="lower right", fontsize=8)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)

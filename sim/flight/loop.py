@@ -138,7 +138,7 @@ class Flight:
                                      reaction=reaction)
         self.writer = LogWriter(m.scene.names, self.n_steps, LOG_CHUNK_SECONDS * m.vehicle.control_hz)
         self.writer.log.ambushes = self.monitor.ambushes  # one list, kept by the monitor
-        self._schedule(0.0, pos)
+        self._schedule(0.0, self._sensed(pos))
 
     @property
     def evading(self) -> bool:
@@ -171,6 +171,8 @@ class Flight:
             raise RuntimeError(f"the flight is over ({self.outcome}); reset() it to fly again")
         m = self.mission
         pos, vel = m.vehicle.read_state()
+        if m.estimate is not None:  # state noise: the estimate drawn at the last period's end (the books keep the truth)
+            pos, vel = m.estimate.position, m.estimate.velocity
         t = self.k * self.dt
         sp, u = self._control(t, pos, vel, velocity)
         self.setpoint = sp
@@ -183,8 +185,14 @@ class Flight:
         pos = self._books(t + self.dt, sp.position)
         self.k += 1
         if not self.done:
-            self._schedule(self.k * self.dt, pos)
+            self._schedule(self.k * self.dt, self._sensed(pos))
         return self.done
+
+    def _sensed(self, pos: np.ndarray) -> np.ndarray:
+        """The position (m, (3,)) the planner, the follower and the safety layer read from here: the true
+        ``pos``, or this period's draw of the state estimate (sim/sensing/state_estimate.py)."""
+        est = self.mission.estimate
+        return pos if est is None else est.update(*self.mission.vehicle.read_state())[0]
 
     def _schedule(self, t: float, pos: np.ndarray) -> None:
         """What the period starting at ``t`` (s) starts with: scan and replan, scan, or a short look."""
@@ -212,7 +220,7 @@ class Flight:
         on and the sensing periods scan (the safety layer's map), with no planning."""
         m = self.mission
         if t >= m.cycle.pending.ready - 1e-9:
-            vel = m.vehicle.read_state()[1].copy()
+            vel = (m.vehicle.read_state()[1] if m.estimate is None else m.estimate.velocity).copy()
             self.log.replans.append(m.cycle.apply(t, pos.copy(), vel))
         elif self.k >= self._next_scan:
             m.cycle.sense(t, pos)
@@ -222,7 +230,7 @@ class Flight:
         m = self.mission
         if self.fault or m.cycle.pending is not None:  # the planner is busy: its result comes first
             return
-        vel = m.vehicle.read_state()[1].copy()  # the state ``pos`` was read with
+        vel = (m.vehicle.read_state()[1] if m.estimate is None else m.estimate.velocity).copy()  # ``pos``'s state
         try:
             record = m.cycle.replan(t, pos.copy(), trigger, vel)
             if record is not None:

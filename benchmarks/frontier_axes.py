@@ -60,16 +60,17 @@ def _latency(level: float) -> dict[str, Any]:
 
 
 AXES: dict[str, Axis] = {a.name: a for a in (
-    Axis("threat-speed", "x cruise", 0.4, (1.0, 1.5), "every threat's speed over the vehicle's cruise speed (5 m/s)",
+    Axis("threat-speed", "x cruise", 0.4, (0.8, 1.2, 1.5), "every threat's speed over the vehicle's cruise speed (5 m/s)",
          lambda v: {"threat_speed": v}, 0.05, 3.0),
-    Axis("density", "share of blocks", 0.6, (0.8, 1.0), "share of the town's block slots that are built",
+    Axis("density", "share of blocks", 0.6, (0.8, 0.9, 1.0), "share of the town's block slots that are built",
          lambda v: {"density": v}, 0.0, 1.0),
-    Axis("latency", "x calibration", 0.0, (1000.0, 100000.0),
+    Axis("latency", "x calibration", 0.0, (1000.0, 10000.0, 100000.0),
          "factor on each replan's modelled cost (0: the world waits for the planner; 1: the calibration "
-         "machine's cost, a few ms; 1000: a colony's replan takes about 2 s)", _latency, 0.0, 1e6),
-    Axis("dropout", "share of rays", 0.1, (0.4, 0.7), "share of the sensor's rays lost per scan",
+         "machine's cost, 0.1 ms for A* to a few ms for a colony on a town; 1000: a colony's replan "
+         "takes about a second, A*'s 0.1 s)", _latency, 0.0, 1e6),
+    Axis("dropout", "share of rays", 0.1, (0.3, 0.5, 0.7), "share of the sensor's rays lost per scan",
          lambda v: {"dropout": v}, 0.0, 0.95),
-    Axis("wind", "m/s", 0.0, (5.0, 10.0), "mean wind speed (gusts with a standard deviation of a quarter of it)",
+    Axis("wind", "m/s", 0.0, (4.0, 7.0, 10.0), "mean wind speed (gusts with a standard deviation of a quarter of it)",
          _wind, 0.0, 20.0),
 )}
 

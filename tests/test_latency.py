@@ -141,3 +141,14 @@ def test_run_id_keeps_old_flights_and_names_the_latency():
     model = FlightRun.make("static", "astar", 1, 0.1, latency="model", latency_scale=10.0)
     assert model.run_id != old.run_id
     assert FlightRun(**{**model.__dict__, "latency_scale": 20.0}).run_id != model.run_id
+
+
+def test_model_latency_flies_the_same_in_this_process_and_in_two_workers(tmp_path):
+    from benchmarks.arena import expand, run_arena
+
+    flights = expand(["static"], ["astar", "pdaco"], [1, 2], 0.1, latency="model", latency_scale=20000.0)
+    inline = run_arena(flights, tmp_path / "inline.db", executor="inline", progress=False)
+    pool = run_arena(flights, tmp_path / "pool.db", jobs=2, executor="local", progress=False)
+    keys = ("outcome", "flight_time", "distance", "min_clearance", "replans", "evades")
+    assert [[r[k] for k in keys] for r in inline] == [[r[k] for k in keys] for r in pool]
+    assert all(f.latency == "model" and f.latency_scale == 20000.0 for f in flights)

@@ -152,3 +152,21 @@ def test_model_latency_flies_the_same_in_this_process_and_in_two_workers(tmp_pat
     keys = ("outcome", "flight_time", "distance", "min_clearance", "replans", "evades")
     assert [[r[k] for k in keys] for r in inline] == [[r[k] for k in keys] for r in pool]
     assert all(f.latency == "model" and f.latency_scale == 20000.0 for f in flights)
+
+
+def test_the_gymnasium_env_takes_the_latency():
+    pytest.importorskip("gymnasium")
+    from sim.env import FlightEnv
+
+    env = FlightEnv("static", planner="astar", latency="model", latency_scale=1e5)
+    try:
+        assert env.flight.mission.latency.mode == "model" and env.flight.mission.latency.scale == 1e5
+        env.reset(seed=2)
+        for _ in range(10):
+            env.step(np.zeros(2))
+        assert env.flight.mission.cycle.pending is not None  # its first plan still on its way
+    finally:
+        env.close()
+    for bad in (dict(latency="soon"), dict(latency_scale=-1.0)):
+        with pytest.raises(ValueError):
+            FlightEnv("static", **bad)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
@@ -170,3 +171,33 @@ def test_the_gymnasium_env_takes_the_latency():
     for bad in (dict(latency="soon"), dict(latency_scale=-1.0)):
         with pytest.raises(ValueError):
             FlightEnv("static", **bad)
+
+
+def test_a_logged_latency_flight_replays_the_same_and_bad_latency_is_refused(capsys, tmp_path):
+    import json
+
+    import sim.run
+
+    log = tmp_path / "l.json"
+    rc = sim.run.main(["--world", "static", "--seed", "3", "--planner", "astar", "--no-video", "--quiet",
+                       "--max-time", "6", "--latency", "model", "--latency-scale", "50000", "--log", str(log)])
+    assert rc in (0, 1)
+    data = json.loads(log.read_text())
+    assert data["inputs"]["latency"] == "model" and data["inputs"]["latency_scale"] == 50000.0
+    assert any(r["delay"] > 0 for r in data["replans"])
+    capsys.readouterr()
+    sim.run.main(["--replay", str(log), "--quiet"])
+    assert "replay matches the log" in capsys.readouterr().out
+    assert sim.run.main(["--replay", str(log), "--latency", "none"]) == 2
+    assert "drop --latency" in capsys.readouterr().err
+    data["inputs"]["latency"] = "later"
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    assert sim.run.main(["--replay", str(bad), "--quiet"]) == 2
+    assert "key 'latency' must be one of none, model, wall" in capsys.readouterr().err
+    for flags, needle in ((["--latency", "soon"], "invalid choice"), (["--latency-scale", "-2"], "--latency-scale")):
+        with pytest.raises(SystemExit) if flags[0] == "--latency" else contextlib.nullcontext():  # argparse exits 2
+            rc = sim.run.main(["--world", "static", "--no-video", "--quiet", *flags])
+            assert rc == 2
+        assert needle in capsys.readouterr().err
+

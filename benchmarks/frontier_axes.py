@@ -68,9 +68,9 @@ AXES: dict[str, Axis] = {a.name: a for a in (
          "factor on each replan's modelled cost (0: the world waits for the planner; 1: the calibration "
          "machine's cost, 0.1 ms for A* to a few ms for a colony on a town; 1000: a colony's replan "
          "takes about a second, A*'s 0.1 s)", _latency, 0.0, 1e6),
-    Axis("dropout", "share of rays", 0.1, (0.3, 0.5, 0.7), "share of the sensor's rays lost per scan",
+    Axis("dropout", "share of rays", 0.1, (0.3, 0.5, 0.7, 0.85, 0.95), "share of the sensor's rays lost per scan",
          lambda v: {"dropout": v}, 0.0, 0.95),
-    Axis("wind", "m/s", 0.0, (4.0, 7.0, 10.0), "mean wind speed (gusts with a standard deviation of a quarter of it)",
+    Axis("wind", "m/s", 0.0, (4.0, 7.0, 10.0, 13.0, 16.0), "mean wind speed (gusts with a standard deviation of a quarter of it)",
          _wind, 0.0, 20.0),
 )}
 

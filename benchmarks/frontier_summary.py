@@ -147,6 +147,25 @@ def tables(cs: Mapping[tuple[str, str], list[dict[str, Any]]]) -> str:
     return "\n".join(lines)
 
 
+def grid_table(rows: Sequence[Row]) -> str:
+    """The flights of two axes at once (``--axis2``): arrival and contact per cell of the grid and planner."""
+    from planning.api import planner_class
+
+    cells: dict[tuple[str, float, str, float, str], list[Row]] = defaultdict(list)
+    for r in rows:
+        if r.get("axis2"):
+            cells[(r["axis"], _f(r["level"]), r["axis2"], _f(r["level2"]), r["planner"])].append(r)
+    if not cells:
+        return ""
+    lines = ["## Two axes at once", "", "| planner | point | flights | arrival % | contact % |", "|---|---|---:|---:|---:|"]
+    for (a, la, b, lb, p), mine in sorted(cells.items(), key=lambda kv: (kv[0][4], kv[0][:4])):
+        arrived = sum(r["outcome"] == "arrived" for r in mine)
+        contact = sum(r["outcome"] == "collision" for r in mine)
+        lines.append(f"| {planner_class(p).label} | {a} = {la:g}, {b} = {lb:g} | {len(mine)} | "
+                     f"{_pct(wilson(arrived, len(mine)))} | {_pct(wilson(contact, len(mine)))} |")
+    return "\n".join(lines)
+
+
 def first_failures(rows: Sequence[Row], cs: Mapping[tuple[str, str], list[dict[str, Any]]]) -> list[Row]:
     """Each planner's first failure: at its lowest breaking point over the axes (else its first failed
     flight), the lowest seed."""
@@ -184,6 +203,7 @@ def write_page(rows: Sequence[Row], page: Path, command: str, db: Path, frames: 
         provenance_header(rows, [command], db),
         f"![arrival against each axis]({figure.name})",
         tables(cs),
+        *([g] if (g := grid_table(rows)) else []),
         "## Each planner's first failure, looked at",
         failure_notes(first_failures(rows, cs), page.parent, frames),
         f"Command: `{command}`",

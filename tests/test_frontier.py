@@ -109,3 +109,13 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, needle):
     assert frontier.main(args + ["--out", str(tmp_path / "x.db"), "--executor", "inline"]) == 2
     err = capsys.readouterr().err
     assert needle in err and err.count("\n") == 1
+
+
+def test_the_grid_of_two_axes_has_its_own_table():
+    from benchmarks.frontier_summary import grid_table
+
+    rows = [{"axis": "threat-speed", "level": "1.5", "axis2": "latency", "level2": "1000", "planner": "astar",
+             "outcome": "arrived" if s < 3 else "collision"} for s in range(4)]
+    text = grid_table(rows)
+    assert "| A* | threat-speed = 1.5, latency = 1000 | 4 | 75 [" in text and "| 25 [" in text
+    assert grid_table(rows[:0]) == ""

@@ -42,6 +42,7 @@ from benchmarks.runner.identity import run_hash
 from benchmarks.runner.paths import outputs_for
 from outputs.files import atomic_write_text
 from planning.api import PLANNERS, canonical_name
+from sim.decide.planner_guard import check_limit
 
 DEFAULT_OUT = "results/frontier/frontier.db"
 
@@ -149,6 +150,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         a = _parser().parse_args(argv)
         out = outputs_for(a.out or DEFAULT_OUT)
         check_jobs(a.jobs)
+        check_limit(a.flight_limit, "--flight-limit")
+        if a.frames < 0 or (a.frames and not a.page):
+            raise RunnerError(f"--frames {a.frames}: a number of planners' failures to look at, with --page")
         command = command_line("python -m benchmarks.frontier", argv)
         folder = out.db.with_name(out.db.stem + "_worlds")
         t0 = time.perf_counter()

@@ -104,6 +104,8 @@ def test_a_small_frontier_runs_resumes_and_records_its_points(tmp_path):
     (["--axis", "wind", "--levels2", "1"], "--levels2 needs --axis2"),
     (["--axis", "wind", "--levels", "99"], "outside the wind axis's range"),
     (["--axis", "wind", "--seeds", "x"], "seeds"),
+    (["--axis", "wind", "--flight-limit", "-1"], "--flight-limit"),
+    (["--axis", "wind", "--frames", "2"], "with --page"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, needle):
     assert frontier.main(args + ["--out", str(tmp_path / "x.db"), "--executor", "inline"]) == 2

@@ -38,6 +38,10 @@ class Axis:
         What a level means.
     settings : callable(level) -> dict
         The town settings a level sets (over :data:`BASE`).
+    lo, hi : float
+        The range a level may take.
+    scale : {"linear", "symlog"}
+        How a plot spaces its levels (symlog: levels spanning decades, from 0).
     """
 
     name: str
@@ -48,6 +52,7 @@ class Axis:
     settings: Callable[[float], dict[str, Any]]
     lo: float = 0.0
     hi: float = math.inf
+    scale: str = "linear"
 
 
 def _wind(level: float) -> dict[str, Any]:
@@ -67,7 +72,7 @@ AXES: dict[str, Axis] = {a.name: a for a in (
     Axis("latency", "x calibration", 0.0, (1000.0, 10000.0, 100000.0),
          "factor on each replan's modelled cost (0: the world waits for the planner; 1: the calibration "
          "machine's cost, 0.1 ms for A* to a few ms for a colony on a town; 1000: a colony's replan "
-         "takes about a second, A*'s 0.1 s)", _latency, 0.0, 1e6),
+         "takes about a second, A*'s 0.1 s)", _latency, 0.0, 1e6, "symlog"),
     Axis("dropout", "share of rays", 0.1, (0.3, 0.5, 0.7, 0.85, 0.95), "share of the sensor's rays lost per scan",
          lambda v: {"dropout": v}, 0.0, 0.95),
     Axis("wind", "m/s", 0.0, (4.0, 7.0, 10.0, 13.0, 16.0), "mean wind speed (gusts with a standard deviation of a quarter of it)",

@@ -60,7 +60,8 @@ def test_the_share_with_safety_matches_the_logs_evasion_time_within_a_control_pe
 def test_a_run_id_with_the_layer_on_is_the_one_recorded_before_the_setting_existed():
     # The flights of an older database are not flown again: the setting joins the id only when off.
     on = FlightRun.make("static", "astar", 1, 0.1)
-    before = {k: v for k, v in on.__dict__.items() if k != "safety"}
+    # (the latency fields, later still, join it only when the latency is not "none")
+    before = {k: v for k, v in on.__dict__.items() if k not in ("safety", "latency", "latency_scale")}
     from benchmarks.runner.identity import run_hash
 
     assert on.run_id == run_hash({"kind": "flight", **{k: v for k, v in before.items()

@@ -201,3 +201,11 @@ def test_a_logged_latency_flight_replays_the_same_and_bad_latency_is_refused(cap
             assert rc == 2
         assert needle in capsys.readouterr().err
 
+
+
+def test_wall_latency_waits_the_measured_time_times_the_scale():
+    res, log = _fly("static", "astar", 5, latency="wall", latency_scale=2000.0)
+    dt = 1.0 / 48
+    waited = [(r.delay, r.seconds * 2000.0) for r in log.replans if r.iterations]
+    assert waited and all(w >= cost - 1e-3 and w <= cost + dt + 1e-3 for w, cost in waited)  # flown at the next step
+    assert res.outcome in ("arrived", "timeout", "collision")

@@ -1,10 +1,11 @@
 """A frontier failure looked at: the flight flown again, its last frame and what its log says.
 
 The flight of a database row is flown again from its world file, planner and
-seed (the same flight: every random choice is seeded; the frame is drawn
-after it ends, so drawing changes nothing), and the page gets the frame at
-its end beside what the log shows: the outcome, the replan decisions and
-reasons of its last seconds, its evasions, how far from the goal it ended.
+seed (the same flight: every random choice is seeded; drawing a frame changes
+nothing), and the page gets two frames, :data:`LOOK_BACK` seconds before its
+end and at its end, beside what the log shows: the outcome, the replan
+decisions and reasons of its last seconds, its evasions, how far from the goal
+it ended.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from typing import Mapping, Sequence
 Row = Mapping[str, str]
 #: Seconds of the flight's end whose replans the note lists.
 LAST_SECONDS = 5.0
+#: Seconds before the end of the first of the two frames.
+LOOK_BACK = 3.0
 
 
 def look(row: Row, folder: Path, frame: bool) -> str:
@@ -24,14 +27,21 @@ def look(row: Row, folder: Path, frame: bool) -> str:
     import numpy as np
 
     import worlds
-    from sim.flight import Mission
+    from sim.flight import Flight, Mission
 
     spec = worlds.load(row["world_file"])
     opts = dict(planner=row["planner"], seed=int(row["seed"]), dropout=float(row["dropout"]), frames=frame,
                 size=(640, 480), camera="overview")
+    before = max(0.0, float(row["flight_time"]) - LOOK_BACK)
+    images = []
     with Mission(spec, **opts) as m:
-        res, log = m.run()
-        image = m.render_frame(float(log.t[-1]), log.replans, np.asarray(log.position)[::4]) if frame else None
+        flight = Flight(m)
+        while not flight.step():
+            if frame and not images and flight.t >= before:
+                images.append(m.render_frame(flight.t, flight.log.replans, flight.writer.flown[::4]))
+        res, log = flight.result()
+        if frame:
+            images.append(m.render_frame(float(log.t[-1]), log.replans, np.asarray(log.position)[::4]))
     t_end = float(log.t[-1])
     last = Counter(f"{r.reason}/{r.decision}" for r in log.replans if r.t >= t_end - LAST_SECONDS)
     evading = sum(((b if b is not None else t_end) - a) for a, b in log.evades)
@@ -47,12 +57,12 @@ def look(row: Row, folder: Path, frame: bool) -> str:
              f"- The shield flew {len(log.evades)} evasions, {evading:.1f} s in all; the last "
              f"{LAST_SECONDS:g} s of replans (reason/decision): "
              + (", ".join(f"{k} x{v}" for k, v in last.most_common()) or "none") + "."]
-    if image is not None:
+    if images:
         import imageio.v2 as imageio
 
         name = f"frontier_fail_{row['planner']}.png"
-        imageio.imwrite(folder / name, image)
-        lines.append(f"\n![{row['planner']}'s last frame]({name})")
+        imageio.imwrite(folder / name, np.concatenate(images, axis=0))  # before above, the end below
+        lines.append(f"\n![{row['planner']}: {LOOK_BACK:g} s before the end (above) and the end (below)]({name})")
     return "\n".join(lines)
 
 

@@ -141,55 +141,53 @@ def space_time_astar(allowed, unsafe, start, goal, t_max):
 
 
 @njit(cache=True)
-def safe_intervals(unsafe, t_max):
-    """Every cell's maximal safe intervals [start, end] (ticks, end t_max when safe to the horizon),
-    as CSR arrays (pointer (n + 1,), starts, ends)."""
-    last, rows, cols = unsafe.shape[0] - 1, unsafe.shape[1], unsafe.shape[2]
-    n = rows * cols
-    ptr = np.zeros(n + 1, np.int64)
-    starts, ends = np.empty(4 * n + 16, np.int64), np.empty(4 * n + 16, np.int64)
-    m = 0
-    for u in range(n):
-        r, c = u // cols, u % cols
-        t = 0
-        while t <= last:
-            if unsafe[t, r, c]:
-                t += 1
-                continue
-            s = t
-            while t <= last and not unsafe[t, r, c]:
-                t += 1
-            if m == starts.shape[0]:
-                starts, ends = _grow(starts, m + 1), _grow(ends, m + 1)
-            starts[m], ends[m] = s, (t - 1 if t <= last else t_max)
-            m += 1
-        ptr[u + 1] = m
-    return ptr, starts[:m], ends[:m]
+def _reach(u, cols, unsafe, t_max, lo, hi, st, en, g, parent, depart, cell, closed, m):
+    """Make cell ``u``'s safe intervals (its states, from index ``m``) the first time the search
+    reaches it; returns the (maybe grown) state arrays and the new state count."""
+    if lo[u] >= 0:
+        return st, en, g, parent, depart, cell, closed, m
+    last, r, c = unsafe.shape[0] - 1, u // cols, u % cols
+    lo[u] = m
+    t = 0
+    while t <= last:
+        if unsafe[t, r, c]:
+            t += 1
+            continue
+        s0 = t
+        while t <= last and not unsafe[t, r, c]:
+            t += 1
+        if m == st.shape[0]:
+            st, en, g = _grow(st, m + 1), _grow(en, m + 1), _grow(g, m + 1)
+            parent, depart, cell, closed = _grow(parent, m + 1), _grow(depart, m + 1), _grow(cell, m + 1), \
+                _grow(closed, m + 1)
+        st[m], en[m], g[m], parent[m], depart[m], cell[m], closed[m] = \
+            s0, (t - 1 if t <= last else t_max), t_max + 1, -1, -1, u, False
+        m += 1
+    hi[u] = m
+    return st, en, g, parent, depart, cell, closed, m
 
 
 @njit(cache=True)
 def sipp(allowed, unsafe, start, goal, t_max):
     """Safe-interval path planning over (cell, safe interval) states; returns (arrival tick or -1,
     expansions, path (m, 3) of (tick, row, col): each cell with the tick it is entered, and a
-    departure state where the vehicle waits)."""
+    departure state where the vehicle waits). A cell's safe intervals are made when the search
+    first reaches it (:func:`_reach`: most of the grid never is)."""
     rows, cols = allowed.shape[0], allowed.shape[1]
+    n = rows * cols
     gr, gc = goal // cols, goal % cols
-    ptr, st, en = safe_intervals(unsafe, t_max)
-    m = st.shape[0]
-    g = np.full(m, t_max + 1, np.int64)
-    parent = np.full(m, -1, np.int64)
-    depart = np.full(m, -1, np.int64)  # when the parent state was left for this one
-    closed = np.zeros(m, np.bool_)
-    cell = np.empty(m, np.int64)
-    for u in range(rows * cols):
-        cell[ptr[u]:ptr[u + 1]] = u
+    lo, hi = np.full(n, -1, np.int64), np.zeros(n, np.int64)
+    st, en, g, parent, depart, cell = (np.empty(1024, np.int64), np.empty(1024, np.int64), np.empty(1024, np.int64),
+                                       np.empty(1024, np.int64), np.empty(1024, np.int64), np.empty(1024, np.int64))
+    closed = np.zeros(1024, np.bool_)
+    st, en, g, parent, depart, cell, closed, m = _reach(start, cols, unsafe, t_max, lo, hi, st, en, g, parent,
+                                                        depart, cell, closed, 0)
+    if hi[start] == lo[start] or st[lo[start]] > 0:
+        return -1, 0, np.empty((0, 3), np.int64)
     keys, vals, size = np.empty(1024, np.int64), np.empty(1024, np.int64), np.zeros(1, np.int64)
     big = np.int64(t_max + 2)
-    if ptr[start] == ptr[start + 1] or st[ptr[start]] > 0:
-        return -1, 0, np.empty((0, 3), np.int64)
-    s0 = ptr[start]
-    g[s0] = 0
-    keys, vals = _push(keys, vals, size, _h(start // cols, start % cols, gr, gc) * big + big - 1, s0)
+    g[lo[start]] = 0
+    keys, vals = _push(keys, vals, size, _h(start // cols, start % cols, gr, gc) * big + big - 1, lo[start])
     expanded, found = 0, -1
     while size[0] > 0:
         s = _pop(keys, vals, size)
@@ -207,7 +205,9 @@ def sipp(allowed, unsafe, start, goal, t_max):
                 continue
             vr, vc, d = ur + DR[k], uc + DC[k], DUR[k]
             v = vr * cols + vc
-            for j in range(ptr[v], ptr[v + 1]):
+            st, en, g, parent, depart, cell, closed, m = _reach(v, cols, unsafe, t_max, lo, hi, st, en, g, parent,
+                                                                depart, cell, closed, m)
+            for j in range(lo[v], hi[v]):
                 if st[j] > en[s]:
                     break  # later intervals open after u's closes
                 t_dep = max(g[s], st[j])

@@ -95,7 +95,10 @@ class Planner(ABC):
       (``python -m benchmarks.latency_calibration``). A flight with ``[mission]
       latency = "model"`` waits ``units x work_seconds x latency_scale`` for a
       replan's result, so a seed flies the same on every machine; ``_work()``
-      says how many units the last iteration did.
+      says how many units the last iteration did;
+    - ``reads_forecast`` (bool): the flight hands it the tracked moving bodies
+      (:class:`planning.forecast.Forecast`, in :attr:`forecast`) before each
+      replan's iterations; a snapshot planner (the default) never sees one.
 
     Attributes
     ----------
@@ -117,6 +120,7 @@ class Planner(ABC):
     panel = "none"
     parameters: tuple[Param, ...] = ()
     work_unit = "iteration"
+    reads_forecast = False
     #: Seconds per work unit on the calibration machine (docs/results/latency_calibration.md; a
     #: planner from outside measures its own with python -m benchmarks.latency_calibration).
     work_seconds = 1e-3
@@ -154,6 +158,8 @@ class Planner(ABC):
         self.period_iteration = 0
         #: Work units done since construction (``work_unit``; the latency model's count).
         self.work_done = 0.0
+        #: The flight's forecast of the replan under way (planners with ``reads_forecast``), or None.
+        self.forecast = None
 
     # -- what it says about itself --------------------------------------------
     @classmethod

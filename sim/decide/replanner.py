@@ -94,8 +94,9 @@ class Replanner:
             self._fault = fault
             return False
 
-    def turn(self, grid: Grid, start: tuple[int, int], goal: tuple[int, int]) -> PlannerTurn:
+    def turn(self, grid: Grid, start: tuple[int, int], goal: tuple[int, int], forecast: Any = None) -> PlannerTurn:
         """Plan on ``grid`` from ``start`` to ``goal`` (cells); nothing runs while the goal is occupied.
+        A ``forecast`` (planning.forecast.Forecast) is handed to a planner that reads one first.
 
         Raises
         ------
@@ -106,6 +107,8 @@ class Replanner:
             raise self._fault
         if self.worker.busy:
             return PlannerTurn(None, math.inf, 0, 0.0, False, BUSY)
+        if forecast is not None and self.planner.reads_forecast:
+            self.planner.forecast = forecast
         t0 = time.perf_counter()
         done, turn = self.worker.call(self._turn, grid, start, goal, where=lambda: self._stage)
         if not done:

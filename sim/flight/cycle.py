@@ -29,6 +29,7 @@ import numpy as np
 from scipy import ndimage
 
 from controllers.follower import WaypointFollower
+from planning.forecast import Forecast
 from planning.grid import Grid
 from sim.decide.autopilot import brake_point
 from sim.decide.latency import Latency, ahead
@@ -36,6 +37,7 @@ from sim.decide.policy import Command, Decision, PlanPolicy, Proposal, Reason, S
 from sim.decide.replanner import PlannerTurn, Replanner
 from sim.decide.safety import SafetyMonitor
 from sim.flight.result import Replan
+from sim.sensing.forecast import forecast_of
 from sim.sensing.perception import Perception
 
 
@@ -141,7 +143,7 @@ class SensePlan:
         self.grid = Grid(occ)
         if self.replanner is None:
             return self._fly_route(t, position, trigger)
-        turn = self.replanner.turn(self.grid, start, self.goal_cell)
+        turn = self.replanner.turn(self.grid, start, self.goal_cell, self._forecast(t))
         if turn.abandoned:
             return self._unanswered(t, position, velocity, turn.abandoned, turn.seconds, blocked)
         delay = self._expected = self.latency.delay(turn.work, turn.seconds)
@@ -169,6 +171,13 @@ class SensePlan:
         wp = self.policy.plan.waypoints
         return Replan(round(p.t, 4), verdict.reason, turn.iterations, turn.seconds, turn.length,
                       0 if wp is None else len(wp), verdict.decision, turn.cut, verdict.why, round(t - p.t, 4))
+
+    def _forecast(self, t: float) -> Forecast | None:
+        """The tracked movers for a planner that reads them (planning/forecast.py), else None."""
+        if not self.replanner.planner.reads_forecast:
+            return None
+        p = self.perception
+        return forecast_of(p.tracks, p.frame, t, p.sensor.inflation)
 
     def _plan_from(self, position: np.ndarray, velocity: np.ndarray | None) -> np.ndarray:
         """Where the vehicle will be when this turn's result is flown: the last delay ahead, at the

@@ -47,8 +47,9 @@ from sim.decide.planner_guard import check_limit
 DEFAULT_OUT = "results/frontier/frontier.db"
 
 
-def world_file(folder: Path, point: Mapping[str, float], seed: int) -> tuple[Path, dict[str, float]]:
-    """The generated town of ``point`` and ``seed`` in ``folder`` (written when absent or stale) and its metrics."""
+def world_file(folder: Path, point: Mapping[str, float], seed: int) -> tuple[Path, dict[str, float], float]:
+    """The generated town of ``point`` and ``seed`` in ``folder`` (written when absent or stale), its metrics
+    and its dropout (the town sets it; the flight's own would override it)."""
     from worlds.difficulty import measure
     from worlds.spec import loads
     from worlds.town import TownSettings, generate
@@ -61,7 +62,7 @@ def world_file(folder: Path, point: Mapping[str, float], seed: int) -> tuple[Pat
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(path, text, what="a frontier world")
     metrics = {k: float(v) for k, v in measure(loads(text, source=str(path))).items() if k in METRICS}
-    return path, metrics
+    return path, metrics, float(settings.dropout)
 
 
 def points(axes: Sequence[tuple[str, Sequence[float]]], with_base: bool = True) -> list[dict[str, float]]:
@@ -83,21 +84,13 @@ def expand(pts: Sequence[Mapping[str, float]], planners: Sequence[str], seeds: S
     flights = []
     for seed in seeds:
         for pt in pts:
-            path, metrics = world_file(folder, pt, seed)
+            path, metrics, dropout = world_file(folder, pt, seed)
             (a, la), (b, lb) = (list(pt.items()) + [("", None)] * 2)[:2]
-            dropout = _dropout(path)
             for name in names:
                 first = FlightRun.make(str(path), name, seed, dropout=dropout, flight_limit=flight_limit)
                 flights.append(FrontierRun(**first.__dict__, axis=a or "base", level=float(la or 0.0),
                                            axis2=b, level2=lb, metrics=json.dumps(metrics, sort_keys=True)))
     return flights
-
-
-def _dropout(path: Path) -> float:
-    """The world file's own dropout (a frontier town sets it; the arena's flag would override it)."""
-    import worlds
-
-    return float(worlds.load(path).sensor.dropout)
 
 
 def frontier_id(flights: Sequence[FrontierRun]) -> str:

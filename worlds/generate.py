@@ -9,10 +9,9 @@
 ``--settings FILE.toml`` holds settings keys at its top level; ``--set
 key=value`` (a TOML value; a bare word is a string) overrides them. Every
 value is checked before any work, and so is every output path: a target that
-exists must be a regular file (it is replaced, atomically: a temporary file
-in the same folder renamed over it). ``--metrics`` prints the difficulty
-metrics of each world, one row a seed. The layers contract keeps worlds/ from
-importing outputs/, so the few checks of outputs/files.py it needs are here.
+exists must be a regular file (it is replaced, atomically: outputs/files.py's
+checks and writes). ``--metrics`` prints the difficulty metrics of each world,
+one row a seed.
 
 Exit status: 0 done; 2 bad input (an unknown or out-of-range setting, a bad
 seed range, an output path that cannot be written, settings no solvable town
@@ -22,19 +21,16 @@ can be drawn from), with one line on stderr; 1 when writing fails midway.
 from __future__ import annotations
 
 import argparse
-import os
 import re
-import stat
 import sys
-import tempfile
 import tomllib
 from pathlib import Path
 from typing import Any
 
+from outputs.files import atomic_write_text, check_output_path
 from worlds.difficulty import METRICS, measure
-from worlds.reader import WorldError
 from worlds.spec import loads
-from worlds.town import TownError, TownSettings, generate
+from worlds.town import TownSettings, generate
 
 #: Most seeds one call writes.
 MAX_SEEDS = 100_000
@@ -105,26 +101,6 @@ def read_settings(path: str | None, pairs: list[str]) -> TownSettings:
     return TownSettings.from_mapping(table, source="--settings/--set" if pairs else f"--settings {path}")
 
 
-def _check_file(p: Path, what: str) -> None:
-    """``p`` is absent or a regular file, in a folder that exists (or can be made) and is writable."""
-    try:
-        st = os.stat(p)
-        if not stat.S_ISREG(st.st_mode):
-            raise UsageError(f"{what} {p} exists and is not a regular file; give the path of a file to write")
-    except FileNotFoundError:
-        if p.is_symlink():
-            raise UsageError(f"{what} {p}: a link to nowhere; remove it or choose another path") from None
-    except OSError as e:
-        raise UsageError(f"{what} {p}: cannot be checked ({e.strerror})") from None
-    folder = p.parent
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise UsageError(f"{what} {p}: its folder cannot be made ({e.strerror})") from None
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise UsageError(f"{what} {p}: the folder {folder} is not writable")
-
-
 def targets(out: str | None, seeds: list[int], many: bool) -> list[Path | None]:
     """The path of each seed's file, checked before any work (None everywhere without ``--out``)."""
     if out is None:
@@ -138,24 +114,10 @@ def targets(out: str | None, seeds: list[int], many: bool) -> list[Path | None]:
         if folder.exists() and not folder.is_dir():
             raise UsageError(f"--out {folder} is not a folder; --seeds writes town_<seed>.toml into a folder")
         paths = [folder / f"town_{s}.toml" for s in seeds]
-    for p in paths:
-        _check_file(p, "--out")
-    return list(paths)
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, put it on disk, rename it over ``path``."""
-    _check_file(path, "--out")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        return [check_output_path(p, "--out") for p in paths]
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 def _row(seed: int, m: dict[str, float]) -> str:
@@ -178,8 +140,8 @@ def main(argv: list[str] | None = None) -> int:
             if args.metrics:
                 print(_row(seed, measure(loads(text, source=f"town_{seed}.toml"))), flush=True)
             if path is not None:
-                write_atomic(path, text)
-    except (UsageError, WorldError, TownError) as e:
+                atomic_write_text(path, text, what="--out")
+    except ValueError as e:  # a usage error, a world or town refused, an output path refused
         print(f"error: {e}", file=sys.stderr)
         return 2
     except OSError as e:

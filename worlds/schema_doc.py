@@ -13,7 +13,7 @@ import math
 import sys
 from dataclasses import fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from worlds.schema import REQUIRED, Key, ThreatSpec, WorldSpec, keys_of
 
@@ -137,21 +137,26 @@ def render() -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Write (or with ``--check`` compare) docs/worlds.md; 0 when done or current."""
-    ap = argparse.ArgumentParser(prog="python -m worlds.schema_doc", description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true", help="exit 1 when docs/worlds.md is not current")
+def write_or_check(module: str, doc: Path, render_doc: Callable[[], str], argv: list[str] | None) -> int:
+    """The command line of a generated document: write ``doc`` from ``render_doc()``, or with
+    ``--check`` compare it (exit 1 when it is not current); ``module`` runs it (``python -m``)."""
+    ap = argparse.ArgumentParser(prog=f"python -m {module}", description=f"write {doc.name} (generated)")
+    ap.add_argument("--check", action="store_true", help=f"exit 1 when {doc.name} is not current")
     args = ap.parse_args(argv)
-    text = render()
+    text = render_doc()
     if args.check:
-        current = DOC.read_text(encoding="utf-8") if DOC.exists() else ""
-        if current != text:
-            print(f"error: {DOC} is not current; run python -m worlds.schema_doc", file=sys.stderr)
+        if (doc.read_text(encoding="utf-8") if doc.exists() else "") != text:
+            print(f"error: {doc} is not current; run python -m {module}", file=sys.stderr)
             return 1
         return 0
-    DOC.write_text(text, encoding="utf-8")
-    print(f"wrote {DOC}")
+    doc.write_text(text, encoding="utf-8")
+    print(f"wrote {doc}")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write (or with ``--check`` compare) docs/worlds.md; 0 when done or current."""
+    return write_or_check("worlds.schema_doc", DOC, render, argv)
 
 
 if __name__ == "__main__":

@@ -7,9 +7,7 @@ current, which a test checks too. Never edit docs/generated_worlds.md by hand.
 
 from __future__ import annotations
 
-import argparse
 import inspect
-import sys
 from pathlib import Path
 
 from worlds import difficulty, schema_doc
@@ -78,18 +76,7 @@ def render() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Write (or with ``--check`` compare) docs/generated_worlds.md; 0 when done or current."""
-    ap = argparse.ArgumentParser(prog="python -m worlds.town_doc", description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true", help="exit 1 when the file is not current")
-    args = ap.parse_args(argv)
-    text = render()
-    if args.check:
-        if (DOC.read_text(encoding="utf-8") if DOC.exists() else "") != text:
-            print(f"error: {DOC} is not current; run python -m worlds.town_doc", file=sys.stderr)
-            return 1
-        return 0
-    DOC.write_text(text, encoding="utf-8")
-    print(f"wrote {DOC}")
-    return 0
+    return schema_doc.write_or_check("worlds.town_doc", DOC, render, argv)
 
 
 if __name__ == "__main__":

@@ -240,3 +240,22 @@ def _sipp_path(found, g, parent, depart, cell, cols):
             i -= 1
         s = p
     return path
+
+
+@njit(cache=True)
+def raster_discs(centres, radii, out):
+    """Mark in ``out`` (T + 1, rows, cols) bool every cell whose centre lies within ``radii[t, j]`` of
+    ``centres[t, j]`` ((T + 1, n, 2) cells, (T + 1, n) cells), visiting only each disc's bounding box."""
+    steps, n = centres.shape[0], centres.shape[1]
+    rows, cols = out.shape[1], out.shape[2]
+    for t in range(steps):
+        for j in range(n):
+            cr, cc, rad = centres[t, j, 0], centres[t, j, 1], radii[t, j]
+            r0, r1 = max(0, int(np.ceil(cr - rad))), min(rows - 1, int(np.floor(cr + rad)))
+            c0, c1 = max(0, int(np.ceil(cc - rad))), min(cols - 1, int(np.floor(cc + rad)))
+            rad2 = rad * rad
+            for r in range(r0, r1 + 1):
+                dr2 = (r - cr) * (r - cr)
+                for c in range(c0, c1 + 1):
+                    if dr2 + (c - cc) * (c - cc) <= rad2:
+                        out[t, r, c] = True

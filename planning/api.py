@@ -58,6 +58,8 @@ PLANNERS: dict[str, str] = {
     "rrt": "planning.rrt:RRTPlanner",
     "pdaco-plus": "planning.colony:PDACOPlusPlanner",
     "theta-star": "planning.theta_star:ThetaStarPlanner",
+    "sipp": "planning.time_planners:SIPPPlanner",
+    "space-time-astar": "planning.time_planners:SpaceTimeAStarPlanner",
 }
 #: Installed packages register planners under this entry-point group, e.g. in
 #: their pyproject.toml: ``[project.entry-points."pdaco_testbed.planners"]``
@@ -98,7 +100,11 @@ class Planner(ABC):
       says how many units the last iteration did;
     - ``reads_forecast`` (bool): the flight hands it the tracked moving bodies
       (:class:`planning.forecast.Forecast`, in :attr:`forecast`) before each
-      replan's iterations; a snapshot planner (the default) never sees one.
+      replan's iterations; a snapshot planner (the default) never sees one;
+    - ``plans_in_time`` (bool): its ``best`` is a timed plan, with ``best_waits``
+      ((k,) s waited in each cell of ``best``); the flight hands it the static
+      obstacles only and flies the plan to its first wait, holding there, without
+      the crossing rules (sim/decide/timed_policy.py).
 
     Attributes
     ----------
@@ -121,6 +127,7 @@ class Planner(ABC):
     parameters: tuple[Param, ...] = ()
     work_unit = "iteration"
     reads_forecast = False
+    plans_in_time = False
     #: Seconds per work unit on the calibration machine (docs/results/latency_calibration.md; a
     #: planner from outside measures its own with python -m benchmarks.latency_calibration).
     work_seconds = 1e-3
@@ -141,6 +148,8 @@ class Planner(ABC):
             cls.aliases = ()
         if cls.panel not in PANELS:
             raise TypeError(f"{cls.__name__}.panel must be one of {', '.join(PANELS)}, got {cls.panel!r}")
+        if cls.plans_in_time and not cls.reads_forecast:
+            raise TypeError(f"{cls.__name__} plans in time, so it must read the forecast (reads_forecast = True)")
         if cls.period_param is not None and cls.period_param not in {p.name for p in cls.parameters}:
             raise TypeError(f"{cls.__name__}.period_param {cls.period_param!r} is not one of its parameters")
         cost = cls.work_seconds
@@ -160,6 +169,8 @@ class Planner(ABC):
         self.work_done = 0.0
         #: The flight's forecast of the replan under way (planners with ``reads_forecast``), or None.
         self.forecast = None
+        #: Seconds (k,) waited in each cell of ``best`` (planners with ``plans_in_time``), or None.
+        self.best_waits: np.ndarray | None = None
 
     # -- what it says about itself --------------------------------------------
     @classmethod
@@ -172,6 +183,10 @@ class Planner(ABC):
         kind = "one-shot (one iteration is its answer; a flight runs one per period)" if cls.one_shot \
             else "iterative (a flight runs the world's iterations per period)"
         lines.append(f"  kind: {kind}")
+        if cls.plans_in_time:
+            lines.append("  plans in time: reads the tracks' forecast; the flight flies its timed plans, waits included")
+        elif cls.reads_forecast:
+            lines.append("  reads the tracks' forecast")
         if cls.period_param:
             lines.append(f"  eq. 5's T: parameter {cls.period_param!r} (the experiments set it to the change period)")
         lines.append(f"  panel draws: {cls.panel}")

@@ -38,6 +38,8 @@ class Forecast:
         Radius each body covers with the vehicle's inflation, cells.
     position_std, velocity_std : (n,) float
         Standard deviations of the centre (cells) and the velocity (cells/s), the larger axis's.
+    cruise : float
+        The vehicle's cruise speed, cells/s (a search over time sets its ticks by it).
     """
 
     t: float
@@ -46,8 +48,12 @@ class Forecast:
     radii: np.ndarray
     position_std: np.ndarray
     velocity_std: np.ndarray
+    cruise: float = 1.0
 
     def __post_init__(self) -> None:
+        if isinstance(self.cruise, bool) or not isinstance(self.cruise, (int, float)) \
+                or not (0 < self.cruise < 1e6):
+            raise ValueError(f"forecast cruise must be a positive speed in cells/s, got {self.cruise!r}")
         n = len(self.centres)
         shapes = {"centres": (n, 2), "velocities": (n, 2), "radii": (n,), "position_std": (n,), "velocity_std": (n,)}
         for name, shape in shapes.items():
@@ -60,10 +66,10 @@ class Forecast:
                 raise ValueError(f"forecast {name} must not be negative")
 
     @classmethod
-    def empty(cls, t: float = 0.0) -> "Forecast":
-        """No moving body."""
+    def empty(cls, t: float = 0.0, cruise: float = 1.0) -> "Forecast":
+        """No moving body (the vehicle cruising at ``cruise`` cells/s)."""
         z2, z1 = np.zeros((0, 2)), np.zeros(0)
-        return cls(float(t), z2, z2.copy(), z1, z1.copy(), z1.copy())
+        return cls(float(t), z2, z2.copy(), z1, z1.copy(), z1.copy(), cruise)
 
     def __len__(self) -> int:
         return len(self.centres)

@@ -50,14 +50,14 @@ def unsafe_from_discs(grid: Grid, centers: np.ndarray, radii: np.ndarray) -> np.
     radii : (T + 1, n) float
         Their radii in cells (a forecast's spread grows them).
     """
-    centers = np.asarray(centers, dtype=float)
-    radii = np.asarray(radii, dtype=float)
+    centers = np.ascontiguousarray(centers, dtype=float)
+    radii = np.ascontiguousarray(radii, dtype=float)
     if centers.ndim != 3 or centers.shape[2] != 2 or radii.shape != centers.shape[:2]:
         raise ValueError(f"centers must be (T + 1, n, 2) and radii (T + 1, n), got {centers.shape} and {radii.shape}")
-    rr, cc = np.mgrid[0:grid.rows, 0:grid.cols]
-    d2 = (rr[None, None] - centers[:, :, 0, None, None]) ** 2 + (cc[None, None] - centers[:, :, 1, None, None]) ** 2
-    unsafe = (d2 <= radii[:, :, None, None] ** 2).any(axis=1) if centers.shape[1] else \
-        np.zeros((centers.shape[0], grid.rows, grid.cols), bool)
+    if not (np.all(np.isfinite(centers)) and np.all(np.isfinite(radii))):
+        raise ValueError("disc centres and radii must be finite")
+    unsafe = np.zeros((centers.shape[0], grid.rows, grid.cols), bool)
+    K.raster_discs(centers, radii, unsafe)
     return unsafe | grid.occupied[None]
 
 

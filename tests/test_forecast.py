@@ -75,5 +75,6 @@ def test_a_planner_that_reads_the_forecast_gets_the_trucks_and_one_that_does_not
 def test_reads_forecast_is_a_declared_fact_of_every_planner():
     from planning.api import PLANNERS, planner_class
 
-    assert Planner.reads_forecast is False
-    assert not any(planner_class(n).reads_forecast for n in PLANNERS)  # no registered planner reads one yet
+    assert Planner.reads_forecast is False and Planner.plans_in_time is False
+    readers = {n for n in PLANNERS if planner_class(n).reads_forecast}
+    assert readers == {"sipp", "space-time-astar"}  # the planners that plan in time, and only they

@@ -82,6 +82,7 @@ class Reason(StrEnum):
     CROSSING = "crossing"  # flying on through a predicted crossing, nowhere to wait
     BRAKE = "brake"        # braking before a sharp replacement
     NO_PATH = "no path"    # the planner found no path
+    WAIT = "wait"          # a timed plan waits where the vehicle is (sim/decide/timed_policy.py)
     ABANDONED = "abandoned"  # the planner ran past the replan limit: the plan flown (or a hover) holds
     BUSY = "busy"          # the planner still ran an abandoned replan: not called, the plan flown (or a hover) holds
     ERROR = "error"        # the planner failed (raised, or answered outside the protocol): the vehicle brakes to a hover
@@ -96,6 +97,7 @@ class HoldKind(StrEnum):
 
     YIELD = "yield"
     BRAKE = "brake"
+    WAIT = "wait"  # a timed plan's wait
 
 
 @dataclass
@@ -153,10 +155,12 @@ class Situation:
 
 @dataclass(frozen=True)
 class Proposal:
-    """What the planner offers: its best cell path (n, 2) or None, and its length (cells, inf if none)."""
+    """What the planner offers: its best cell path (n, 2) or None, its length (cells, inf if none),
+    and from a planner that plans in time the seconds (n,) it waits in each cell (else None)."""
 
     cells: np.ndarray | None
     length: float
+    waits: np.ndarray | None = None
 
     def pruned(self, grid: Grid) -> np.ndarray | None:
         """The path's waypoint cells pruned by line of sight on ``grid``, or None."""

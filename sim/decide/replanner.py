@@ -34,8 +34,9 @@ ABANDONED, BUSY = "abandoned", "busy"
 class PlannerTurn:
     """One replan's planning: best path (n, 2) or None, its length (cells, inf if none),
     iterations run, wall seconds, whether the budget cut it short, "" or why the
-    planner gave no answer (:data:`ABANDONED`, :data:`BUSY`), and the work units
-    its iterations did (``Planner.work_unit``; the latency model's count)."""
+    planner gave no answer (:data:`ABANDONED`, :data:`BUSY`), the work units
+    its iterations did (``Planner.work_unit``; the latency model's count), and for a
+    planner that plans in time the seconds (n,) waited in each cell of the path (else None)."""
 
     cells: np.ndarray | None
     length: float
@@ -44,6 +45,18 @@ class PlannerTurn:
     cut: bool
     abandoned: str = ""
     work: float = 0.0
+    waits: np.ndarray | None = None
+
+
+def checked_waits(waits: Any, cells: np.ndarray | None) -> np.ndarray | None:
+    """A timed planner's ``best_waits`` for its path ``cells`` (n, 2): (n,) finite seconds, none negative."""
+    if cells is None:
+        return None
+    if not isinstance(waits, np.ndarray) or waits.shape != (len(cells),) or not np.all(np.isfinite(waits)) \
+            or np.any(waits < 0):
+        raise ValueError(f"best_waits must be {len(cells)} finite non-negative seconds, one per cell of best, got "
+                         f"{getattr(waits, 'shape', type(waits).__name__)}")
+    return waits.astype(float)
 
 
 def check_budget(budget: Any) -> float | None:
@@ -147,5 +160,9 @@ class Replanner:
         self._stage = "best"
         best = planner.best
         cells = None if best is None else check_path(best, grid.shape, "best")
+        waits = None
+        if planner.plans_in_time:
+            self._stage = "best_waits"
+            waits = checked_waits(planner.best_waits, cells)
         seconds = time.perf_counter() - t0
-        return PlannerTurn(cells, length, n, seconds, cut, work=float(planner.work_done - work0))
+        return PlannerTurn(cells, length, n, seconds, cut, work=float(planner.work_done - work0), waits=waits)

@@ -46,6 +46,7 @@ from sim.decide.autopilot import Autopilot, VelocityHold
 from sim.decide.latency import Latency
 from sim.decide.planner_guard import check_limit
 from sim.decide.policy import PlanPolicy
+from sim.decide.timed_policy import TimedPolicy
 from sim.decide.replanner import Replanner, check_budget
 from sim.decide.safety import SafetyMonitor
 from sim.flight.cycle import SensePlan
@@ -228,7 +229,9 @@ class Mission:
                                           self.vehicle.drag / self.vehicle.mass, self.altitude)
         self.goal_xy = np.array(spec.goal, dtype=float)
         self.goal_cell = tuple(int(x) for x in frame.world_to_cell(spec.goal))
-        self.policy = PlanPolicy(frame, self.goal_xy, self.altitude, self.follower.accel,
+        # A planner that plans in time flies its timed plans without the crossing rules.
+        policy = TimedPolicy if self.planner is not None and self.planner.plans_in_time else PlanPolicy
+        self.policy = policy(frame, self.goal_xy, self.altitude, self.follower.accel,
                                  spec.planner.switch_margin, tuning=spec.policy)
         route = None if route_xy is None else np.column_stack([route_xy, np.full(len(route_xy), self.altitude)])
         replanner = None if self.planner is None else Replanner(self.planner, self.iterations, self.replan_budget,

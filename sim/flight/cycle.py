@@ -107,6 +107,8 @@ class SensePlan:
         self.latency = Latency() if latency is None else latency
         self.pending: PendingPlan | None = None
         self._expected = 0.0  # the last turn's delay (s): how far ahead the next one plans from
+        #: The planner plans in time (planning/api.py): its grid is the static obstacles, its plan a timed one.
+        self.timed = replanner is not None and replanner.planner.plans_in_time
 
     @property
     def waypoints(self) -> np.ndarray | None:
@@ -126,6 +128,8 @@ class SensePlan:
     def watch(self, position: np.ndarray) -> bool:
         """A short look between full scans: True when the plan is newly blocked (then replan at once)."""
         occ = self.perception.look(position, self.watch_range)
+        if self.timed:
+            occ &= ~self.perception.tracks.moving_cells  # a tracked mover is in the timed plan already
         return self.policy.watch(occ, self.perception.crossing, position)
 
     def replan(self, t: float, position: np.ndarray, trigger: Reason | None = None,
@@ -136,6 +140,8 @@ class SensePlan:
         if self.pending is not None:
             raise RuntimeError("a replan's result is still pending: apply() it before the next replan")
         occ = self.sense(t, position)
+        if self.timed:
+            occ = self.perception.static_occupancy()  # the movers are in the planner's forecast
         held = self.perception.held(occ)
         blocked = self.policy.plan.blocked(held, position)
         start = self._start_cell(occ, self._plan_from(position, velocity)[:2])
@@ -166,7 +172,7 @@ class SensePlan:
         situation = Situation(t, position, velocity, p.trigger, p.occ, p.grid, p.held, self.perception.crossing,
                               p.start, blocked, self.perception.threats)
         turn = p.turn
-        verdict = self.policy.decide(situation, Proposal(turn.cells, turn.length))
+        verdict = self.policy.decide(situation, Proposal(turn.cells, turn.length, turn.waits))
         self._command(verdict.command, position)
         wp = self.policy.plan.waypoints
         return Replan(round(p.t, 4), verdict.reason, turn.iterations, turn.seconds, turn.length,
@@ -177,7 +183,7 @@ class SensePlan:
         if not self.replanner.planner.reads_forecast:
             return None
         p = self.perception
-        return forecast_of(p.tracks, p.frame, t, p.sensor.inflation)
+        return forecast_of(p.tracks, p.frame, t, p.sensor.inflation, self.follower.speed)
 
     def _plan_from(self, position: np.ndarray, velocity: np.ndarray | None) -> np.ndarray:
         """Where the vehicle will be when this turn's result is flown: the last delay ahead, at the

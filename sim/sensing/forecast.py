@@ -17,22 +17,25 @@ from sim.sensing.tracks import BodyTracker
 from sim.world.frame import GridFrame
 
 
-def forecast_of(tracks: BodyTracker, frame: GridFrame, t: float, inflation: float) -> Forecast:
-    """The movers of ``tracks`` at ``t`` (s) in ``frame``'s cells, each radius grown by ``inflation`` (m).
+def forecast_of(tracks: BodyTracker, frame: GridFrame, t: float, inflation: float, cruise: float) -> Forecast:
+    """The tracked bodies of ``tracks`` at ``t`` (s) in ``frame``'s cells, each radius grown by ``inflation`` (m),
+    for a vehicle cruising at ``cruise`` (m/s).
 
     Returns
     -------
     Forecast
         Centres (row, col) and velocities in cells and cells/s; standard deviations of the larger axis.
     """
-    states, cov, radii = tracks.mover_bodies()
-    if not len(states):
-        return Forecast.empty(t)
-    x0, y0 = frame.origin
+    # Every track, not only the confirmed movers: a body on cells once seen free is moving or about
+    # to be known as still, and a newborn's unknown speed (its velocity spread) says how far it may go.
+    states, cov, radii = tracks.mover_bodies(tentative=True)
     cell = frame.cell
+    if not len(states):
+        return Forecast.empty(t, cruise / cell)
+    x0, y0 = frame.origin
     # Cell (r, c) has its centre at (x0 + (c + 0.5) cell, y0 + (r + 0.5) cell): row from y, col from x.
     centres = np.stack([(states[:, 1] - y0) / cell - 0.5, (states[:, 0] - x0) / cell - 0.5], axis=1)
     velocities = states[:, [3, 2]] / cell
     pos_std = np.sqrt(np.maximum(cov[:, 0, 0], cov[:, 1, 1])) / cell
     vel_std = np.sqrt(np.maximum(cov[:, 2, 2], cov[:, 3, 3])) / cell
-    return Forecast(float(t), centres, velocities, (radii + inflation) / cell, pos_std, vel_std)
+    return Forecast(float(t), centres, velocities, (radii + inflation) / cell, pos_std, vel_std, cruise / cell)

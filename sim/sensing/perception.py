@@ -138,6 +138,12 @@ class Perception:
         self.near_extra = self.extra & ~self.far_extra
         return occ | self.crossing
 
+    def static_occupancy(self) -> np.ndarray:
+        """The last scan's obstacles less the tracked movers, inflated as the sensor inflates:
+        (rows, cols) bool, a new array. The grid of a planner that plans in time (the movers are
+        in its forecast, sim/sensing/forecast.py), and what blocks its plan."""
+        return self.sensor.inflated(self.shield_static)
+
     def held(self, occ: np.ndarray) -> np.ndarray:
         """What blocks the plan flown, of the planner's occupancy ``occ`` (rows, cols) bool: a new array."""
         return occ & ~self.far_extra

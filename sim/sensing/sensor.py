@@ -378,6 +378,19 @@ class Sensor:
                 out.append((m, ns))
         return out
 
+    def inflated(self, fine: np.ndarray) -> np.ndarray:
+        """The cells (rows, cols) bool, a new array, that samples ``fine`` (rows * k, cols * k) bool
+        occupy once inflated as a scan inflates its own (``inflated(fine)`` is ``occupied``)."""
+        rows, cols = self.frame.shape
+        k = self.samples
+        if fine.shape != (rows * k, cols * k):
+            raise ValueError(f"fine must be ({rows * k}, {cols * k}) samples, got {fine.shape}")
+        if not self._levels:
+            return fine.reshape(rows, k, cols, k).any(axis=(1, 3))
+        out = np.zeros((rows, cols), dtype=bool)
+        inflate(fine, k, self._reach, 0, rows, 0, cols, out)
+        return out
+
     def _rasterize(self, window: tuple[int, int, int, int]) -> None:
         """Recompute raw and inflated cells that samples in ``window`` can affect."""
         rows, cols = self.frame.shape

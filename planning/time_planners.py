@@ -14,9 +14,11 @@ forecast, not in the grid. The planner
    keeps a schedule made at cruise speed only so well (it accelerates, the
    follower lags a corner, the state estimate is noisy);
 4. keeps the movers where the horizon leaves them (waiting for them to be
-   forgotten is no way to cross), shrinks a disc the vehicle is already in
-   to leave it half a cell outside, and frees the start cell's unsafe run from
-   now (escaping a predicted volume beats standing in it);
+   forgotten is no way to cross), and frees the start cell's unsafe run from
+   now (escaping a predicted volume beats standing in it; a vehicle inside a
+   disc waits there for a way out, or finds none and brakes to a hover, the
+   shield keeping it clear: shrinking the disc to let the search out instead
+   planned ways along the truck and cost 2 contacts in 20 fast-convoy flights);
 5. searches the earliest arrival (:func:`~planning.time_search.sipp` or
    :func:`~planning.time_search.space_time_astar`). With no timed way at all it
    searches once more on the bare forecast (no spread, no slack) before it
@@ -105,10 +107,6 @@ class TimePlanner(Planner):
         if len(fc):
             centres, radii = fc.discs(tick, steps, z)
             radii = np.minimum(radii, fc.radii[None] + self.params["max_spread"]) + self.params["margin"]
-            # A disc the vehicle is already in gives way first: shrunk to leave it half a cell outside
-            # (its growth kept), so the search sees the mover and runs from it instead of finding no way.
-            inside = np.hypot(centres[0, :, 0] - sr, centres[0, :, 1] - sc)
-            radii = np.maximum(radii - np.maximum(radii[0] - (inside - 0.5), 0.0)[None], 0.0)
             unsafe[:] = unsafe_from_discs(grid, centres, radii)
             width = 2 * int(round(slack / tick)) + 1
             if width > 1:

@@ -96,10 +96,15 @@ def test_sipp_and_space_time_astar_arrive_together_through_movers():
     assert work[0] < work[1]  # states expanded: SIPP's fewer
 
 
-def test_a_start_inside_a_disc_is_escaped_not_a_dead_end():
-    fc = Forecast(0.0, np.array([[10.0, 1.0]]), np.zeros((1, 2)), np.array([3.0]), np.zeros(1), np.zeros(1), 2.0)
-    p = _plan(SIPPPlanner, fc)
-    assert p.best is not None and tuple(p.best[-1]) == (10, 19)
+def test_a_start_inside_a_passing_disc_waits_for_it_and_one_that_stays_is_no_way():
+    # The mover covers the start and its neighbours, leaving northward at 2 cells/s.
+    leaving = Forecast(0.0, np.array([[10.0, 1.0]]), np.array([[-2.0, 0.0]]), np.array([3.0]), np.zeros(1),
+                       np.zeros(1), 2.0)
+    p = _plan(SIPPPlanner, leaving, z=0.0, slack=0.0)
+    assert p.best is not None and tuple(p.best[-1]) == (10, 19) and p.best_waits[0] > 0
+    staying = Forecast(0.0, np.array([[10.0, 1.0]]), np.zeros((1, 2)), np.array([3.0]), np.zeros(1), np.zeros(1), 2.0)
+    p = _plan(SIPPPlanner, staying)
+    assert p.best is None and p.best_waits is None and p.best_length == math.inf
 
 
 def test_the_planner_facts_and_parameters():

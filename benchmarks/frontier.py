@@ -41,7 +41,7 @@ from benchmarks.runner.frontier_kind import FRONTIER, METRICS, FrontierRun
 from benchmarks.runner.identity import run_hash
 from benchmarks.runner.paths import outputs_for
 from outputs.files import atomic_write_text
-from planning.api import PLANNERS, canonical_name
+from planning.api import benchmark_names, canonical_name
 from sim.decide.planner_guard import check_limit
 
 DEFAULT_OUT = "results/frontier/frontier.db"
@@ -106,7 +106,8 @@ def _parser() -> Parser:
     ap.add_argument("--levels2", help="the second axis's levels (default its own)")
     ap.add_argument("--all", action="store_true", help="every axis at its default levels, and the base town")
     ap.add_argument("--seeds", default="50", help="N (0..N-1), A-B or a,b,c (default 50)")
-    ap.add_argument("--planners", nargs="+", metavar="P", help=f"default every registered: {' '.join(PLANNERS)}")
+    ap.add_argument("--planners", nargs="+", metavar="P",
+                    help=f"default every registered but the reference-only: {' '.join(benchmark_names())}")
     ap.add_argument("--flight-limit", type=float, default=600.0, help="wall seconds one flight may take")
     ap.add_argument("--summary-only", action="store_true", help="fly nothing; summarise --out")
     ap.add_argument("--page", help="also write the results page (markdown, its figure beside it)")
@@ -155,7 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             rows = runner.read(FRONTIER, out.db)
         else:
             seeds = parse_seeds(a.seeds)
-            planners = split(a.planners or list(PLANNERS))
+            planners = split(a.planners or benchmark_names())
             pts = [p for i, walk in enumerate(_walks(a)) for p in points(walk, with_base=i == 0)]
             flights = expand(pts, planners, seeds, folder, a.flight_limit)
             rows = runner.run(FRONTIER, flights, out, a.executor, a.jobs, a.scheduler, retry_failed=a.retry_failed,

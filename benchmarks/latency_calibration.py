@@ -24,7 +24,7 @@ import numpy as np
 
 from benchmarks.runner.cli import parse_seeds
 from outputs.files import atomic_write_text, check_output_path
-from planning.api import PLANNERS, planner_class
+from planning.api import benchmark_names, planner_class
 from sim.flight import Mission
 from worlds import load
 
@@ -58,7 +58,8 @@ def table(rows: dict[str, dict[str, float]]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.latency_calibration", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--planners", default=",".join(PLANNERS), help="comma-separated registered planners")
+    ap.add_argument("--planners", default=",".join(benchmark_names()),
+                    help="comma-separated registered planners (default: all but the reference-only)")
     ap.add_argument("--seeds", default="1-2", help="scenario seeds, e.g. 1-2 or 1,5")
     ap.add_argument("--out", default=None, help="also write the table to this markdown file")
     a = ap.parse_args(argv)

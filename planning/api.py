@@ -104,7 +104,10 @@ class Planner(ABC):
     - ``plans_in_time`` (bool): its ``best`` is a timed plan, with ``best_waits``
       ((k,) s waited in each cell of ``best``); the flight hands it the static
       obstacles only and flies the plan to its first wait, holding there, without
-      the crossing rules (sim/decide/timed_policy.py).
+      the crossing rules (sim/decide/timed_policy.py);
+    - ``reference_only`` (bool): a reference for correctness, too slow to fly in
+      the benchmarks' default sets (:func:`benchmark_names` leaves it out; naming
+      it flies it).
 
     Attributes
     ----------
@@ -128,6 +131,7 @@ class Planner(ABC):
     work_unit = "iteration"
     reads_forecast = False
     plans_in_time = False
+    reference_only = False
     #: Seconds per work unit on the calibration machine (docs/results/latency_calibration.md; a
     #: planner from outside measures its own with python -m benchmarks.latency_calibration).
     work_seconds = 1e-3
@@ -373,6 +377,11 @@ def planner_class(name: str | type) -> type[Planner]:
         return name
     key = canonical_name(name)
     return _import(_references().get(key, key), name)
+
+
+def benchmark_names() -> list[str]:
+    """The project's planners a benchmark flies by default: :data:`PLANNERS` less the ``reference_only``."""
+    return [n for n in PLANNERS if not planner_class(n).reference_only]
 
 
 def registered() -> dict[str, type[Planner]]:

@@ -138,5 +138,8 @@ class SpaceTimeAStarPlanner(TimePlanner):
     aliases = ("st-astar",)
     label = "space-time A*"
     colour = "tab:brown"
+    #: (cell, tick) states over the whole search's time: 13 million on a 100 x 100 grid (about 120 MB a
+    #: search): the correctness reference, not flown by the benchmarks' defaults.
+    reference_only = True
     work_seconds = 3e-6
     _search = staticmethod(space_time_astar)

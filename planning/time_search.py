@@ -10,8 +10,8 @@ its whole span (planning/_time_kernels.py). :func:`space_time_astar` searches
 (cell, safe interval) states with the same model, so both find the earliest
 arrival and SIPP expands far fewer states. Waiting is allowed anywhere (a
 hovering vehicle); the vehicle's acceleration is not modelled (issue 30 names
-the kinodynamic variant). Not yet a flight planner: the planner protocol's
-forecast is issue 30's next step.
+the kinodynamic variant). The flight planners over them, reading the tracks'
+forecast: planning/time_planners.py.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from planning.api import Planner, make_planner, planner_class
+from planning.api import Planner, benchmark_names, make_planner, planner_class
 from planning.forecast import Forecast
 from planning.grid import Grid
 from planning.time_planners import SIPPPlanner, SpaceTimeAStarPlanner, timed_cells
@@ -113,6 +113,7 @@ def test_the_planner_facts_and_parameters():
         assert cls.reads_forecast and cls.plans_in_time and cls.one_shot
         assert "plans in time" in cls.describe()
     assert not any(planner_class(n).plans_in_time for n in ("astar", "pdaco", "dstar-lite", "rrt"))
+    assert "sipp" in benchmark_names() and "space-time-astar" not in benchmark_names()  # the reference is named
     with pytest.raises(ValueError, match="horizon"):
         make_planner("sipp", horizon=0.0)
     with pytest.raises(ValueError, match="slack"):
@@ -222,3 +223,12 @@ def test_a_snapshot_planner_still_flies_the_snapshot_policy():
         m.run(max_time=2.0)
         assert not isinstance(m.policy, TimedPolicy) and not m.cycle.timed
         assert isinstance(m.planner, Planner) and not m.planner.plans_in_time
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("world", ["battlefield", "convoy", "popup", "static"])
+def test_sipp_arrives_without_contact_in_every_shipped_world(world):
+    for seed in (3101, 3102):
+        with Mission(load(world), planner="sipp", seed=seed, dropout=0.1) as m:
+            res, _ = m.run()
+        assert res.arrived, f"{world} seed {seed}: {res.reason}"

@@ -1,7 +1,7 @@
 """The forecast of one scan, for planners that read one: the body tracks' movers in the grid's cells.
 
 :func:`forecast_of` turns the movers of :class:`~sim.sensing.tracks.BodyTracker`
-(and its tracks seen twice, not yet confirmed)
+(and its tracks seen moving in two scans, not yet confirmed)
 (filtered centre and velocity, their covariances, the body's radius) into a
 :class:`planning.forecast.Forecast` in the planner's cells, the vehicle's
 inflation added to each radius; the planner extrapolates it
@@ -27,12 +27,12 @@ def forecast_of(tracks: BodyTracker, frame: GridFrame, t: float, inflation: floa
     Forecast
         Centres (row, col) and velocities in cells and cells/s; standard deviations of the larger axis.
     """
-    # The movers, and the tracks not yet confirmed that two scans gave a velocity, with their spread.
-    # Not the newborns: their spread is the tracker's prior (up to the speed bound), and a wall's
-    # edge flickering between scans bears them on still walls; grown by it they left SIPP no way in
-    # 31 of 100 flights of the static world. Not the movers alone: a fast truck reborn after a
-    # reversal then stood in the static grid as still for a second (2 contacts in 20 fast-convoy
-    # flights; none with the tracks seen twice, nor in 30 flights of the static world).
+    # The movers, and the tracks not yet confirmed that two scans saw moving ([tracks] moved from
+    # where they were born), with their spread. Not the newborns nor the tracks that stay: a wall's
+    # edge flickering between scans bears them on still walls, and grown by their spread they left
+    # SIPP no way in 31 of 100 flights of the static world. Not the confirmed movers alone: a fast
+    # truck reborn after a reversal then stood in the static grid as still for a second (2 contacts
+    # in 20 fast-convoy flights).
     states, cov, radii = tracks.mover_bodies(seen_twice=True)
     cell = frame.cell
     if not len(states):

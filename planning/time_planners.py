@@ -126,8 +126,9 @@ class SIPPPlanner(TimePlanner):
     name = "sipp"
     label = "SIPP"
     colour = "darkgoldenrod"
-    #: Per state expanded, the forecast's raster included (docs/results/latency_calibration.md).
-    work_seconds = 3e-6
+    #: Per state expanded, the forecast's raster included: about 100 states and 1.2 ms a replan in the
+    #: shipped worlds (docs/results/latency_calibration.md).
+    work_seconds = 1.2e-5
     _search = staticmethod(sipp)
 
 
@@ -141,5 +142,5 @@ class SpaceTimeAStarPlanner(TimePlanner):
     #: (cell, tick) states over the whole search's time: 13 million on a 100 x 100 grid (about 120 MB a
     #: search): the correctness reference, not flown by the benchmarks' defaults.
     reference_only = True
-    work_seconds = 3e-6
+    work_seconds = 1.2e-5  # not calibrated: SIPP's, per state (its states are cheaper; its raster the same)
     _search = staticmethod(space_time_astar)

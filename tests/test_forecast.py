@@ -38,6 +38,8 @@ def test_a_bad_forecast_is_refused(kw, needle):
         _one(**kw)
     with pytest.raises(ValueError, match="tick > 0"):
         _one().discs(0.0, 3)
+    with pytest.raises(ValueError, match="cruise must be a positive speed"):
+        Forecast.empty(cruise=0.0)
 
 
 class _Recorder(AStarPlanner):

@@ -51,11 +51,12 @@ AXES = ("threat-speed", "density")
 
 def paired_table(rows: Sequence[Row], reference: str = "astar") -> str:
     """Per world and planner: scenario seeds flown by both it and ``reference``, the flight time
-    over the reference's (both arrived; median and its bootstrap interval) and the evasions of
-    each per flight."""
+    over the reference's (both arrived; median and its bootstrap interval), and the evasions and
+    route reversals of each per flight (means)."""
     by = {(r["world"], r["planner"], r["seed"]): r for r in rows if r["outcome"] != "error"}
     lines = [f"| world | planner | pairs | flight time / {label_of(reference)}'s, median [95 % CI] "
-             f"| evasions per flight: planner | {label_of(reference)} |", "|---|---|---:|---:|---:|---:|"]
+             f"| evasions per flight: planner | {label_of(reference)} | reversals per flight: planner "
+             f"| {label_of(reference)} |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for world in sorted({w for w, _, _ in by}):
         for planner in sorted({p for w, p, _ in by if w == world and p != reference}):
             pairs = [(r, by[(world, reference, s)]) for (w, p, s), r in by.items()
@@ -65,10 +66,10 @@ def paired_table(rows: Sequence[Row], reference: str = "astar") -> str:
             ratios = [float(a["flight_time"]) / float(b["flight_time"]) for a, b in pairs
                       if a["outcome"] == b["outcome"] == "arrived"]
             med, lo, hi = bootstrap_interval(ratios) if ratios else (float("nan"),) * 3
-            ev_a = np.mean([float(a["evades"]) for a, _ in pairs])
-            ev_b = np.mean([float(b["evades"]) for _, b in pairs])
+            ev_a, ev_b = (np.mean([float(x[i]["evades"]) for x in pairs]) for i in (0, 1))
+            rv_a, rv_b = (np.mean([float(x[i]["reversals"]) for x in pairs]) for i in (0, 1))
             lines.append(f"| {Path(world).stem} | {label_of(planner)} | {len(pairs)} | {med:.3f} [{lo:.3f}, {hi:.3f}] "
-                         f"| {ev_a:.2f} | {ev_b:.2f} |")
+                         f"| {ev_a:.2f} | {ev_b:.2f} | {rv_a:.2f} | {rv_b:.2f} |")
     return "\n".join(lines)
 
 

@@ -191,6 +191,8 @@ class Planner(ABC):
             lines.append("  plans in time: reads the tracks' forecast; the flight flies its timed plans, waits included")
         elif cls.reads_forecast:
             lines.append("  reads the tracks' forecast")
+        if cls.reference_only:
+            lines.append("  reference only: the benchmarks' defaults leave it out (name it to fly it)")
         if cls.period_param:
             lines.append(f"  eq. 5's T: parameter {cls.period_param!r} (the experiments set it to the change period)")
         lines.append(f"  panel draws: {cls.panel}")

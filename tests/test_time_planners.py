@@ -114,6 +114,7 @@ def test_the_planner_facts_and_parameters():
         assert "plans in time" in cls.describe()
     assert not any(planner_class(n).plans_in_time for n in ("astar", "pdaco", "dstar-lite", "rrt"))
     assert "sipp" in benchmark_names() and "space-time-astar" not in benchmark_names()  # the reference is named
+    assert "reference only" in planner_class("space-time-astar").describe()
     with pytest.raises(ValueError, match="horizon"):
         make_planner("sipp", horizon=0.0)
     with pytest.raises(ValueError, match="slack"):

@@ -121,7 +121,9 @@ def bootstrap_interval(values: Sequence[float], statistic: str = "median", confi
     _check_confidence(confidence)
     if isinstance(resamples, bool) or int(resamples) != resamples or resamples < 1:
         raise ValueError(f"resamples must be a whole number of at least 1, got {resamples!r}")
-    x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    # Sorted: the same values in another order (a database's rows as the workers finished them) give
+    # the same resamples, so the same interval.
+    x = np.sort(np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float))
     if len(x) == 0:
         return (math.nan, math.nan, math.nan)
     f = funcs[statistic]

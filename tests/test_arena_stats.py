@@ -57,6 +57,8 @@ def test_bootstrap_interval_is_reproducible_and_narrows_with_more_data():
     rng = np.random.default_rng(2)
     small, large = rng.normal(1.0, 0.1, 20), rng.normal(1.0, 0.1, 2000)
     assert bootstrap_interval(small, seed=3) == bootstrap_interval(small, seed=3)
+    # The same values in another order (rows as the workers finished them): the same interval.
+    assert bootstrap_interval(small, "mean", seed=3) == bootstrap_interval(small[::-1], "mean", seed=3)
     # (A median of resamples takes few values; the mean shows the seed.)
     assert bootstrap_interval(small, "mean", seed=3) != bootstrap_interval(small, "mean", seed=4)
     w_small = np.diff(bootstrap_interval(small)[1:])[0]

@@ -28,11 +28,11 @@ def forecast_of(tracks: BodyTracker, frame: GridFrame, t: float, inflation: floa
         Centres (row, col) and velocities in cells and cells/s; standard deviations of the larger axis.
     """
     # The movers, and the tracks not yet confirmed that two scans saw moving ([tracks] moved from
-    # where they were born), with their spread. Not the newborns nor the tracks that stay: a wall's
-    # edge flickering between scans bears them on still walls, and grown by their spread they left
-    # SIPP no way in 31 of 100 flights of the static world. Not the confirmed movers alone: a fast
-    # truck reborn after a reversal then stood in the static grid as still for a second (2 contacts
-    # in 20 fast-convoy flights).
+    # where they were born), with their spread: a body moving since it was born (a truck reborn after
+    # a reversal, a threat just seen) is forecast by its velocity a scan before it is confirmed. Not
+    # the newborns nor the tracks that stay: a wall's edge flickering between scans bears them on
+    # still walls, and grown by their spread they left SIPP no way in 31 of 100 flights of the static
+    # world. (On 20 fast-convoy seeds the confirmed movers alone and this choice both had 2 contacts.)
     states, cov, radii = tracks.mover_bodies(seen_twice=True)
     cell = frame.cell
     if not len(states):

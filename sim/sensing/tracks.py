@@ -283,9 +283,10 @@ class BodyTracker:
 
     def mover_bodies(self, seen_twice: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The movers now (with ``seen_twice``, also the tracks not yet confirmed that two scans saw
-        and that have moved ``moved`` metres from where they were born): filtered states (m, 4) (x, y m; vx, vy m/s), covariances (m, 4, 4), and the radius
-        (m) of the body each was last seen as, from its filtered centre to its farthest cell's far
-        corner (the cells' half diagonal added)."""
+        and that have moved ``moved`` metres from where they were born): filtered states (m, 4)
+        (x, y m; vx, vy m/s), covariances (m, 4, 4), and the radius (m) of the body each was last
+        seen as, from its filtered centre to its farthest cell's far corner (the cells' half
+        diagonal added)."""
         away = np.hypot(*(self.states[:, :2] - self._born).T) >= self.tuning.moved if len(self.ids) else self.movers
         idx = np.flatnonzero(self.movers | (seen_twice & (self.hits >= 2) & away))
         half = 0.5 * math.sqrt(2.0) * self.cell

@@ -103,15 +103,15 @@ class TimePlanner(Planner):
     def _plan(self, fc: Forecast, tick: float, steps: int, z: float, slack: float) -> TimePlan:
         """One search on the forecast's discs over ``steps`` ticks of ``tick`` s, grown by ``z`` and ``slack``."""
         grid, (sr, sc) = self.grid, self.start
-        unsafe = np.zeros((steps + 1, grid.rows, grid.cols), bool)
         if len(fc):
             centres, radii = fc.discs(tick, steps, z)
             radii = np.minimum(radii, fc.radii[None] + self.params["max_spread"]) + self.params["margin"]
-            unsafe[:] = unsafe_from_discs(grid, centres, radii)
+            unsafe = unsafe_from_discs(grid, centres, radii)  # the static obstacles included, at every tick
             width = 2 * int(round(slack / tick)) + 1
             if width > 1:
-                unsafe[:] = ndimage.maximum_filter1d(unsafe.view(np.uint8), width, axis=0, mode="nearest")
-        unsafe |= grid.occupied[None]
+                unsafe = ndimage.maximum_filter1d(unsafe.view(np.uint8), width, axis=0, mode="nearest").view(bool)
+        else:
+            unsafe = np.repeat(grid.occupied[None], steps + 1, axis=0)
         run = np.flatnonzero(~unsafe[:, sr, sc])
         unsafe[: run[0] if len(run) else len(unsafe), sr, sc] = False
         return self._search(grid, unsafe, self.start, self.goal)

@@ -133,6 +133,15 @@ def _nearest_square(x, y, r, c, near_r, near_c, x0, y0, cell):
     return best
 
 
+@njit(cache=True, inline="always")
+def sample_cell(x, y, x0, y0, cell, rows, cols):
+    """The cell (r, c) of the grid (origin ``x0``, ``y0`` m, ``cell`` m, ``rows`` x ``cols``) holding the
+    sample (``x``, ``y``) m, its far edges included; (-1, -1) outside the grid."""
+    if x < x0 or y < y0 or x > x0 + cols * cell or y > y0 + rows * cell:
+        return -1, -1
+    return min(int((y - y0) / cell), rows - 1), min(int((x - x0) / cell), cols - 1)
+
+
 @njit(cache=True)
 def static_clearances(traj, occupied, near_r, near_c, free_r, free_c, x0, y0, cell, radius, out):
     """Fill ``out`` (k, n) with the signed clearance (m) of each sample of ``traj`` (k, n, 2) m to the
@@ -147,12 +156,10 @@ def static_clearances(traj, occupied, near_r, near_c, free_r, free_c, x0, y0, ce
         for j in range(traj.shape[1]):
             x = traj[i, j, 0]
             y = traj[i, j, 1]
-            if x < x0 or y < y0 or x > x0 + cols * cell or y > y0 + rows * cell:
+            r, c = sample_cell(x, y, x0, y0, cell, rows, cols)
+            if r < 0:
                 out[i, j] = -1.0 - radius
-                continue
-            c = min(int((x - x0) / cell), cols - 1)
-            r = min(int((y - y0) / cell), rows - 1)
-            if occupied[r, c]:
+            elif occupied[r, c]:
                 out[i, j] = -_nearest_square(x, y, r, c, free_r, free_c, x0, y0, cell) - radius
             else:
                 out[i, j] = _nearest_square(x, y, r, c, near_r, near_c, x0, y0, cell) - radius

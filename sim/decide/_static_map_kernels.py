@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from sim.decide._safety_kernels import sample_cell
+
 
 @njit(cache=True)
 def column_pass(occupied, feature, above, below, out):
@@ -135,12 +137,9 @@ def ensure_rows(traj, occupied, x0, y0, cell, made, near_col, near_r, near_c, ne
     rows, cols = occupied.shape
     for i in range(traj.shape[0]):
         for j in range(traj.shape[1]):
-            x = traj[i, j, 0]
-            y = traj[i, j, 1]
-            if x < x0 or y < y0 or x > x0 + cols * cell or y > y0 + rows * cell:
+            r, c = sample_cell(traj[i, j, 0], traj[i, j, 1], x0, y0, cell, rows, cols)
+            if r < 0:
                 continue
-            c = min(int((x - x0) / cell), cols - 1)
-            r = min(int((y - y0) / cell), rows - 1)
             if occupied[r, c]:
                 if not made[1]:
                     _first_pass(occupied, False, free_col, free_r, free_c, free_done, above, g)
